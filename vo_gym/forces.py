@@ -173,6 +173,24 @@ def lambda_weights(lam: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     return c_field, c_vo
 
 
+def _field_xy(dgx, dgy, rho, ux, uy, scale, field: FieldConfig, rho_floor: float):
+    """``scale * (zeta dg + sum_i f_i)`` on split components (obstacle-major ``rho, ux, uy``)."""
+    inv_rho0 = 1.0 / field.rho0
+    gx = (scale * field.zeta) * dgx
+    gy = (scale * field.zeta) * dgy
+    for j in range(rho.shape[0]):
+        inv = np.maximum(rho[j], rho_floor)
+        np.divide(1.0, inv, out=inv)
+        mag = inv - inv_rho0
+        np.maximum(mag, 0.0, out=mag)
+        mag *= inv
+        mag *= inv
+        mag *= scale * field.eta
+        gx += mag * ux[j]
+        gy += mag * uy[j]
+    return gx, gy
+
+
 def direction_xy(
     dgx: np.ndarray,
     dgy: np.ndarray,
@@ -184,74 +202,69 @@ def direction_xy(
     c_vo: np.ndarray,
     field: FieldConfig,
     rho_floor: float = 1e-6,
+    *,
+    rho_min: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`step_direction` on split components, obstacle-major: the planner's hot path.
 
     ``dgx, dgy, rho_g`` have shape ``(m,)``; ``rho, ux, uy`` shape ``(n, m)`` (obstacle first, so
-    that sums and minima over obstacles are element-wise). Returns ``(dx, dy, stuck)``.
+    that sums and minima over obstacles are element-wise); ``rho_min`` may be passed when the
+    caller has it. Returns ``(dx, dy, stuck)``.
     """
     fc = field
-    eta, inv_rho0 = fc.eta, 1.0 / fc.rho0
-    # The planner's hot path: a loop over the few obstacles, each row element-wise, in place.
-    # ``max(1/rho - 1/rho0, 0)`` equals ``(1/rho - 1/rho0) * (rho <= rho0)`` and costs one pass.
-    repx = repy = rho_min = None
-    for j in range(rho.shape[0]):
-        r = rho[j]
-        inv = np.maximum(r, rho_floor)
+    inv_rho0 = 1.0 / fc.rho0
+    n = rho.shape[0]
+    # In place, one obstacle row at a time: np.where and reductions over a short axis are several
+    # times slower. ``max(1/rho - 1/rho0, 0)`` equals ``(1/rho - 1/rho0) * (rho <= rho0)``.
+    # the virtual obstacle, before its 1/lam^3: k = eta (1/rho_vo - 1/rho0) / rho_vo^2 / rho_g
+    if n:
+        if rho_min is None:
+            rho_min = rho[0] if n == 1 else rho.min(axis=0)
+        rho_vo = rho_g + rho_min
+        rho_vo *= 0.5
+        if rho_vo.min() < rho_floor:  # only possible inside an obstacle
+            np.maximum(rho_vo, rho_floor, out=rho_vo)
+        inv = np.divide(1.0, rho_vo, out=rho_vo)
+        k = inv - inv_rho0
+        np.maximum(k, 0.0, out=k)
+        k *= inv
+        k *= inv
+    else:
+        k = np.zeros_like(rho_g)
+    k *= c_vo
+    if fc.eta != 1.0:
+        k *= fc.eta
+    k /= rho_g
+    # c_field * F = c_field * (zeta dg + sum f_i) + k dg
+    ce = c_field * fc.eta if fc.eta != 1.0 else c_field
+    coef = c_field * fc.zeta if fc.zeta != 1.0 else c_field.copy()
+    coef += k
+    dx = coef * dgx
+    dy = coef * dgy
+    for j in range(n):
+        inv = np.maximum(rho[j], rho_floor)
         np.divide(1.0, inv, out=inv)
         mag = inv - inv_rho0
         np.maximum(mag, 0.0, out=mag)
         mag *= inv
         mag *= inv
-        if repx is None:
-            repx = mag * ux[j]
-            repy = mag * uy[j]
-            rho_min = r
-        else:
-            repx += mag * ux[j]
-            repy += mag * uy[j]
-            rho_min = np.minimum(rho_min, r)
-    if rho_min is None:
-        rho_vo = np.full_like(rho_g, np.inf)
-    else:
-        rho_vo = rho_g + rho_min
-        rho_vo *= 0.5
-        if rho_vo.min() < rho_floor:  # only inside an obstacle
-            np.maximum(rho_vo, rho_floor, out=rho_vo)
-    inv = np.divide(1.0, rho_vo, out=rho_vo)
-    k = inv - inv_rho0
-    np.maximum(k, 0.0, out=k)
-    k *= inv
-    k *= inv
-    k *= c_vo
-    k /= rho_g
-    # F * c_field = c_field * (zeta dg + eta rep) + k dg
-    coef = c_field * fc.zeta
-    coef += k
-    dx = coef * dgx
-    dy = coef * dgy
-    if repx is not None:
-        ce = c_field * eta if eta != 1.0 else c_field
-        dx += ce * repx
-        dy += ce * repy
+        mag *= ce
+        dx += mag * ux[j]
+        dy += mag * uy[j]
     norm = dx * dx
     norm += dy * dy
-    zero = norm == 0
-    if zero.any():
-        # lam = 0 with the virtual obstacle out of range: the limit is the plain field.
-        lim = zero & (c_field == 0)
-        gx = fc.zeta * dgx
-        gy = fc.zeta * dgy
-        if repx is not None:
-            gx += eta * repx
-            gy += eta * repy
-        dx = np.where(lim, gx, dx)
-        dy = np.where(lim, gy, dy)
-        norm = dx * dx + dy * dy
-    np.sqrt(norm, out=norm)
     stuck = norm == 0
     if stuck.any():
+        # lam = 0 with the virtual obstacle out of range: the limit is the plain field.
+        lim = stuck & (c_field == 0)
+        if lim.any():
+            gx, gy = _field_xy(dgx[lim], dgy[lim], rho[:, lim], ux[:, lim], uy[:, lim], 1.0, fc, rho_floor)
+            dx[lim] = gx
+            dy[lim] = gy
+            norm = dx * dx + dy * dy
+            stuck = norm == 0
         norm[stuck] = np.inf
+    np.sqrt(norm, out=norm)
     np.divide(1.0, norm, out=norm)
     dx *= norm
     dy *= norm

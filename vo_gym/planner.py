@@ -209,6 +209,7 @@ def rollout(
     cx = centers[:, 0:1]
     cy = centers[:, 1:2]
     rad = radii[:, None]
+    has_radius = bool(np.any(radii > 0))
     empty = np.zeros((0, B))
     rho = ux = uy = empty
     t = 0
@@ -235,7 +236,7 @@ def rollout(
             ex = px - cx
             ey = py - cy
             dist = np.sqrt(ex * ex + ey * ey)
-            rho = dist - rad
+            rho = dist - rad if has_radius else dist
             rho_min = rho[0] if n_obs == 1 else rho.min(axis=0)
             safe = rho_min - offset_safe
             np.minimum(min_safe, safe, out=min_safe)
@@ -263,7 +264,7 @@ def rollout(
             if not idx.size:
                 break
             if n_obs:
-                ex, ey, dist, rho = ex[:, keep], ey[:, keep], dist[:, keep], rho[:, keep]
+                ex, ey, dist, rho, rho_min = ex[:, keep], ey[:, keep], dist[:, keep], rho[:, keep], rho_min[keep]
         if n_obs:
             if dist.min() > 0:
                 inv = 1.0 / dist
@@ -274,7 +275,9 @@ def rollout(
             uy = ey * inv
         else:
             rho = ux = uy = empty[:, : idx.size]
-        dx, dy, stuck = direction_xy(dgx, dgy, rho_g, rho, ux, uy, cf, cv, fc, pc.rho_floor)
+        dx, dy, stuck = direction_xy(
+            dgx, dgy, rho_g, rho, ux, uy, cf, cv, fc, pc.rho_floor, rho_min=rho_min if n_obs else None
+        )
         if stuck.any():
             finish(stuck, reached=None, extra=None)
             keep = ~stuck

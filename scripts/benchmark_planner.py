@@ -1,0 +1,80 @@
+"""Benchmark: paths per second of the batched planner plus fitness on ``paper-a3``.
+
+For batch sizes 1, 64, 1024 and 16384 it times one :func:`vo_gym.rollout` call on lam values spread
+over [0, 1] (the planner with the fitness accumulated along the way), and, in the same run, the same
+code called on the lam values one at a time. The one-at-a-time baseline is timed on an evenly spaced
+subsample of each batch (``--serial-sample``, all of it with ``--serial-sample 0``) and reported per
+path. It also reports the rate when the points are put in path order (``RolloutResult.points``).
+
+    python scripts/benchmark_planner.py [--repeats 5] [--serial-sample 512] [--cores 0]
+
+By default the process is pinned to one core (``--cores 0``), as the figures are per core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+from vo_gym import RobotConfig, rollout
+
+ROBOT = RobotConfig(diameter=0.3, step=0.1, margin=0.113)
+
+
+def best_time(fn, repeats: int) -> float:
+    """The best wall time of ``repeats`` calls, seconds (the least disturbed run)."""
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", default="1,64,1024,16384", help="batch sizes, comma separated")
+    ap.add_argument("--repeats", type=int, default=5, help="timed repeats per measurement (best kept)")
+    ap.add_argument("--serial-sample", type=int, default=512, help="lam values timed one at a time (0: all)")
+    ap.add_argument("--cores", default="0", help="pin to these cores ('' to not pin)")
+    args = ap.parse_args(argv)
+    if args.repeats < 1:
+        raise SystemExit(f"--repeats must be >= 1, got {args.repeats}")
+    if args.cores and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {int(c) for c in args.cores.split(",")})
+    sizes = [int(s) for s in args.sizes.split(",")]
+    print(f"vo-gym planner benchmark: paper-a3, {ROBOT}")
+    print(f"python {platform.python_version()}, numpy {np.__version__}, cores {sorted(os.sched_getaffinity(0))}")
+    rollout("paper-a3", ROBOT, np.linspace(0, 1, 64))  # warm up
+    header = f"{'batch':>7} {'batch paths/s':>14} {'+ path order':>13} {'one-at-a-time paths/s':>22} {'ratio':>8} {'mean steps':>10}"
+    print(header)
+    print("-" * len(header))
+    for B in sizes:
+        lams = np.linspace(0.0, 1.0, B)
+        t_batch = best_time(lambda: rollout("paper-a3", ROBOT, lams), args.repeats)
+        t_points = best_time(lambda: rollout("paper-a3", ROBOT, lams).points, args.repeats)
+        n_serial = B if args.serial_sample <= 0 else min(B, args.serial_sample)
+        sample = lams[np.linspace(0, B - 1, n_serial).round().astype(int)]
+
+        def serial():
+            for lam in sample:
+                rollout("paper-a3", ROBOT, lam)
+
+        t_serial = best_time(serial, max(1, min(args.repeats, 3)))
+        per_batch = B / t_batch
+        per_serial = n_serial / t_serial
+        steps = rollout("paper-a3", ROBOT, lams, record_paths=False).steps.mean()
+        print(
+            f"{B:>7} {per_batch:>14,.0f} {B / t_points:>13,.0f} {per_serial:>22,.0f} "
+            f"{per_batch / per_serial:>7.1f}x {steps:>10.1f}"
+        )
+    print("ratio: batched paths/s over one-at-a-time paths/s, same lam values, same code")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
