@@ -172,7 +172,7 @@ def rollout(
     step = robot.step
     R = robot.radius
     band = fit.band_for(robot)
-    w, S = fit.w, fit.S
+    w, S_norm = fit.w, fit.S
     budget = pc.budget(sc.distance, step)
     centers, radii = sc.centers, sc.radii
     n_obs = radii.shape[0]
@@ -180,7 +180,7 @@ def rollout(
     gx, gy = float(goal[0]), float(goal[1])
     offset_safe = R + robot.margin
     goal_safe = float(safe_values(goal[None], centers, radii, robot)[0])
-    goal_term = float(window_term(np.array([goal_safe]), band, w, S)[0]) if n_obs else 0.0
+    goal_term = float(window_term(np.array([goal_safe]), band, w, S_norm)[0]) if n_obs else 0.0
 
     # per-path outputs
     out_reached = np.zeros(B, dtype=bool)
@@ -193,113 +193,135 @@ def rollout(
     out_dband = np.zeros(B)
     out_append = np.zeros(B, dtype=bool)
 
-    # the working set (obstacle-major arrays: shape (n_obs, m))
+    # The working set. State rows live in one array, so that dropping finished paths is one
+    # fancy-indexing pass; per-step geometry lives in another (obstacle-major rows), for the same
+    # reason. Rows: position, lam weights, previous direction, alpha, d-in-band, min over the path
+    # of min_i rho_i.
+    S = np.empty((9, B))
+    S[0], S[1] = sc.start
+    S[2] = c_field
+    S[3] = c_vo
+    S[4:8] = 0.0
+    S[8] = np.inf
     idx = np.arange(B)
-    px = np.full(B, float(sc.start[0]))
-    py = np.full(B, float(sc.start[1]))
-    cf = np.broadcast_to(c_field, (B,)).copy()
-    cv = np.broadcast_to(c_vo, (B,)).copy()
-    prx = np.zeros(B)
-    pry = np.zeros(B)
-    alpha = np.zeros(B)
-    dband = np.zeros(B)
-    min_safe = np.full(B, np.inf)
     collided = np.zeros(B, dtype=bool)
-    record: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    record: list[tuple[np.ndarray | None, np.ndarray, np.ndarray]] = []
     cx = centers[:, 0:1]
     cy = centers[:, 1:2]
     rad = radii[:, None]
     has_radius = bool(np.any(radii > 0))
-    empty = np.zeros((0, B))
-    rho = ux = uy = empty
+    n_geo = 3 + (4 if has_radius else 3) * n_obs
+    goal_rho = goal_safe + offset_safe  # min_i rho_i at the goal
+    inband_rho = band + offset_safe  # safe <= band  <=>  rho_min <= band + R + margin
     t = 0
 
-    def finish(mask: np.ndarray, *, reached: np.ndarray | None, extra: np.ndarray | None) -> None:
+    def finish(mask: np.ndarray, reach: np.ndarray | None, rho_g: np.ndarray) -> None:
         di = idx[mask]
-        if reached is not None:
-            out_reached[di] = reached[mask]
-            out_append[di] = extra[mask]
-        out_stuck[di] = reached is None
+        if reach is not None:
+            r = reach[mask]
+            out_reached[di] = r
+            out_append[di] = r & (rho_g[mask] > 0)
+            out_length[di] = t * step + np.where(r, rho_g[mask], 0.0)
+        else:
+            out_stuck[di] = True
+            out_length[di] = t * step
         out_collided[di] = collided[mask]
         out_steps[di] = t
-        out_length[di] = t * step + (0.0 if reached is None else np.where(reached[mask], rho_g[mask], 0.0))
-        out_min_safe[di] = min_safe[mask]
-        out_alpha[di] = alpha[mask]
-        out_dband[di] = dband[mask]
+        out_alpha[di] = S[6, mask]
+        out_dband[di] = S[7, mask]
+        out_min_safe[di] = S[8, mask] - offset_safe
 
     while idx.size:
+        m = idx.size
+        px, py, cf, cv, prx, pry, alpha, dband, min_rho = S
         # geometry at the current points q_t (each already a point of its path)
-        dgx = gx - px
-        dgy = gy - py
-        rho_g = np.sqrt(dgx * dgx + dgy * dgy)
+        W = np.empty((n_geo, m))
+        dgx = np.subtract(gx, px, out=W[0])
+        dgy = np.subtract(gy, py, out=W[1])
+        rho_g = np.multiply(dgx, dgx, out=W[2])
+        rho_g += dgy * dgy
+        np.sqrt(rho_g, out=rho_g)
         if n_obs:
-            ex = px - cx
-            ey = py - cy
-            dist = np.sqrt(ex * ex + ey * ey)
-            rho = dist - rad if has_radius else dist
+            ex = np.subtract(px, cx, out=W[3 : 3 + n_obs])
+            ey = np.subtract(py, cy, out=W[3 + n_obs : 3 + 2 * n_obs])
+            dist = np.multiply(ex, ex, out=W[3 + 2 * n_obs : 3 + 3 * n_obs])
+            dist += ey * ey
+            np.sqrt(dist, out=dist)
+            rho = np.subtract(dist, rad, out=W[3 + 3 * n_obs :]) if has_radius else dist
             rho_min = rho[0] if n_obs == 1 else rho.min(axis=0)
-            safe = rho_min - offset_safe
-            np.minimum(min_safe, safe, out=min_safe)
-            inband = safe <= band  # the window; a collision (rho < R) always lies in it
+            np.minimum(min_rho, rho_min, out=min_rho)
+            inband = rho_min <= inband_rho  # the window; a collision (rho < R) always lies in it
             if inband.any():
-                sb = safe[inband]
-                dband[inband] += window_term(sb, band, w, S)
-                collided[inband] |= rho_min[inband] < R
+                sb = rho_min[inband] - offset_safe
+                dband[inband] += window_term(sb, band, w, S_norm)
+                collided[inband] |= sb < -robot.margin
         reach = rho_g <= step
-        done = reach | (t >= budget) if t >= budget else reach
+        done = (reach | (t >= budget)) if t >= budget else reach
         if done.any():
             ri = reach & (rho_g > 0)  # the goal is appended as the last point
             if ri.any():
                 if t > 0:  # the final move onto the goal makes one more turn
                     alpha[ri] += turn_term(np.stack((prx[ri], pry[ri]), 1), np.stack((dgx[ri], dgy[ri]), 1))
                 dband[ri] += goal_term
-                min_safe[ri] = np.minimum(min_safe[ri], goal_safe)
-                if goal_safe + robot.margin < 0:
+                min_rho[ri] = np.minimum(min_rho[ri], goal_rho)
+                if goal_rho < R:
                     collided[ri] = True
-            finish(done, reached=reach, extra=ri)
+            finish(done, reach, rho_g)
             keep = ~done
-            idx, px, py, cf, cv, prx, pry = idx[keep], px[keep], py[keep], cf[keep], cv[keep], prx[keep], pry[keep]
-            alpha, dband, min_safe, collided = alpha[keep], dband[keep], min_safe[keep], collided[keep]
-            dgx, dgy, rho_g = dgx[keep], dgy[keep], rho_g[keep]
+            idx = idx[keep]
             if not idx.size:
                 break
+            S = S[:, keep]
+            W = W[:, keep]
+            collided = collided[keep]
+            px, py, cf, cv, prx, pry, alpha, dband, min_rho = S
+            dgx, dgy, rho_g = W[0], W[1], W[2]
             if n_obs:
-                ex, ey, dist, rho, rho_min = ex[:, keep], ey[:, keep], dist[:, keep], rho[:, keep], rho_min[keep]
+                ex = W[3 : 3 + n_obs]
+                ey = W[3 + n_obs : 3 + 2 * n_obs]
+                dist = W[3 + 2 * n_obs : 3 + 3 * n_obs]
+                rho = W[3 + 3 * n_obs :] if has_radius else dist
+                rho_min = rho[0] if n_obs == 1 else rho.min(axis=0)
         if n_obs:
             if dist.min() > 0:
                 inv = 1.0 / dist
             else:  # on an obstacle's centre: no direction, no push
                 with np.errstate(divide="ignore"):
                     inv = np.where(dist > 0, 1.0 / dist, 0.0)
-            ux = ex * inv
-            uy = ey * inv
+            ex *= inv  # now the unit vectors from the obstacles to the robot
+            ey *= inv
+            dx, dy, stuck = direction_xy(dgx, dgy, rho_g, rho, ex, ey, cf, cv, fc, pc.rho_floor, rho_min=rho_min)
         else:
-            rho = ux = uy = empty[:, : idx.size]
-        dx, dy, stuck = direction_xy(
-            dgx, dgy, rho_g, rho, ux, uy, cf, cv, fc, pc.rho_floor, rho_min=rho_min if n_obs else None
-        )
+            no = np.empty((0, m))
+            dx, dy, stuck = direction_xy(dgx, dgy, rho_g, no, no, no, cf, cv, fc, pc.rho_floor)
         if stuck.any():
-            finish(stuck, reached=None, extra=None)
+            finish(stuck, None, rho_g)
             keep = ~stuck
-            idx, px, py, cf, cv, prx, pry = idx[keep], px[keep], py[keep], cf[keep], cv[keep], prx[keep], pry[keep]
-            alpha, dband, min_safe, collided = alpha[keep], dband[keep], min_safe[keep], collided[keep]
-            dx, dy = dx[keep], dy[keep]
+            idx = idx[keep]
             if not idx.size:
                 break
+            S = S[:, keep]
+            collided = collided[keep]
+            dx, dy = dx[keep], dy[keep]
+            px, py, cf, cv, prx, pry, alpha, dband, min_rho = S
         if t > 0:
-            cross = prx * dy - pry * dx
-            dot = prx * dx + pry * dy
-            a = np.arctan2(cross, dot)
+            cross = prx * dy
+            cross -= pry * dx
+            dot = prx * dx
+            dot += pry * dy
+            a = np.arctan2(cross, dot, out=cross)
             a *= 1.0 / np.pi
-            alpha += a * a
-        prx, pry = dx, dy
-        px = px + step * dx
-        py = py + step * dy
+            a *= a
+            alpha += a
+        prx[:] = dx
+        pry[:] = dy
+        px += step * dx
+        py += step * dy
         t += 1
         if record_paths:
-            record.append((None if idx.size == B else idx, px, py))
+            record.append((None if idx.size == B else idx, px.copy(), py.copy()))
 
-    d = out_dband + (closest_term(out_min_safe, band, w, S) if n_obs else 0.0)
+    d = out_dband + (closest_term(out_min_safe, band, w, S_norm) if n_obs else 0.0)
     fitness_values = combine(out_alpha, d, out_reached, fit)
 
     return RolloutResult(

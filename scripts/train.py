@@ -1,0 +1,11 @@
+"""Train an SB3 agent: ``python scripts/train.py --env vo_gym/LambdaTuning-v0 [--set key=value ...]``.
+
+The same as ``vo-gym train``; see ``agents/rl.py`` for the run directory's contents.
+"""
+
+import sys
+
+from vo_gym.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main(["train", *sys.argv[1:]]))
