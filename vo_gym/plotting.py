@@ -69,7 +69,7 @@ def draw_scenario(ax, scenario, robot=None, *, safety: bool = True) -> None:
     ax.set_aspect("equal", adjustable="datalim")
 
 
-def plot_tuning(result: "RolloutResult", best: int, path: str | Path, *, title: str = "") -> Path:
+def plot_tuning(result: RolloutResult, best: int, path: str | Path, *, title: str = "") -> Path:
     """A figure like the paper's Figure A6: ``d`` and ``alphapath`` against lam, ``F`` against lam,
     and the best path with the obstacle and its safety circle."""
     plt = require_matplotlib()

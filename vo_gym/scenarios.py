@@ -10,9 +10,10 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -182,7 +183,7 @@ class Scenario:
         return out
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], *, source: str = "scenario") -> "Scenario":
+    def from_dict(cls, data: Mapping[str, Any], *, source: str = "scenario") -> Scenario:
         """Build a scenario from the file format of :func:`load_scenario`."""
         if not isinstance(data, Mapping):
             raise ValueError(f"{source}: expected a table with start, goal and obstacles, got {data!r}")
@@ -227,7 +228,7 @@ class Scenario:
             msg = str(exc)
             raise ValueError(msg if msg.startswith(source) else f"{source}: {msg}") from None
 
-    def with_obstacles(self, centers: Iterable, radii: Iterable) -> "Scenario":
+    def with_obstacles(self, centers: Iterable, radii: Iterable) -> Scenario:
         """A copy with other obstacles (static)."""
         return Scenario(
             name=self.name, start=self.start, goal=self.goal, centers=np.asarray(centers),
@@ -312,7 +313,7 @@ def load_scenario(path: str | Path) -> Scenario:
     return Scenario.from_dict(data, source=f"scenario file {str(p)!r}")
 
 
-def get_scenario(spec: "str | Path | Scenario") -> Scenario:
+def get_scenario(spec: str | Path | Scenario) -> Scenario:
     """A scenario from a name (``paper-a1`` ...), a file path, or a :class:`Scenario` itself."""
     if isinstance(spec, Scenario):
         return spec
