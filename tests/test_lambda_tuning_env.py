@@ -1,0 +1,206 @@
+"""``vo_gym/LambdaTuning-v0`` (issue 3, item 5): checkers, seeding, reward == -F, options, robustness."""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.error import ResetNeeded
+from gymnasium.utils.env_checker import check_env
+from gymnasium.wrappers import RescaleAction
+
+import vo_gym  # noqa: F401  (registers the envs)
+from vo_gym.config import RobotConfig
+from vo_gym.envs.lambda_tuning import (
+    DEFAULT_FAILURE_PENALTY,
+    OBSERVATION_NAMES,
+    LambdaTuningEnv,
+    scenario_features,
+)
+from vo_gym.generators import random_scenarios
+from vo_gym.planner import rollout
+
+ENV_ID = "vo_gym/LambdaTuning-v0"
+PAPER_ROBOTS = [(0.3, 0.1, 0.113), (0.4, 0.2, 0.4), (0.7, 0.35, 0.245)]
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{}, {"randomize": True, "scenario": "random"}, {"scenario": ["paper-a3", "paper-a2"]}]
+)
+def test_gymnasium_checker(kwargs):
+    env = gym.make(ENV_ID, **kwargs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the checker's warnings count as failures
+        check_env(env.unwrapped)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"randomize": True, "scenario": "random"}])
+def test_stable_baselines3_checker(kwargs):
+    sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = RescaleAction(gym.make(ENV_ID, **kwargs), np.float32(-1.0), np.float32(1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3.check_env(env, warn=True)
+
+
+@pytest.mark.parametrize("diameter, step, margin", PAPER_ROBOTS)
+def test_reward_is_minus_f_of_the_core_rollout(diameter, step, margin):
+    env = gym.make(ENV_ID, diameter=diameter, step=step, margin=margin)
+    env.reset(seed=0)
+    robot = RobotConfig(diameter=diameter, step=step, margin=margin)
+    for lam in (0.0, 0.25, 0.46, 0.78, 1.0):
+        action = np.array([lam], dtype=np.float32)
+        obs, reward, terminated, truncated, info = env.step(action)
+        f = rollout("paper-a3", robot, [float(action[0])], record_paths=False)
+        assert f.reached[0] and info["reached"]
+        assert reward == -f.fitness[0]
+        assert info["fitness"] == f.fitness[0] and info["lam"] == float(action[0])
+        assert terminated is True and truncated is False and isinstance(reward, float)
+        assert not info["penalised"]
+
+
+def test_failure_reward_is_finite_and_announced():
+    sc = random_scenarios(0, 2, 10)[1]  # lam = 1 never reaches this goal with the large robot
+    env = LambdaTuningEnv(scenario=sc, diameter=0.7, step=0.35, margin=0.245)
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.array([1.0], dtype=np.float32))
+    assert not info["reached"] and info["fitness"] == math.inf and info["penalised"]
+    assert -2 * DEFAULT_FAILURE_PENALTY <= reward <= -DEFAULT_FAILURE_PENALTY
+    expected = -DEFAULT_FAILURE_PENALTY * (1 + min(info["remaining"] / sc.distance, 1))
+    assert reward == pytest.approx(expected)
+    rewards, res = env.evaluate([0.2, 1.0])
+    assert rewards[1] == reward and rewards[0] == -res.fitness[0]
+
+
+def test_reset_is_deterministic_under_seed():
+    env = gym.make(ENV_ID, randomize=True, scenario="random")
+    a = [env.reset(seed=11) for _ in range(2)]
+    assert np.array_equal(a[0][0], a[1][0]) and a[0][1] == a[1][1]
+    r1 = env.step(np.array([0.3], dtype=np.float32))[1]
+    env.reset(seed=11)
+    assert env.step(np.array([0.3], dtype=np.float32))[1] == r1
+    b = env.reset(seed=12)[0]
+    assert not np.array_equal(a[0][0], b)
+    # a sequence of unseeded resets after a seeded one repeats too
+    env.reset(seed=5)
+    seq1 = [env.reset()[1]["diameter"] for _ in range(3)]
+    env.reset(seed=5)
+    assert [env.reset()[1]["diameter"] for _ in range(3)] == seq1
+
+
+def test_random_configurations_respect_ranges_and_step_le_radius():
+    env = LambdaTuningEnv(diameter=(0.2, 0.8), step=(0.05, 0.4), margin=(0.0, 0.3))
+    env.reset(seed=0)
+    for _ in range(50):
+        _, info = env.reset()
+        assert 0.2 <= info["diameter"] <= 0.8 and 0.0 <= info["margin"] <= 0.3
+        assert 0.05 <= info["step"] <= 0.5 * info["diameter"] + 1e-12
+
+
+def test_observation_is_the_documented_features():
+    env = LambdaTuningEnv()
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and obs.shape == (len(OBSERVATION_NAMES),)
+    f = scenario_features(vo_gym.get_scenario("paper-a3"), RobotConfig(0.3, 0.1, 0.113))
+    assert obs[0] == np.float32(0.3) and obs[1] == np.float32(0.1 / 0.5) and obs[2] == np.float32(0.113 / 0.5)
+    assert f["line_safe"] == pytest.approx(0.1 - 0.15 - 0.113)
+    assert f["line_position"] == pytest.approx(0.8) and f["n_obstacles"] == 1
+    assert f["goal_safe"] == pytest.approx(np.hypot(0.5, 0.1) - 0.15 - 0.113)
+
+
+def test_reset_options_set_one_episode():
+    env = gym.make(ENV_ID)
+    obs, info = env.reset(
+        seed=0, options={"diameter": 0.4, "step": 0.2, "margin": 0.4, "scenario": "paper-a2"}
+    )
+    assert (info["diameter"], info["step"], info["margin"], info["scenario"]) == (0.4, 0.2, 0.4, "paper-a2")
+    assert obs[0] == np.float32(0.4)
+    _, info = env.reset()
+    assert (info["diameter"], info["scenario"]) == (0.3, "paper-a3")
+    with pytest.raises(ValueError, match="unknown key"):
+        env.reset(options={"lam": 0.5})
+    with pytest.raises(ValueError, match="diameter must be > 0"):
+        env.reset(options={"diameter": -1.0})
+
+
+def test_actions_are_clipped_and_nan_refused():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    assert env.step(np.array([1.7], dtype=np.float32))[4]["lam"] == 1.0
+    assert env.step(np.array([-0.2], dtype=np.float32))[4]["lam"] == 0.0
+    with pytest.raises(ValueError, match="finite lam"):
+        env.step(np.array([np.nan], dtype=np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.array([0.1, 0.2], dtype=np.float32))
+
+
+def test_bad_configuration_raises_naming_it():
+    with pytest.raises(ValueError, match="diameter"):
+        LambdaTuningEnv(diameter=-0.3)
+    with pytest.raises(ValueError, match="step range"):
+        LambdaTuningEnv(step=(0.0, 0.1))
+    with pytest.raises(ValueError, match="low <= high"):
+        LambdaTuningEnv(margin=(0.3, 0.1))
+    with pytest.raises(ValueError, match="failure_penalty"):
+        LambdaTuningEnv(failure_penalty=math.inf)
+    with pytest.raises(ValueError, match="scenario must be one of"):
+        LambdaTuningEnv(scenario="paper-z9")
+    with pytest.raises(ValueError, match="render_mode"):
+        LambdaTuningEnv(render_mode="human")
+    with pytest.raises(ResetNeeded):
+        LambdaTuningEnv().step(np.array([0.5], dtype=np.float32))
+
+
+def test_observations_stay_in_the_space_over_random_episodes():
+    env = gym.make(ENV_ID, randomize=True, scenario="random", n_obstacles=12)
+    env.reset(seed=3)
+    env.action_space.seed(3)
+    for _ in range(120):
+        obs, _ = env.reset()
+        assert env.observation_space.contains(obs) and np.all(np.isfinite(obs))
+        obs, reward, term, trunc, info = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs)
+        assert math.isfinite(reward) and -2 * DEFAULT_FAILURE_PENALTY <= reward <= 0
+        assert term and not trunc
+
+
+def test_pickle_deepcopy_and_render():
+    env = LambdaTuningEnv(randomize=True, render_mode="rgb_array")
+    env.reset(seed=4)
+    clone = pickle.loads(pickle.dumps(env))
+    twin = copy.deepcopy(env)
+    a = np.array([0.5], dtype=np.float32)
+    r = env.step(a)[1]
+    assert clone.step(a)[1] == r and twin.step(a)[1] == r
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert "path" in env.step(a)[4]
+
+
+def test_make_in_a_fresh_subprocess():
+    code = (
+        "import gymnasium as gym, numpy as np\n"
+        "env = gym.make('vo_gym:vo_gym/LambdaTuning-v0')\n"
+        "env.reset(seed=0)\n"
+        "print(env.step(np.array([0.46], dtype=np.float32))[1])\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert float(out.stdout.strip()) < 0
+
+
+def test_vector_env_batches_episodes():
+    envs = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="sync", randomize=True)
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (3, len(OBSERVATION_NAMES))
+    _, rewards, term, _, _ = envs.step(np.full((3, 1), 0.5, dtype=np.float32))
+    assert rewards.shape == (3,) and term.all()
+    envs.close()

@@ -1,0 +1,195 @@
+"""The lam table (issue 4, item 6): rows, files, resume after a kill, local processes vs Ray."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from agents.base import get_tuner
+from agents.grid import algorithm2
+from agents.objective import Objective, make_robot
+from agents.table import TableSpec, make_table, parse_values, read_rows
+from vo_gym.config import RobotConfig
+
+
+def _spec(method: str = "grid", budget: int | None = None, **kw) -> TableSpec:
+    return TableSpec(
+        diameters=kw.pop("diameters", (0.3, 0.4)),
+        steps=kw.pop("steps", (0.1, 0.2)),
+        margins=kw.pop("margins", (0.113, 0.2)),
+        method=method,
+        objective=Objective(("paper-a3",), make_robot(0.3, 0.1, 0.113)),
+        budget=budget,
+        **kw,
+    )
+
+
+def _strip(rows):
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in rows]
+
+
+def test_table_rows_files_and_values(tmp_path):
+    res = make_table(_spec(), tmp_path / "lam", workers=1, log=lambda m: None)
+    rows = res["rows"]
+    assert len(rows) == 8 and res["computed"] == 8 and res["resumed"] == 0
+    for suffix in (".csv", ".json", ".png", ".meta.json"):
+        assert (tmp_path / "lam").with_name("lam" + suffix).exists()
+    # each row is the grid tuner's answer for its robot
+    r = next(r for r in rows if (r["diameter"], r["step"], r["margin"]) == (0.3, 0.1, 0.113))
+    g = algorithm2(RobotConfig(0.3, 0.1, 0.113))
+    assert r["lambda"] == g.lam and r["fitness"] == g.fitness and r["reached"] and r["step_le_radius"]
+    over = [r for r in rows if r["step"] > r["radius"]]
+    assert over and all(
+        not r["step_le_radius"] for r in over
+    )  # (0.3, 0.2, *): step > radius, kept and flagged
+    data = json.loads((tmp_path / "lam.json").read_text())
+    assert _strip(data["rows"]) == _strip(read_rows(tmp_path / "lam.csv"))
+    assert data["settings"]["method"] == "grid"
+
+
+def test_step_over_radius_can_be_skipped(tmp_path):
+    res = make_table(_spec(skip_step_over_radius=True), tmp_path / "t", workers=1, log=lambda m: None)
+    assert len(res["rows"]) == 6 and all(r["step_le_radius"] for r in res["rows"])
+
+
+def test_rerun_computes_nothing_and_changed_settings_are_refused(tmp_path):
+    make_table(_spec(), tmp_path / "t", workers=1, log=lambda m: None)
+    again = make_table(_spec(), tmp_path / "t", workers=1, log=lambda m: None)
+    assert again["computed"] == 0 and again["resumed"] == 8
+    with pytest.raises(ValueError, match="other settings .*margins"):
+        make_table(_spec(margins=(0.1,)), tmp_path / "t", workers=1, log=lambda m: None)
+    with pytest.raises(ValueError, match="unknown method"):
+        make_table(_spec(method="sgd"), tmp_path / "u", workers=1, log=lambda m: None)
+    assert not (tmp_path / "u.csv").exists()
+
+
+def test_torn_last_line_is_cut_and_recomputed(tmp_path):
+    spec = _spec()
+    full = make_table(spec, tmp_path / "t", workers=1, log=lambda m: None)["rows"]
+    csv = tmp_path / "t.csv"
+    lines = csv.read_text().splitlines(keepends=True)
+    csv.write_text("".join(lines[:4]) + lines[4][:20])  # 3 complete rows and half of a fourth
+    res = make_table(spec, tmp_path / "t", workers=1, log=lambda m: None)
+    assert res["resumed"] == 3 and res["computed"] == 5
+    assert _strip(res["rows"]) == _strip(full)
+
+
+def test_killed_table_run_resumes_without_duplicates(tmp_path):
+    out = tmp_path / "killed"
+    args = [
+        sys.executable,
+        "-m",
+        "vo_gym.cli",
+        "table",
+        "--diameters",
+        "0.3,0.4,0.5,0.6",
+        "--steps",
+        "0.1,0.15",
+        "--margins",
+        "0.1,0.2,0.3",
+        "--method",
+        "tpe",
+        "--budget",
+        "25",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.Popen(
+        args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    csv = out.with_suffix(".csv")
+    deadline = time.time() + 120
+    try:
+        while time.time() < deadline:
+            if csv.exists() and len(csv.read_text().splitlines()) >= 4:  # header + 3 rows
+                break
+            if proc.poll() is not None:
+                pytest.fail("the table run ended before it could be killed")
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait(timeout=30)
+    before = read_rows(csv)
+    assert 3 <= len(before) < 24
+    res = make_table(
+        TableSpec(
+            diameters=(0.3, 0.4, 0.5, 0.6),
+            steps=(0.1, 0.15),
+            margins=(0.1, 0.2, 0.3),
+            method="tpe",
+            objective=Objective(("paper-a3",), make_robot(0.3, 0.1, 0.113)),
+            budget=25,
+            seed=0,
+        ),
+        out,
+        workers=1,
+        log=lambda m: None,
+    )
+    rows = res["rows"]
+    keys = [(r["diameter"], r["step"], r["margin"]) for r in rows]
+    assert len(rows) == 24 and len(set(keys)) == 24
+    assert res["resumed"] == len(before) and res["computed"] == 24 - len(before)
+    # the rows written before the kill were kept as they were (their timings too): none recomputed
+    for r in before:
+        assert r in rows
+    # and a killed row equals a fresh computation of it
+    r = rows[-1]
+    fresh = get_tuner("tpe", seed=0).tune(
+        Objective(("paper-a3",), make_robot(r["diameter"], r["step"], r["margin"], warn=False)), 25
+    )
+    assert fresh.lam == r["lambda"]
+
+
+def test_parallel_processes_and_ray_give_the_same_table(tmp_path):
+    spec = _spec(method="ga", budget=40, diameters=(0.3, 0.4), steps=(0.1,), margins=(0.113, 0.2))
+    serial = make_table(spec, tmp_path / "serial", workers=1, log=lambda m: None)["rows"]
+    procs = make_table(spec, tmp_path / "procs", workers=2, log=lambda m: None, plot=False)["rows"]
+    assert _strip(procs) == _strip(serial)
+    pytest.importorskip("ray")
+    ray_rows = make_table(spec, tmp_path / "ray", workers=2, ray="local", log=lambda m: None, plot=False)[
+        "rows"
+    ]
+    assert _strip(ray_rows) == _strip(serial)
+
+
+def test_parse_values():
+    assert parse_values("0.3,0.4", "diameters") == [0.3, 0.4]
+    assert parse_values("0.2:0.5:0.1", "diameters") == [0.2, 0.3, 0.4, 0.5]
+    assert parse_values("0,0.1,0.1", "margins") == [0.0, 0.1]
+    for text, msg in [
+        ("", "at least one value"),
+        ("0.3,,0.4", "empty item"),
+        ("0.5:0.2:0.1", "is empty"),
+        ("0.1:0.5:0", "STEP"),
+        ("abc", "expects numbers"),
+        ("-0.3", "must be > 0"),
+    ]:
+        with pytest.raises(ValueError, match=msg):
+            parse_values(text, "diameters")
+    with pytest.raises(ValueError, match="margins must be >= 0"):
+        parse_values("-0.1", "margins")
+
+
+def test_concurrent_writer_is_refused(tmp_path):
+    import fcntl
+
+    out = tmp_path / "locked"
+    make_table(_spec(), out, workers=1, log=lambda m: None, plot=False)
+    fd = os.open(out.with_suffix(".csv"), os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        with pytest.raises(ValueError, match="being written by another"):
+            make_table(_spec(), out, workers=1, log=lambda m: None)
+    finally:
+        os.close(fd)
+    assert Path(out.with_suffix(".csv")).exists()

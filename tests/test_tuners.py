@@ -1,0 +1,364 @@
+"""The tuner interface and the tuners: grid, GA, TPE, GP, CMA-ES, NSGA-II (issue 4, items 1, 3, 4, 7)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from agents.base import GridTuner, get_tuner, tuner_names
+from agents.grid import algorithm2
+from agents.objective import (
+    PARAMETERS,
+    Objective,
+    Param,
+    build_scenarios,
+    lambda_report,
+    parse_bounds,
+    parse_params,
+)
+from agents.pareto import pareto_front, plot_pareto
+from vo_gym.config import FieldConfig, RobotConfig
+from vo_gym.envs.lambda_tuning import penalised_fitness
+from vo_gym.planner import rollout
+
+ROBOT = RobotConfig(diameter=0.3, step=0.1, margin=0.113)
+
+
+@pytest.fixture(scope="module")
+def a3() -> Objective:
+    return Objective(("paper-a3",), ROBOT)
+
+
+@pytest.fixture(scope="module")
+def dense_optimum() -> float:
+    """The dense-grid optimum of paper-a3 for (0.3, 0.113, 0.1): 0.46 at resolution 0.005."""
+    g = algorithm2(ROBOT, "paper-a3", resolution=0.005)
+    assert g.lam == pytest.approx(0.46)
+    return g.lam
+
+
+def _same_history(a, b) -> bool:
+    return [(t.params, t.score) for t in a.history] == [(t.params, t.score) for t in b.history]
+
+
+# -- each tuner finds the dense-grid optimum within its default budget -------------------------------
+@pytest.mark.parametrize(
+    "method, seeds",
+    [
+        ("grid", [None]),
+        ("ga", [0, 1, 2]),
+        ("tpe", [0, 1, 2]),
+        ("cma", [0, 1, 2]),
+        ("nsga2", [0, 1, 2]),
+        ("gp", [0, 1]),
+    ],
+)
+def test_each_tuner_finds_the_dense_grid_optimum(a3, dense_optimum, method, seeds):
+    for seed in seeds:
+        tuner = get_tuner(method) if seed is None else get_tuner(method, seed=seed)
+        res = tuner.tune(a3)
+        assert res.n_evaluations == tuner.default_budget(1)
+        assert abs(res.lam - dense_optimum) <= 0.01, (method, seed, res.lam)
+        assert res.best.success == 1.0
+        # the best score is F of the core planner at that lam
+        f = rollout("paper-a3", ROBOT, [res.lam], record_paths=False).fitness[0]
+        assert res.best.score == pytest.approx(f, rel=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["ga", "tpe", "gp", "cma", "nsga2"])
+def test_each_tuner_finds_the_optimum_for_more_seeds(a3, dense_optimum, method):
+    for seed in range(3, 8):
+        res = get_tuner(method, seed=seed).tune(a3)
+        assert abs(res.lam - dense_optimum) <= 0.01, (method, seed, res.lam)
+
+
+def test_grid_tuner_is_algorithm2(a3):
+    g = algorithm2(ROBOT, "paper-a3", resolution=0.01)
+    res = get_tuner("grid").tune(a3)
+    assert res.n_evaluations == 101 and res.lam == g.lam and res.best.score == g.fitness
+    assert np.array_equal([t.params["lam"] for t in res.history], g.grid)
+    fine = GridTuner(resolution=0.005).tune(a3)
+    assert fine.n_evaluations == 201 and fine.lam == pytest.approx(0.46)
+    assert get_tuner("grid").tune(a3, budget=201).lam == pytest.approx(0.46)
+    with pytest.raises(ValueError, match="more than the budget"):
+        GridTuner(resolution=0.001).tune(a3, budget=100)
+
+
+def test_grid_over_several_parameters_is_factorial():
+    obj = Objective(("paper-a3",), ROBOT, parse_params("lam,eta"))
+    res = get_tuner("grid").tune(obj, budget=30)  # 5 points per axis
+    X = np.array([[t.params["lam"], t.params["eta"]] for t in res.history])
+    assert len(X) == 25 and len(np.unique(X[:, 0])) == 5 and len(np.unique(X[:, 1])) == 5
+    assert np.allclose(sorted(np.unique(X[:, 1])), np.geomspace(0.1, 10, 5))
+    with pytest.raises(ValueError, match="at least 4"):
+        get_tuner("grid").tune(obj, budget=3)
+
+
+# -- seeding --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["ga", "tpe", "cma", "nsga2"])
+def test_same_seed_same_history(a3, method):
+    a = get_tuner(method, seed=7).tune(a3, budget=40)
+    b = get_tuner(method, seed=7).tune(a3, budget=40)
+    c = get_tuner(method, seed=8).tune(a3, budget=40)
+    assert _same_history(a, b)
+    assert not _same_history(a, c)
+
+
+def test_gp_same_seed_same_history(a3):
+    a = get_tuner("gp", seed=3).tune(a3, budget=14)
+    b = get_tuner("gp", seed=3).tune(a3, budget=14)
+    assert _same_history(a, b)
+
+
+def test_cma_leaves_numpy_global_state_alone(a3):
+    np.random.seed(123)
+    expected = np.random.random()
+    np.random.seed(123)
+    get_tuner("cma", seed=0).tune(a3, budget=20)
+    assert np.random.random() == expected
+
+
+# -- the interface ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["grid", "ga", "tpe", "cma", "nsga2"])
+def test_budget_is_respected_and_history_complete(a3, method):
+    res = get_tuner(method).tune(a3, budget=23)  # not a multiple of any population size
+    assert res.n_evaluations == 23 if method != "grid" else res.n_evaluations <= 23
+    assert [t.number for t in res.history] == list(range(res.n_evaluations))
+    times = [t.time for t in res.history]
+    assert times == sorted(times) and times[0] >= 0
+    assert res.best_index == int(np.argmin(res.scores()))
+    assert np.all(np.diff(res.best_so_far()) <= 0)
+    for t in res.history:
+        assert 0.0 <= t.params["lam"] <= 1.0 and math.isfinite(t.score)
+    s = res.summary()
+    for key in (
+        "lambda",
+        "fitness",
+        "alphapath",
+        "d",
+        "min_safe",
+        "reached",
+        "min_clearance",
+        "collided",
+        "steps",
+        "length",
+        "method",
+        "evaluations",
+    ):
+        assert key in s
+
+
+def test_bad_arguments_give_clear_errors(a3):
+    with pytest.raises(ValueError, match="unknown method 'sgd'"):
+        get_tuner("sgd")
+    with pytest.raises(ValueError, match="budget must be a whole number >= 1"):
+        get_tuner("ga").tune(a3, budget=0)
+    with pytest.raises(ValueError, match="budget must be a whole number"):
+        get_tuner("ga").tune(a3, budget=2.5)
+    with pytest.raises(ValueError, match="seed must be >= 0"):
+        get_tuner("tpe", seed=-1)
+    with pytest.raises(ValueError, match="storage must be an Optuna storage URL"):
+        get_tuner("tpe", storage="study.db")
+    with pytest.raises(ValueError, match="pop_size"):
+        get_tuner("ga", pop_size=1)
+    with pytest.raises(ValueError, match="objective must be an agents.Objective"):
+        get_tuner("grid").tune("paper-a3")
+    assert tuner_names() == ["grid", "ga", "tpe", "gp", "cma", "nsga2"]
+
+
+def test_parse_params_and_bounds():
+    assert [p.name for p in parse_params("rho0, lam,eta")] == ["lam", "eta", "rho0"]
+    p = parse_params("lam,eta", parse_bounds(["lam=0:1.5", "eta=0.5:2"]))
+    assert (p[0].low, p[0].high, p[1].low, p[1].high, p[1].log) == (0.0, 1.5, 0.5, 2.0, True)
+    for bad, msg in [
+        ("lam,zeta", "unknown parameter 'zeta'"),
+        ("eta", "must include lam"),
+        ("lam,lam", "must not repeat"),
+        ("", "comma-separated list"),
+        ("lam,,eta", "comma-separated list"),
+    ]:
+        with pytest.raises(ValueError, match=msg):
+            parse_params(bad)
+    with pytest.raises(ValueError, match="low < high"):
+        parse_params("lam", {"lam": (1.0, 1.0)})
+    with pytest.raises(ValueError, match="low bound of lam must be >= 0"):
+        parse_params("lam", {"lam": (-1.0, 1.0)})
+    with pytest.raises(ValueError, match="eta must be > 0"):
+        parse_params("lam,eta", {"eta": (0.0, 1.0)})
+    with pytest.raises(ValueError, match="not among the tuned params"):
+        parse_params("lam", {"rho0": (1.0, 2.0)})
+    with pytest.raises(ValueError, match="NAME=LOW:HIGH"):
+        parse_bounds(["lam=0-1"])
+    with pytest.raises(ValueError, match="must be numbers"):
+        parse_bounds(["lam=a:b"])
+    with pytest.raises(ValueError, match="unknown parameter"):
+        parse_bounds(["beta=0:1"])
+    assert PARAMETERS["eta"].from_unit(0.5) == pytest.approx(1.0)
+
+
+# -- the objective --------------------------------------------------------------------------------------
+def test_objective_groups_candidates_by_field():
+    obj = Objective(("paper-a3",), ROBOT, parse_params("lam,eta,rho0"))
+    X = np.array([[0.4, 1.0, 2.0], [0.5, 2.0, 1.5], [0.6, 1.0, 2.0], [0.45, 2.0, 1.5], [0.3, 0.5, 3.0]])
+    ev = obj.evaluate(X)
+    groups = obj.rollouts(X)[0]
+    assert len(groups) == 3  # three distinct fields, one rollout each
+    for i, x in enumerate(X):
+        f = rollout(
+            "paper-a3", ROBOT, [x[0]], field=FieldConfig(eta=x[1], rho0=x[2]), record_paths=False
+        ).fitness[0]
+        assert ev.score[i] == pytest.approx(f, rel=1e-12)
+    with pytest.raises(ValueError, match="finite"):
+        obj.evaluate([[np.nan, 1.0, 2.0]])
+    with pytest.raises(ValueError, match="shape"):
+        obj.evaluate([[0.5, 1.0]])
+
+
+def test_objective_mean_and_worst_over_scenarios():
+    scs = build_scenarios(["paper-a3", "paper-a2"])
+    lam = np.array([0.2, 0.5, 0.8])
+    F = np.array([rollout(sc, ROBOT, lam, record_paths=False).fitness for sc in scs])
+    assert np.isfinite(F).all()
+    mean = Objective(scs, ROBOT, aggregate="mean").evaluate(lam[:, None])
+    worst = Objective(scs, ROBOT, aggregate="worst").evaluate(lam[:, None])
+    assert np.allclose(mean.score, F.mean(0)) and np.allclose(mean.fitness, F.mean(0))
+    assert np.allclose(worst.score, F.max(0))
+    assert np.all(mean.success == 1.0)
+    with pytest.raises(ValueError, match="aggregate must be one of mean, worst"):
+        Objective(scs, ROBOT, aggregate="median")
+    with pytest.raises(ValueError, match="at least one scenario"):
+        Objective((), ROBOT)
+
+
+def test_failures_are_penalised_finitely():
+    # lam = 1 on this random scenario: the robot never reaches the goal
+    sc = build_scenarios(None, n_random=2, seed=0)[1]
+    robot = RobotConfig(0.7, 0.35, 0.245)
+    obj = Objective((sc, "paper-a3"), robot)
+    ev = obj.evaluate(np.array([[0.2], [1.0]]))
+    assert ev.success.tolist() == [1.0, 0.5]
+    assert math.isfinite(ev.score[1]) and 500.0 <= ev.score[1] <= 1002.0  # ([penalty, 2 penalty] + F) / 2
+    assert ev.fitness[1] == math.inf
+    res = rollout(sc, robot, [1.0])
+    assert 1000.0 <= penalised_fitness(res)[0] <= 2000.0
+
+
+def test_objective_fingerprint_identifies_the_objective(a3):
+    assert a3.fingerprint() == Objective(("paper-a3",), ROBOT).fingerprint()
+    assert a3.fingerprint() != Objective(("paper-a3",), RobotConfig(0.3, 0.1, 0.2)).fingerprint()
+    json.dumps(a3.describe())
+
+
+def test_lambda_report_measures_a_lambda():
+    scs = build_scenarios(None, n_random=6, seed=1)
+    rows = lambda_report([0.0, 0.46], ROBOT, scs, oracle_resolution=0.05)
+    for r in rows:
+        for k in ("success_rate", "collision_rate", "margin_violation_rate"):
+            assert 0.0 <= r[k] <= 1.0
+        if r["mean_fitness"] is not None:
+            assert r["length_ratio"] >= 1.0 - 1e-9
+            assert r["mean_regret"] >= -1e-9 or r["mean_regret"] is None
+
+
+# -- CMA-ES with several parameters; NSGA-II ------------------------------------------------------------
+def test_cma_tunes_lam_eta_rho0_together(a3):
+    obj = Objective(("paper-a3",), ROBOT, parse_params("lam,eta,rho0"))
+    res = get_tuner("cma", seed=0).tune(obj)
+    grid = get_tuner("grid").tune(a3)
+    assert res.n_evaluations == 450
+    assert res.best.score < grid.best.score  # more freedom, a better path
+    assert set(res.best_params) == {"lam", "eta", "rho0"}
+    p = res.best_params
+    f = rollout(
+        "paper-a3", ROBOT, [p["lam"]], field=FieldConfig(eta=p["eta"], rho0=p["rho0"]), record_paths=False
+    )
+    assert res.best.score == pytest.approx(f.fitness[0], rel=1e-12)
+    assert get_tuner("cma").tune(a3, budget=12).extra["dummy_dimension"] is True
+
+
+def test_nsga2_front_and_weighted_optimum(a3, tmp_path):
+    res = get_tuner("nsga2", seed=0).tune(a3, budget=120)
+    front = pareto_front(res)
+    assert res.extra["front"] == front.tolist() and len(front) >= 3
+    pts = np.array([[res.history[i].alphapath, res.history[i].d] for i in front])
+    for i, p in enumerate(pts):  # no front point dominates another
+        others = np.delete(pts, i, axis=0)
+        assert not np.any(np.all(others <= p, axis=1) & np.any(others < p, axis=1))
+    assert res.best_index in front.tolist()
+    b = res.best
+    assert b.score == pytest.approx(b.alphapath + b.d)
+    out = plot_pareto(res, tmp_path / "front.png")
+    assert out.stat().st_size > 1000
+
+
+def test_history_files(a3, tmp_path):
+    res = get_tuner("ga", seed=0).tune(a3, budget=25)
+    csv_path = res.write_history(tmp_path / "h.csv")
+    lines = csv_path.read_text().splitlines()
+    assert lines[0].startswith("number,lam,score,fitness") and len(lines) == 26
+    data = json.loads(res.write_history(tmp_path / "h.json").read_text())
+    assert len(data["history"]) == 25
+    with pytest.raises(ValueError, match=".csv or .json"):
+        res.write_history(tmp_path / "h.txt")
+
+
+def test_param_unit_mapping_roundtrip():
+    p = Param("eta", 0.1, 10.0, log=True)
+    x = np.array([0.1, 1.0, 10.0])
+    assert np.allclose(p.from_unit(p.to_unit(x)), x)
+    assert p.from_unit(2.0) == pytest.approx(10.0)  # clipped
+
+
+# -- Optuna storage: resume and continue the trial count -----------------------------------------------
+def test_optuna_study_resumes_and_continues_its_trial_count(a3, tmp_path):
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    first = get_tuner("tpe", seed=0, storage=url).tune(a3, budget=10)
+    assert first.n_evaluations == 10 and first.extra["resumed_from"] == 0
+    second = get_tuner("tpe", seed=0, storage=url).tune(a3, budget=25)
+    assert second.n_evaluations == 25 and second.extra["resumed_from"] == 10
+    assert second.extra["study_name"] == first.extra["study_name"]
+    assert [t.params for t in second.history[:10]] == [t.params for t in first.history]
+    # the resumed sampler does not replay the first samples
+    assert second.history[10].params != first.history[0].params
+    # a finished study is not run again
+    third = get_tuner("tpe", seed=0, storage=url).tune(a3, budget=25)
+    assert third.n_evaluations == 25 and third.extra["resumed_from"] == 25
+
+
+def test_interrupted_optuna_study_resumes(a3, tmp_path, monkeypatch):
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    calls = {"n": 0}
+    real = Objective.evaluate
+
+    def flaky(self, X):
+        calls["n"] += 1
+        if calls["n"] == 8:
+            raise KeyboardInterrupt
+        return real(self, X)
+
+    monkeypatch.setattr(Objective, "evaluate", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        get_tuner("tpe", seed=1, storage=url).tune(a3, budget=20)
+    monkeypatch.setattr(Objective, "evaluate", real)
+    import optuna
+
+    study = optuna.load_study(study_name=f"vo-gym-tpe-{a3.fingerprint()}", storage=url)
+    states = [t.state.name for t in study.trials]
+    assert states.count("COMPLETE") == 7 and states[-1] == "FAIL"
+    res = get_tuner("tpe", seed=1, storage=url).tune(a3, budget=20)
+    assert res.n_evaluations == 20 and res.extra["resumed_from"] == 7
+    assert abs(res.lam - 0.46) < 0.05
+
+
+def test_study_refuses_another_objective(a3, tmp_path):
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    get_tuner("tpe", storage=url, study_name="s").tune(a3, budget=3)
+    other = Objective(("paper-a3",), RobotConfig(0.4, 0.2, 0.4))
+    with pytest.raises(ValueError, match="made for another objective"):
+        get_tuner("tpe", storage=url, study_name="s").tune(other, budget=3)
+    with pytest.raises(ValueError, match="made for another objective or method"):
+        get_tuner("gp", storage=url, study_name="s").tune(a3, budget=3)
