@@ -1,0 +1,693 @@
+"""vo_gym/VirtualObstacle-v0: API, the planner's path, sensing, termination, seeding, vectorisation."""
+
+import os
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import copy
+import math
+import pickle
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import vo_gym  # noqa: F401  (registers the envs)
+from vo_gym.config import FieldConfig, RobotConfig
+from vo_gym.envs.virtual_obstacle import VirtualObstacleEnv
+from vo_gym.fitness import path_fitness
+from vo_gym.planner import rollout
+from vo_gym.scenarios import PAPER_SCENARIOS, Scenario
+from vo_gym.wrappers import RescaleLambda
+
+ENV_ID = "vo_gym/VirtualObstacle-v0"
+
+
+def run_episode(env, actions=None, seed=0, options=None):
+    """Run one episode; return the observations, rewards, infos and the end flags."""
+    obs, info = env.reset(seed=seed, options=options)
+    observations, rewards, infos = [obs], [], [info]
+    k = 0
+    while True:
+        a = np.zeros(1, np.float32) if actions is None else actions(k)
+        obs, r, terminated, truncated, info = env.step(a)
+        observations.append(obs)
+        rewards.append(r)
+        infos.append(info)
+        k += 1
+        if terminated or truncated:
+            return observations, rewards, infos, terminated, truncated
+
+
+# -- registration and checkers -----------------------------------------------------------------------
+
+
+def test_registered_and_made():
+    assert ENV_ID in gym.registry
+    env = gym.make(ENV_ID)
+    assert isinstance(env.unwrapped, VirtualObstacleEnv)
+    assert env.unwrapped.spec.id == ENV_ID
+    assert env.action_space == gym.spaces.Box(0.0, 1.0, (1,), np.float32)
+    assert env.observation_space.dtype == np.float32
+    assert env.observation_space.shape == (90 + 4,)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {},
+        {"scenario": "random"},
+        {"scenario": "moving"},
+        {"sensing": "exact", "lam": 0.5},
+        {"sensing": "exact", "lidar_beams": 0, "scenario": "random"},
+        {"render_mode": "rgb_array", "scenario": "paper-a1"},
+    ],
+)
+def test_gymnasium_check_env(kwargs):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(ENV_ID, **kwargs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=kwargs.get("render_mode") is None)
+
+
+@pytest.mark.parametrize("kwargs", [{"scenario": "random"}, {"lam": 0.48}])
+def test_sb3_check_env_with_rescaled_action(kwargs):
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.env_checker import check_env
+
+    env = RescaleLambda(gym.make(ENV_ID, **kwargs))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, warn=True)
+
+
+def test_make_in_a_fresh_subprocess():
+    code = (
+        "import gymnasium as gym, numpy as np\n"
+        "env = gym.make('vo_gym:vo_gym/VirtualObstacle-v0', scenario='random')\n"
+        "obs, info = env.reset(seed=3)\n"
+        "obs, r, te, tr, info = env.step(np.array([0.5], np.float32))\n"
+        "print(type(env.unwrapped).__name__, obs.shape[0], np.isfinite(r))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["VirtualObstacleEnv", "94", "True"]
+
+
+def test_default_config_lists_the_arguments():
+    cfg = VirtualObstacleEnv.default_config()
+    for key in (
+        "scenario",
+        "diameter",
+        "margin",
+        "step",
+        "sensing",
+        "lam",
+        "render_mode",
+        "max_episode_steps",
+    ):
+        assert key in cfg
+    assert cfg["scenario"] == "paper-a3" and cfg["sensing"] == "lidar" and cfg["lam"] is None
+
+
+# -- the planner's path ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kernel", ["fast", "core"])
+@pytest.mark.parametrize("lam", [0.3, 0.48, 0.6, 0.78, 1.0, 1.5])
+def test_exact_sensing_traces_the_planner_path_on_paper_a3(lam, kernel):
+    env = VirtualObstacleEnv("paper-a3", sensing="exact", lam=lam, kernel=kernel)
+    _, _, infos, terminated, truncated = run_episode(env)
+    res = rollout("paper-a3", RobotConfig(), lam)
+    ref = res.path(0)
+    path = infos[-1]["path"]
+    assert not any(i["collided"] for i in infos)
+    assert path.shape == ref.shape
+    np.testing.assert_allclose(path, ref, rtol=0, atol=1e-9)
+    assert infos[-1]["reached"] == bool(res.reached[0]) and terminated == bool(res.reached[0])
+    assert infos[-1]["steps"] == int(res.steps[0])
+    if res.reached[0]:
+        assert infos[-1]["fitness"] == pytest.approx(float(res.fitness[0]), abs=1e-12)
+        assert infos[-1]["alphapath"] == pytest.approx(float(res.alphapath[0]), abs=1e-12)
+        assert infos[-1]["d"] == pytest.approx(float(res.d[0]), abs=1e-12)
+    assert infos[-1]["min_safe"] == pytest.approx(float(res.min_safe[0]), abs=1e-12)
+
+
+def test_exact_sensing_not_reached_is_truncated_at_the_planner_budget():
+    lam = 3.0  # a weak virtual obstacle: the path circles and the budget runs out
+    res = rollout("paper-a3", RobotConfig(), lam)
+    assert not res.reached[0]
+    env = VirtualObstacleEnv("paper-a3", sensing="exact", lam=lam)
+    _, _, infos, terminated, truncated = run_episode(env)
+    assert truncated and not terminated
+    np.testing.assert_allclose(infos[-1]["path"], res.path(0), atol=1e-9)
+    assert infos[-1]["steps"] == int(res.steps[0]) == env.budget
+    assert infos[-1]["fitness"] == math.inf and math.isfinite(infos[-1]["partial_fitness"])
+
+
+@pytest.mark.parametrize("name, lam", [("paper-a1", 0.5), ("paper-a2", 0.4), ("paper-a2", 1.0)])
+def test_exact_sensing_traces_the_planner_path_on_other_scenarios(name, lam):
+    robot = RobotConfig(diameter=0.1, step=0.05, margin=0.02)
+    env = VirtualObstacleEnv(name, sensing="exact", lam=lam, diameter=0.1, step=0.05, margin=0.02)
+    _, _, infos, _, _ = run_episode(env)
+    res = rollout(name, robot, lam)
+    np.testing.assert_allclose(infos[-1]["path"], res.path(0), atol=1e-9)
+    assert infos[-1]["reached"] == bool(res.reached[0])
+
+
+def test_exact_sensing_random_scenario_static_matches_planner_until_contact():
+    env = VirtualObstacleEnv("random", sensing="exact", lam=0.6)
+    compared = 0
+    for seed in range(8):
+        _, _, infos, _, _ = run_episode(env, seed=seed)
+        sc = env.scenario
+        if any(i["collided"] for i in infos):
+            continue
+        res = rollout(sc, RobotConfig(), 0.6)
+        np.testing.assert_allclose(infos[-1]["path"], res.path(0), atol=1e-9)
+        compared += 1
+    assert compared >= 3
+
+
+def test_lidar_on_paper_a3_follows_the_planner_closely():
+    """With the laser the distances are exact but the directions are quantised: the path stays close."""
+    for lam in (0.48, 0.78):
+        env = VirtualObstacleEnv("paper-a3", lam=lam)
+        _, _, infos, terminated, _ = run_episode(env)
+        assert terminated and infos[-1]["reached"] and not any(i["collided"] for i in infos)
+        path = infos[-1]["path"]
+        ref = rollout("paper-a3", RobotConfig(), lam).path(0)
+        n = min(len(path), len(ref))
+        assert np.abs(path[:n] - ref[:n]).max() < 0.05
+        # and the laser's sensed distance of the point obstacle is its true distance at every point
+        assert env.reading.obstacle_range[0] == pytest.approx(math.hypot(*(path[-1] - (0.0, 0.1))), abs=1e-12)
+
+
+def test_lidar_sensed_nearest_distance_is_within_a_centimetre_along_episodes():
+    env = VirtualObstacleEnv("random", lam=0.6)
+    for seed in range(4):
+        env.reset(seed=seed)
+        for _ in range(60):
+            rho = env._rho
+            sensed = env.reading.obstacle_range
+            i = int(np.argmin(rho))
+            if rho[i] < env.lidar.max_range:
+                assert abs(sensed[i] - rho[i]) <= 0.01
+            _, _, te, tr, _ = env.step(None)
+            if te or tr:
+                break
+
+
+def test_kernels_give_the_same_episodes():
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(0, 1, (400, 1)).astype(np.float32)
+    out = []
+    for kernel in ("fast", "core"):
+        env = VirtualObstacleEnv("random", kernel=kernel)
+        out.append(run_episode(env, actions=lambda k: acts[k], seed=11))
+    (o1, r1, i1, *_), (o2, r2, i2, *_) = out
+    assert len(o1) == len(o2)
+    np.testing.assert_allclose(np.array(o1), np.array(o2), atol=1e-6)
+    np.testing.assert_allclose(r1, r2, atol=1e-9)
+    np.testing.assert_allclose(i1[-1]["path"], i2[-1]["path"], atol=1e-12)
+
+
+# -- actions -----------------------------------------------------------------------------------------
+
+
+def test_fixed_lam_ignores_the_action():
+    runs = []
+    for act in (None, np.array([0.0], np.float32), np.array([np.nan]), "garbage"):
+        env = VirtualObstacleEnv("paper-a3", lam=0.48, sensing="exact")
+        _, _, infos, _, _ = run_episode(env, actions=lambda k, a=act: a)
+        runs.append(infos[-1]["path"])
+        assert all(i["lam"] == 0.48 for i in infos)
+    for p in runs[1:]:
+        np.testing.assert_array_equal(p, runs[0])
+
+
+def test_action_is_lam_and_is_clipped():
+    env = VirtualObstacleEnv("paper-a3", sensing="exact")
+    paths = {}
+    for lam_in, lam_eff in ((1.7, 1.0), (1.0, 1.0), (-0.3, 0.0), (0.0, 0.0), (0.48, 0.48)):
+        a = np.array([lam_in], np.float32)
+        obs, _, infos, _, _ = run_episode(env, actions=lambda k, a=a: a)
+        assert all(i["lam"] == pytest.approx(lam_eff) for i in infos[1:])
+        assert obs[-1][-1] == pytest.approx(lam_eff)
+        paths[lam_in] = infos[-1]["path"]
+    np.testing.assert_array_equal(paths[1.7], paths[1.0])
+    np.testing.assert_array_equal(paths[-0.3], paths[0.0])
+    # the action-driven path at a constant action is the fixed-lam path
+    fixed = run_episode(VirtualObstacleEnv("paper-a3", sensing="exact", lam=float(np.float32(0.48))))[2][-1][
+        "path"
+    ]
+    np.testing.assert_array_equal(paths[0.48], fixed)
+
+
+@pytest.mark.parametrize("bad", [np.array([np.nan], np.float32), np.array([np.inf]), [float("-inf")]])
+def test_non_finite_action_raises(bad):
+    env = VirtualObstacleEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(bad)
+
+
+@pytest.mark.parametrize("bad", [np.array([0.1, 0.2]), "x", None, np.zeros((0,))])
+def test_malformed_action_raises(bad):
+    env = VirtualObstacleEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(bad)
+
+
+def test_step_before_reset_and_after_the_end():
+    env = VirtualObstacleEnv(lam=0.48)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(None)
+    run_episode(env)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(None)
+
+
+# -- observations ------------------------------------------------------------------------------------
+
+
+def test_observation_components():
+    env = VirtualObstacleEnv("paper-a3", lam=0.7)
+    obs, _ = env.reset(seed=0)
+    n = env.lidar.n_beams
+    goal, start = PAPER_SCENARIOS["paper-a3"].goal, PAPER_SCENARIOS["paper-a3"].start
+    assert obs[n] == pytest.approx(2.5)  # distance to the goal
+    assert obs[n + 1] == pytest.approx(0.0)  # the goal straight ahead
+    assert obs[n + 2] == pytest.approx(0.0)  # heading east, at the goal
+    assert obs[n + 3] == pytest.approx(0.7)
+    np.testing.assert_allclose(obs[:n], env.reading.ranges / env.lidar.max_range, rtol=1e-6)
+    for _ in range(12):
+        obs, *_ = env.step(None)
+    q = env.world.position
+    dg = goal - np.array(q)
+    assert obs[n] == pytest.approx(np.hypot(*dg), rel=1e-6)
+    heading = math.atan2(*(env.path[-1] - env.path[-2])[::-1])
+    assert obs[n + 2] == pytest.approx(heading, abs=1e-6)
+    bearing = math.remainder(math.atan2(dg[1], dg[0]) - heading, 2 * math.pi)
+    assert obs[n + 1] == pytest.approx(bearing, abs=1e-6)
+    assert start is not None
+
+
+def test_observation_without_lidar():
+    env = VirtualObstacleEnv("paper-a3", sensing="exact", lidar_beams=0, lam=0.5)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (4,) and env.observation_space.shape == (4,)
+    assert env.observation_space.contains(obs)
+
+
+def test_goal_distance_is_clipped_to_the_observation_bound():
+    env = VirtualObstacleEnv("paper-a3", max_goal_distance=1.0, lam=0.5)
+    obs, _ = env.reset(seed=0)
+    assert obs[-4] == 1.0 and env.observation_space.contains(obs)
+
+
+def test_random_episodes_observations_always_finite_and_in_the_space():
+    """A few hundred random-scenario episodes with random (also out-of-range) actions."""
+    env = gym.make(ENV_ID, scenario="random", max_episode_steps=25)
+    space = env.observation_space
+    rng = np.random.default_rng(0)
+    episodes = 0
+    for ep in range(300):
+        obs, info = env.reset(seed=ep)
+        assert obs.dtype == np.float32 and space.contains(obs) and np.all(np.isfinite(obs))
+        while True:
+            obs, r, te, tr, info = env.step(rng.uniform(-0.5, 1.5, 1).astype(np.float32))
+            assert space.contains(obs) and np.all(np.isfinite(obs))
+            assert isinstance(r, float) and math.isfinite(r)
+            assert type(te) is bool and type(tr) is bool
+            for key in ("safe", "min_safe", "alphapath", "d", "partial_fitness", "distance_to_goal", "time"):
+                assert math.isfinite(info[key]), key
+            if te or tr:
+                break
+        episodes += 1
+    assert episodes == 300
+
+
+def test_moving_scenarios_move_and_stay_in_the_space():
+    env = VirtualObstacleEnv("moving", n_obstacles=8)
+    obs, _ = env.reset(seed=4)
+    c0 = np.array(env.world.centers)
+    for _ in range(30):
+        obs, r, te, tr, info = env.step(np.array([0.5], np.float32))
+        assert env.observation_space.contains(obs)
+        if te or tr:
+            break
+    assert not np.allclose(np.array(env.world.centers), c0)
+    moving = env.world.motion.moving
+    assert len(moving) == 4
+    lo, hi = np.array(env.scenario.bounds[:2]), np.array(env.scenario.bounds[2:])
+    r = env.scenario.radii[:, None]
+    assert np.all(env.world.centers >= lo + r - 1e-9) and np.all(env.world.centers <= hi - r + 1e-9)
+
+
+def test_waypoint_loops_in_the_env():
+    sc = Scenario(
+        name="loop",
+        start=np.array([-2.0, 0.0]),
+        goal=np.array([2.0, 0.0]),
+        centers=np.array([[0.0, 1.5]]),
+        radii=np.array([0.2]),
+    )
+    env = VirtualObstacleEnv(sc, loops={0: [[0.0, -1.5]]}, loop_speed=0.5, lam=0.5)
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(None)
+    np.testing.assert_allclose(env.world.centers[0], [0.0, 1.0], atol=1e-12)  # 0.5 m in 1 s
+
+
+# -- rewards, termination and info -------------------------------------------------------------------
+
+
+def test_reward_terms_and_reaching():
+    env = VirtualObstacleEnv("paper-a3", sensing="exact", lam=0.48)
+    _, rewards, infos, terminated, truncated = run_episode(env)
+    assert terminated and not truncated and infos[-1]["reached"]
+    progress = sum(i["reward_terms"]["progress"] for i in infos[1:])
+    assert progress == pytest.approx(2.5 / 0.1)  # from 2.5 m to 0 m, in steps
+    assert sum(rewards) == pytest.approx(progress + 10.0)
+    assert infos[-1]["reward_terms"]["reach"] == 10.0
+    assert np.array_equal(infos[-1]["path"][-1], PAPER_SCENARIOS["paper-a3"].goal)
+    assert all("path" not in i for i in infos[:-1])
+    keys = {
+        "reached",
+        "collided",
+        "stuck",
+        "contacts",
+        "safe",
+        "min_safe",
+        "alphapath",
+        "d",
+        "partial_fitness",
+        "fitness",
+        "lam",
+        "steps",
+        "distance_to_goal",
+        "time",
+        "reward_terms",
+    }
+    assert all(keys <= set(i) for i in infos)
+
+
+def test_collision_terminates():
+    """lam = 0 heads straight for the goal: the robot (radius 0.15) meets the point 0.1 m off its line."""
+    env = VirtualObstacleEnv("paper-a3", sensing="exact", lam=0.0)
+    _, rewards, infos, terminated, truncated = run_episode(env)
+    assert terminated and not truncated
+    last = infos[-1]
+    assert last["collided"] and not last["reached"] and last["contacts"] >= 1
+    assert last["reward_terms"]["collision"] == -10.0
+    assert last["fitness"] == math.inf
+    assert rollout("paper-a3", RobotConfig(), 0.0).collided[0]
+
+
+def test_collision_without_termination_goes_on():
+    env = VirtualObstacleEnv("paper-a3", sensing="exact", lam=0.0, terminate_on_collision=False)
+    _, _, infos, terminated, truncated = run_episode(env)
+    assert any(i["collided"] for i in infos[:-1])
+    assert terminated or truncated
+    assert len(infos) > 20
+
+
+def test_stuck_terminates():
+    """An exact zero of the force at the start: attraction 6 against a repulsion of 6."""
+    sc = Scenario(
+        name="stuck",
+        start=np.array([0.0, 0.0]),
+        goal=np.array([6.0, 0.0]),
+        centers=np.array([[0.5, 0.0]]),
+        radii=np.array([0.0]),
+    )
+    env = VirtualObstacleEnv(sc, sensing="exact", lam=0.5)
+    _, _, infos, terminated, truncated = run_episode(env)
+    assert terminated and infos[-1]["stuck"] and len(infos) == 2
+    assert infos[-1]["path"].shape == (1, 2)
+    assert rollout(sc, RobotConfig(), 0.5).stuck[0]
+
+
+def test_budget_and_max_episode_steps_truncate():
+    env = VirtualObstacleEnv("paper-a3", lam=0.48, max_steps=5)
+    _, _, infos, terminated, truncated = run_episode(env)
+    assert truncated and not terminated and len(infos) == 6 and infos[-1]["steps"] == 5
+    env = VirtualObstacleEnv("paper-a3", lam=0.48, max_episode_steps=7)
+    _, _, infos, terminated, truncated = run_episode(env)
+    assert truncated and len(infos) == 8 and "path" in infos[-1]
+    env = gym.make(ENV_ID, lam=0.48, max_episode_steps=4)  # gymnasium's TimeLimit
+    _, _, infos, terminated, truncated = run_episode(env)
+    assert truncated and len(infos) == 5
+
+
+def test_reached_needs_the_final_move_inside_the_budget():
+    """With a budget of exactly the planner's steps the goal is still reached (the final move is free)."""
+    res = rollout("paper-a3", RobotConfig(), 0.48)
+    env = VirtualObstacleEnv("paper-a3", sensing="exact", lam=0.48, max_steps=int(res.steps[0]))
+    _, _, infos, terminated, _ = run_episode(env)
+    assert terminated and infos[-1]["reached"]
+
+
+# -- seeding, scenarios, copies ----------------------------------------------------------------------
+
+
+def test_same_seed_same_episode():
+    def episode(seed):
+        env = gym.make(ENV_ID, scenario="random")
+        env.action_space.seed(seed)
+        obs, rewards, infos, *_ = run_episode(env, actions=lambda k: env.action_space.sample(), seed=seed)
+        return np.array(obs), np.array(rewards), infos[-1]["path"], env.unwrapped.scenario
+
+    a, b, c = episode(5), episode(5), episode(6)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    np.testing.assert_array_equal(a[2], b[2])
+    assert a[3] == b[3] and a[3] != c[3]
+
+
+def test_reset_without_seed_draws_new_random_scenarios():
+    env = VirtualObstacleEnv("random")
+    env.reset(seed=1)
+    first = env.scenario
+    env.reset()
+    assert env.scenario != first
+    env.reset(seed=1)
+    assert env.scenario == first
+
+
+def test_random_scenarios_have_n_obstacles_and_free_start(tmp_path):
+    env = VirtualObstacleEnv("random", n_obstacles=6, scenario_options={"radius_range": (0.2, 0.3)})
+    for seed in range(5):
+        env.reset(seed=seed)
+        sc = env.scenario
+        assert sc.n_obstacles == 6 and np.all((sc.radii >= 0.2) & (sc.radii <= 0.3))
+        assert min(env._rho) > env.robot.radius
+        assert sc.distance >= 3.0
+
+
+def test_scenario_through_reset_options(tmp_path):
+    f = tmp_path / "one.toml"
+    f.write_text("start = [0.0, 0.0]\ngoal = [2.0, 0.0]\n[[obstacles]]\ncenter = [1.0, 0.6]\nradius = 0.2\n")
+    env = VirtualObstacleEnv("paper-a3", lam=0.5)
+    env.reset(seed=0, options={"scenario": str(f)})
+    assert env.scenario.goal.tolist() == [2.0, 0.0]
+    env.reset(seed=0, options={"scenario": "paper-a1"})
+    assert env.scenario.name == "paper-a1"
+    env.reset(seed=0, options={"scenario": PAPER_SCENARIOS["paper-a2"]})
+    assert env.scenario.name == "paper-a2"
+    env.reset(seed=0)  # options apply to one episode only
+    assert env.scenario.name == "paper-a3"
+    env.reset(seed=0, options={"scenario": "random"})
+    assert env.scenario.name == "random"
+
+
+@pytest.mark.parametrize(
+    "options, match",
+    [({"scenario": "nope"}, "options\\['scenario'\\]"), ({"speed": 1}, "unknown key"), ("x", "options")],
+)
+def test_bad_reset_options(options, match):
+    env = VirtualObstacleEnv()
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=options)
+
+
+def test_start_overlapping_an_obstacle_is_refused():
+    sc = Scenario(
+        name="tight",
+        start=np.array([0.0, 0.0]),
+        goal=np.array([2.0, 0.0]),
+        centers=np.array([[0.2, 0.0]]),
+        radii=np.array([0.1]),
+    )
+    env = VirtualObstacleEnv(sc)
+    with pytest.raises(ValueError, match="overlaps obstacle 0"):
+        env.reset(seed=0)
+    sc2 = Scenario(name="wall", start=np.array([0.9, 0.0]), goal=np.array([0.0, 0.0]), bounds=(-1, -1, 1, 1))
+    with pytest.raises(ValueError, match="does not fit inside the bounds"):
+        VirtualObstacleEnv(sc2).reset(seed=0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(diameter=-1.0), "diameter"),
+        (dict(step=0.0), "step"),
+        (dict(margin=-0.1), "margin"),
+        (dict(sensing="radar"), "sensing"),
+        (dict(lam=-0.1), "lam"),
+        (dict(lam=float("nan")), "lam"),
+        (dict(lam="0.5"), "lam"),
+        (dict(render_mode="rgb"), "render_mode"),
+        (dict(max_episode_steps=0), "max_episode_steps"),
+        (dict(max_steps=0), "max_steps"),
+        (dict(max_steps=2.5), "max_steps"),
+        (dict(n_obstacles=-1), "n_obstacles"),
+        (dict(scenario="random", scenario_options={"bogus": 1}), "scenario_options"),
+        (dict(scenario="random", scenario_options={"radius_range": (0.5, 0.1)}), "radius_range"),
+        (dict(scenario_options=[1, 2]), "scenario_options"),
+        (dict(field={"zeta": -1.0}), "zeta"),
+        (dict(field={"nope": 1.0}), "field"),
+        (dict(field=3), "field"),
+        (dict(fitness={"w": -1.0}), "w"),
+        (dict(planner={"budget_factor": 0}), "budget_factor"),
+        (dict(lidar_beams=2), "lidar_beams"),
+        (dict(lidar_beams=0), "lidar_beams"),
+        (dict(lidar_range=0.0), "lidar_range"),
+        (dict(sensing="exact", lidar_beams=0, lidar_range=-1.0), "lidar_range"),
+        (dict(dt=0.0), "dt"),
+        (dict(substeps=0), "substeps"),
+        (dict(loop_speed=0.0), "loop_speed"),
+        (dict(loops=[1]), "loops"),
+        (dict(progress_weight=float("nan")), "progress_weight"),
+        (dict(reach_bonus=float("inf")), "reach_bonus"),
+        (dict(collision_penalty="x"), "collision_penalty"),
+        (dict(terminate_on_collision="yes"), "terminate_on_collision"),
+        (dict(max_goal_distance=0.0), "max_goal_distance"),
+        (dict(kernel="gpu"), "kernel"),
+        (dict(render_size=10), "render_size"),
+        (dict(scenario="nope"), "scenario"),
+        (dict(scenario=42), "scenario"),
+    ],
+)
+def test_bad_configuration_raises_naming_it(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        env = VirtualObstacleEnv(**kwargs)
+        env.reset(seed=0)
+
+
+def test_bad_configuration_through_gym_make():
+    with pytest.raises(ValueError, match="diameter"):
+        gym.make(ENV_ID, diameter=0.0)
+
+
+def test_bad_loops_are_reported_at_reset():
+    env = VirtualObstacleEnv("paper-a3", loops={5: [[0, 0]]})
+    with pytest.raises(ValueError, match="loops"):
+        env.reset(seed=0)
+
+
+def test_config_objects_and_dicts():
+    env = VirtualObstacleEnv(
+        "paper-a3", field=FieldConfig(rho0=1.5), fitness={"w": 10.0}, planner={"budget_factor": 2.0}
+    )
+    env.reset(seed=0)
+    assert env.field_config.rho0 == 1.5 and env.fitness_config.w == 10.0
+    assert env.budget == math.ceil(2.0 * 2.5 / 0.1)
+    assert env.lidar.max_range == 3.0  # 2 rho0
+
+
+def test_pickle_and_deepcopy_mid_episode():
+    env = gym.make(ENV_ID, scenario="random")
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        env.step(rng.uniform(0, 1, 1).astype(np.float32))
+    clones = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    acts = rng.uniform(0, 1, (20, 1)).astype(np.float32)
+    ref = [env.step(a) for a in acts]
+    for clone in clones:
+        out = [clone.step(a) for a in acts]
+        for (o1, r1, *_), (o2, r2, *_) in zip(ref, out):
+            np.testing.assert_array_equal(o1, o2)
+            assert r1 == r2
+
+
+def test_async_vector_env():
+    envs = gym.vector.AsyncVectorEnv(
+        [lambda: gym.make("vo_gym:vo_gym/VirtualObstacle-v0", scenario="random", max_episode_steps=30)] * 2,
+        context="spawn",
+    )
+    try:
+        obs, infos = envs.reset(seed=[1, 2])
+        assert obs.shape == (2, 94) and obs.dtype == np.float32
+        for _ in range(40):
+            obs, r, te, tr, infos = envs.step(envs.action_space.sample())
+            assert np.all(np.isfinite(obs)) and np.all(np.isfinite(r))
+        assert not np.array_equal(obs[0], obs[1])
+    finally:
+        envs.close()
+
+
+def test_sb3_subproc_vec_env():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = make_vec_env(
+        "vo_gym:vo_gym/VirtualObstacle-v0",
+        n_envs=2,
+        seed=0,
+        vec_env_cls=SubprocVecEnv,
+        vec_env_kwargs={"start_method": "spawn"},
+        wrapper_class=RescaleLambda,
+        env_kwargs={"scenario": "random", "max_episode_steps": 20},
+    )
+    try:
+        obs = venv.reset()
+        assert obs.shape == (2, 94)
+        for _ in range(30):
+            obs, r, done, infos = venv.step(np.random.uniform(-1, 1, (2, 1)).astype(np.float32))
+            assert np.all(np.isfinite(obs)) and np.all(np.isfinite(r))
+    finally:
+        venv.close()
+
+
+def test_human_render_mode_headless():
+    env = VirtualObstacleEnv("paper-a3", lam=0.48, render_mode="human")
+    env.reset(seed=0)
+    assert env.step(None)[0] is not None
+    assert env.render() is None
+    env.close()
+
+
+def test_fitness_in_info_matches_the_core_on_lidar_paths():
+    env = VirtualObstacleEnv("paper-a3", lam=0.6)
+    _, _, infos, _, _ = run_episode(env)
+    sc = PAPER_SCENARIOS["paper-a3"]
+    terms = path_fitness(infos[-1]["path"], sc.centers, sc.radii, env.robot, reached=infos[-1]["reached"])
+    assert infos[-1]["fitness"] == pytest.approx(terms.fitness, abs=1e-12)
+    assert infos[-1]["min_safe"] == pytest.approx(terms.min_safe, abs=1e-12)
+
+
+def test_blocked_final_move_still_ends_the_episode():
+    """A goal the robot cannot occupy (a point 0.1 m from it, robot radius 0.15) without termination on
+    contact: the failed final moves count against the budget, so the episode is truncated."""
+    sc = Scenario(
+        name="blocked",
+        start=np.array([0.0, 0.0]),
+        goal=np.array([1.0, 0.0]),
+        centers=np.array([[1.1, 0.0]]),
+        radii=np.array([0.0]),
+    )
+    env = VirtualObstacleEnv(sc, sensing="exact", lam=0.0, terminate_on_collision=False, max_steps=40)
+    _, _, infos, terminated, truncated = run_episode(env)
+    assert truncated and not terminated and not infos[-1]["reached"]
+    assert any(i["collided"] for i in infos) and infos[-1]["steps"] >= 40

@@ -1,0 +1,207 @@
+"""Rendering (vo_gym.rendering), RecordVideo, and the ``vo-gym play`` command."""
+
+import os
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import math
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import vo_gym  # noqa: F401
+from vo_gym.cli import main
+from vo_gym.envs.virtual_obstacle import VirtualObstacleEnv
+from vo_gym.rendering import Renderer, view_of
+
+pytest.importorskip("pygame")
+
+
+def _robot_pixel(env, frame):
+    view = view_of(env)
+    xmin, ymin, xmax, ymax = view.view
+    scale = min(frame.shape[1] / (xmax - xmin), frame.shape[0] / (ymax - ymin))
+    x, y = env.world.position
+    # half a radius behind the centre (the heading line starts at the centre)
+    x -= 0.5 * env.robot.radius * math.cos(env.heading)
+    y -= 0.5 * env.robot.radius * math.sin(env.heading)
+    return int(round((ymax - y) * scale)), int(round((x - xmin) * scale))
+
+
+def test_rgb_array_frames():
+    env = gym.make("vo_gym/VirtualObstacle-v0", scenario="random", render_mode="rgb_array", render_size=320)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.array([0.5], np.float32))
+    frame = env.render()
+    assert isinstance(frame, np.ndarray) and frame.dtype == np.uint8 and frame.shape == (320, 320, 3)
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 5  # not blank
+    row, col = _robot_pixel(env.unwrapped, frame)
+    assert tuple(frame[row, col]) == (40, 120, 220)  # the robot's colour
+    # obstacles are drawn in their colour at their centres
+    view = view_of(env.unwrapped)
+    assert view.centers.shape == (10, 2) and view.beam_ends is not None and len(view.beam_ends) > 0
+
+
+def test_frames_change_as_the_robot_moves():
+    env = VirtualObstacleEnv("paper-a3", lam=0.48, render_mode="rgb_array")
+    env.reset(seed=0)
+    f0 = env.render()
+    env.step(None)
+    f1 = env.render()
+    assert f0.shape == (600, 600, 3) and not np.array_equal(f0, f1)
+
+
+def test_view_shows_the_virtual_obstacle_where_model_md_puts_it():
+    env = VirtualObstacleEnv("paper-a3", lam=0.48, sensing="exact", render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(None)
+    q = np.array(env.world.position)
+    goal = env.scenario.goal
+    rho_g = np.hypot(*(goal - q))
+    rho_vo = 0.5 * (rho_g + min(env._rho))
+    expected = q - rho_vo * (goal - q) / rho_g
+    np.testing.assert_allclose(view_of(env).virtual_obstacle, expected, atol=1e-12)
+    v = view_of(env)
+    assert v.path.shape == (6, 2) and v.safety == pytest.approx(0.15 + 0.113)
+
+
+def test_render_without_mode_warns_and_returns_none():
+    env = VirtualObstacleEnv("paper-a3")
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.render() is None
+
+
+def test_render_before_reset_raises():
+    env = VirtualObstacleEnv("paper-a3", render_mode="rgb_array")
+    with pytest.raises(RuntimeError, match="reset"):
+        env.render()
+
+
+def test_human_mode_headless():
+    env = VirtualObstacleEnv("paper-a1", lam=0.5, render_mode="human", render_size=200)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(None)
+    assert env.render() is None
+    assert env._renderer is not None and env._renderer.window is not None
+    env.close()
+    assert env._renderer is None
+
+
+def test_record_video_writes_an_mp4(tmp_path):
+    pytest.importorskip("moviepy")
+    env = gym.make("vo_gym/VirtualObstacle-v0", lam=0.48, render_mode="rgb_array", render_size=200)
+    env = gym.wrappers.RecordVideo(
+        env, str(tmp_path / "videos"), episode_trigger=lambda e: True, disable_logger=True
+    )
+    env.reset(seed=0)
+    while True:
+        _, _, te, tr, _ = env.step(np.zeros(1, np.float32))
+        if te or tr:
+            break
+    env.close()
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+def test_renderer_directly():
+    r = Renderer(128, 96)
+    env = VirtualObstacleEnv("paper-a2", lam=0.5, diameter=0.1, step=0.05, margin=0.02)
+    env.reset(seed=0)
+    img = r.rgb_array(view_of(env))
+    assert img.shape == (96, 128, 3) and img.dtype == np.uint8
+    r.close()
+
+
+def test_pygame_is_imported_lazily():
+    code = "import sys, vo_gym, gymnasium as gym; gym.make('vo_gym/VirtualObstacle-v0').reset(seed=0); print('pygame' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"
+
+
+# -- vo-gym play --------------------------------------------------------------------------------------
+
+
+def test_play_writes_a_gif(tmp_path, capsys):
+    imageio = pytest.importorskip("imageio.v2")
+
+    out = tmp_path / "a3.gif"
+    assert main(["play", "--scenario", "paper-a3", "--lam", "0.48", "--out", str(out), "--size", "160"]) == 0
+    frames = imageio.mimread(out)
+    text = capsys.readouterr().out
+    assert "reached the goal after 25 steps" in text
+    assert len(frames) == 27 and frames[0].shape[:2] == (160, 160)
+
+
+def test_play_writes_an_mp4(tmp_path, capsys):
+    pytest.importorskip("imageio_ffmpeg")
+    out = tmp_path / "sub" / "r.mp4"
+    rc = main(
+        [
+            "play",
+            "--scenario",
+            "random",
+            "--lam",
+            "0.6",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--size",
+            "128",
+            "--max-steps",
+            "15",
+            "--sensing",
+            "exact",
+        ]
+    )
+    assert rc == 0 and out.stat().st_size > 1000
+    assert "after 15 steps" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["play", "--out", "x.avi"], "--out must end in .gif or .mp4"),
+        (["play", "--lam", "-1", "--out", "x.gif"], "lam must be >= 0"),
+        (["play", "--scenario", "nope", "--out", "x.gif"], "scenario"),
+        (["play", "--fps", "0", "--out", "x.gif"], "--fps"),
+        (["play", "--diameter", "0", "--out", "x.gif"], "diameter"),
+    ],
+)
+def test_play_bad_arguments(argv, match, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    assert match in capsys.readouterr().err
+    assert not (tmp_path / "x.gif").exists()
+
+
+def test_play_window_mode_headless(capsys):
+    assert (
+        main(
+            [
+                "play",
+                "--scenario",
+                "paper-a1",
+                "--lam",
+                "0.5",
+                "--size",
+                "100",
+                "--max-steps",
+                "3",
+                "--fps",
+                "1000",
+            ]
+        )
+        == 0
+    )
+    assert "paper-a1" in capsys.readouterr().out

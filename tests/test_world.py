@@ -1,0 +1,331 @@
+"""The pymunk world, the obstacles' motion and the controller (vo_gym.world)."""
+
+import os
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import copy
+import math
+import pickle
+
+import numpy as np
+import pymunk
+import pytest
+
+from vo_gym.config import FieldConfig, RobotConfig
+from vo_gym.forces import direction_xy, lambda_weights, step_direction
+from vo_gym.scenarios import PAPER_SCENARIOS, Scenario
+from vo_gym.world import OBSTACLE, ROBOT, WALL, Controller, ObstacleMotion, World
+
+ROBOT_CFG = RobotConfig(diameter=0.3, step=0.1, margin=0.113)
+
+
+def _scenario(centers, radii, start=(0.0, 0.0), goal=(3.0, 0.0), velocities=None, bounds=None):
+    return Scenario(
+        name="t",
+        start=np.array(start),
+        goal=np.array(goal),
+        centers=np.array(centers, dtype=float).reshape(-1, 2),
+        radii=np.array(radii, dtype=float),
+        velocities=velocities,
+        bounds=bounds,
+    )
+
+
+# -- the space ---------------------------------------------------------------------------------------
+
+
+def test_world_builds_a_fresh_space():
+    sc = _scenario([[1.0, 1.0], [2.0, -1.0]], [0.2, 0.0], bounds=(-1, -2, 4, 2))
+    w1 = World(sc, ROBOT_CFG)
+    w2 = World(sc, ROBOT_CFG)
+    assert w1.space is not w2.space
+    assert tuple(w1.space.gravity) == (0.0, 0.0) and w1.space.damping == 1.0
+    assert w1.body.body_type == pymunk.Body.DYNAMIC and w1.body.moment == math.inf
+    assert w1.shape.radius == pytest.approx(0.15) and w1.shape.collision_type == ROBOT
+    assert [s.collision_type for s in w1.obstacle_shapes] == [OBSTACLE, OBSTACLE]
+    assert [s.radius for s in w1.obstacle_shapes] == [0.2, 0.0]
+    assert len(w1.wall_shapes) == 4 and all(s.collision_type == WALL for s in w1.wall_shapes)
+    assert all(s.body.body_type == pymunk.Body.STATIC for s in w1.obstacle_shapes)
+    assert [tuple(s.offset) for s in w1.obstacle_shapes] == [(1.0, 1.0), (2.0, -1.0)]
+    assert w1.position == (0.0, 0.0) and w1.time == 0.0 and w1.contacts == 0
+
+
+def test_move_without_contact_lands_exactly_on_the_target():
+    w = World(_scenario([[3.0, 3.0]], [0.1]), ROBOT_CFG, dt=0.1, substeps=7)
+    x, y = 0.0, 0.0
+    for k in range(30):
+        tx, ty = x + 0.1 * math.cos(0.3 * k), y + 0.1 * math.sin(0.3 * k)
+        assert w.move_to(tx, ty) is False
+        assert w.position == (tx, ty)
+        assert tuple(w.body.position) == (tx, ty)
+        x, y = tx, ty
+    assert w.time == pytest.approx(3.0)
+    assert w.contacts == 0
+
+
+def test_driving_into_an_obstacle_is_a_contact():
+    w = World(_scenario([[0.5, 0.0]], [0.2]), ROBOT_CFG, substeps=4)
+    contacts = [w.move_to(w.px + 0.1, w.py) for _ in range(5)]
+    # the surfaces meet after 0.15 m: the second step
+    assert contacts[0] is False and contacts[1] is True
+    assert w.contacts >= 1
+    # pymunk resolved the contact: the robot does not end inside the obstacle by more than a step
+    assert math.hypot(w.px - 0.5, w.py) > 0.35 - 0.1
+
+
+def test_no_tunnelling_past_a_point_between_substeps():
+    """A point at 0.9 R from the robot's line, passed in one step of R: pymunk alone (one sub-step,
+    contacts at the step's end only) misses it; the closed-form check does not."""
+    R = ROBOT_CFG.radius
+    robot = RobotConfig(diameter=0.3, step=0.15, margin=0.0)
+    sc = _scenario([[0.075, 0.9 * R]], [0.0], start=(0.0, 0.0), goal=(3.0, 0.0))
+    w = World(sc, robot, substeps=1)
+    w2 = World(sc, robot, substeps=1)
+    # both ends of the move are farther than R from the point
+    assert math.hypot(0.075, 0.9 * R) > R and math.hypot(0.075 - 0.15, 0.9 * R) > R
+    w.space.step(1e-9)  # (a pymunk step at rest: no contact at the start)
+    assert w.contacts == 0
+    assert w.move_to(0.15, 0.0) is True
+    # what pymunk alone would report: the overlap happens only in the middle of the move
+    w2.body.velocity = (1.5, 0.0)
+    w2.space.step(0.1)
+    assert w2.contacts == 0
+
+
+def test_no_tunnelling_randomised():
+    """Random straight moves of at most R among random circles: overlap mid-move is always reported."""
+    rng = np.random.default_rng(0)
+    R = ROBOT_CFG.radius
+    for _ in range(200):
+        c = rng.uniform(-0.4, 0.4, 2)
+        r = float(rng.uniform(0.0, 0.2))
+        start = np.array([-0.3, rng.uniform(-0.3, 0.3)])
+        if np.hypot(*(start - c)) <= r + R:
+            continue
+        ang = rng.uniform(-0.5, 0.5)
+        end = start + R * np.array([math.cos(ang), math.sin(ang)])
+        w = World(_scenario([c], [r], start=start, goal=(5.0, 5.0)), ROBOT_CFG, substeps=1)
+        hit = w.move_to(float(end[0]), float(end[1]))
+        # the exact answer: the segment's distance to the centre against r + R
+        d = end - start
+        s = np.clip(np.dot(c - start, d) / np.dot(d, d), 0, 1)
+        overlap = np.hypot(*(start + s * d - c)) < r + R
+        if overlap:
+            assert hit
+
+
+def test_walls_are_contacts():
+    sc = _scenario([], [], start=(0.0, 0.0), goal=(0.5, 0.0), bounds=(-1.0, -1.0, 1.0, 1.0))
+    w = World(sc, ROBOT_CFG)
+    hits = [w.move_to(w.px + 0.1, w.py) for _ in range(9)]
+    # the move to x = 0.9 brings the robot's surface to 1.05 > 1: the ninth move
+    assert hits.index(True) == 8
+    assert w.wall_contacts >= 1 and w.contacts >= 1
+
+
+def test_moving_obstacle_hits_a_robot_at_rest():
+    sc = _scenario([[1.0, 0.0]], [0.2], velocities=[[-1.0, 0.0]], goal=(0.0, 3.0))
+    w = World(sc, ROBOT_CFG, dt=0.1, substeps=2)
+    hits = [w.move_to(w.px, w.py) for _ in range(10)]
+    # gap 1 - 0.35 = 0.65 m closed at 1 m/s: contact during the 7th step
+    assert hits[:6] == [False] * 6 and hits[6] is True
+    assert w.contacts >= 1
+
+
+def test_kinematic_obstacles_follow_their_motion():
+    sc = _scenario([[1.0, 1.0]], [0.1], velocities=[[0.3, 0.0]], goal=(0.0, 3.0), bounds=(-2, -2, 2, 2))
+    w = World(sc, ROBOT_CFG, dt=0.1)
+    for k in range(1, 40):
+        w.move_to(w.px, w.py)
+        expected = w.motion.positions(0.1 * k)[0]
+        np.testing.assert_allclose((w.cx[0], w.cy[0]), expected, atol=1e-12)
+        ob = w.obstacle_shapes[0].body
+        np.testing.assert_allclose(tuple(ob.position), expected, atol=1e-9)
+        assert ob.body_type == pymunk.Body.KINEMATIC
+
+
+# -- motion ------------------------------------------------------------------------------------------
+
+
+def test_bounce_motion_stays_inside_and_reflects():
+    m = ObstacleMotion([[0.0, 0.0]], [0.5], [[1.0, 0.25]], bounds=(-2.0, -1.0, 2.0, 1.0))
+    ts = np.linspace(0, 50, 2001)
+    p = np.array([m.positions(t)[0] for t in ts])
+    assert p[:, 0].min() >= -1.5 - 1e-12 and p[:, 0].max() <= 1.5 + 1e-12
+    assert p[:, 1].min() >= -0.5 - 1e-12 and p[:, 1].max() <= 0.5 + 1e-12
+    # x reaches the wall 1.5 at t = 1.5, then comes back: at t = 2, x = 1.0
+    np.testing.assert_allclose(m.positions(1.5)[0, 0], 1.5)
+    np.testing.assert_allclose(m.positions(2.0)[0], [1.0, 0.5], atol=1e-12)
+    np.testing.assert_allclose(m.positions(2.5)[0], [0.5, 0.375], atol=1e-12)
+    # the period of x is 2 * 3 / 1 = 6 s
+    np.testing.assert_allclose(m.positions(0.7)[0, 0], m.positions(6.7)[0, 0], atol=1e-12)
+
+
+def test_straight_motion_without_bounds_and_static_obstacles():
+    m = ObstacleMotion([[0.0, 0.0], [5.0, 5.0]], [0.1, 0.2], [[1.0, -2.0], [0.0, 0.0]])
+    np.testing.assert_allclose(m.positions(3.0), [[3.0, -6.0], [5.0, 5.0]])
+    assert m.moving.tolist() == [0] and not m.is_static
+    static = ObstacleMotion([[1.0, 2.0]], [0.3], [[0.0, 0.0]])
+    assert static.is_static and static.positions(10.0).tolist() == [[1.0, 2.0]]
+
+
+def test_waypoint_loops():
+    m = ObstacleMotion([[0.0, 0.0]], [0.1], [[0.0, 0.0]], loops={0: [[1.0, 0.0], [1.0, 1.0]]}, loop_speed=0.5)
+    perimeter = 1.0 + 1.0 + math.sqrt(2.0)
+    np.testing.assert_allclose(m.positions(0.0)[0], [0.0, 0.0])
+    np.testing.assert_allclose(m.positions(2.0)[0], [1.0, 0.0], atol=1e-12)  # 1 m at 0.5 m/s
+    np.testing.assert_allclose(m.positions(3.0)[0], [1.0, 0.5], atol=1e-12)
+    np.testing.assert_allclose(m.positions(perimeter / 0.5)[0], [0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(m.positions(1.3)[0], m.positions(1.3 + perimeter / 0.5)[0], atol=1e-12)
+    # the speed of a loop is the obstacle's speed when it has one
+    m2 = ObstacleMotion([[0.0, 0.0]], [0.1], [[0.0, 2.0]], loops={0: [[1.0, 0.0]]})
+    np.testing.assert_allclose(m2.positions(0.25)[0], [0.5, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(loops={3: [[1, 1]]}), "loops"),
+        (dict(loops={0: [[0, 0]]}), "coincide"),
+        (dict(loops={0: "abc"}), "loops"),
+        (dict(loops={0: [[float("nan"), 1]]}), "finite"),
+        (dict(loop_speed=0.0), "loop_speed"),
+    ],
+)
+def test_motion_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ObstacleMotion([[0.0, 0.0]], [0.1], [[0.0, 0.0]], **kwargs)
+
+
+def test_moving_obstacle_outside_bounds_is_refused():
+    with pytest.raises(ValueError, match="does not fit inside the bounds"):
+        ObstacleMotion([[1.95, 0.0]], [0.1], [[1.0, 0.0]], bounds=(-2, -2, 2, 2))
+
+
+@pytest.mark.parametrize(
+    "kwargs, name", [(dict(dt=0.0), "dt"), (dict(substeps=0), "substeps"), (dict(substeps=1.5), "substeps")]
+)
+def test_world_bad_arguments(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        World(PAPER_SCENARIOS["paper-a3"], ROBOT_CFG, **kwargs)
+
+
+def test_world_pickles_and_copies():
+    sc = _scenario([[1.0, 0.5]], [0.2], velocities=[[0.0, -0.2]], goal=(3.0, 0.0), bounds=(-2, -2, 4, 2))
+    w = World(sc, ROBOT_CFG)
+    for _ in range(5):
+        w.move_to(w.px + 0.1, w.py)
+    for clone in (pickle.loads(pickle.dumps(w)), copy.deepcopy(w)):
+        assert clone.position == w.position and clone.time == w.time
+        assert clone.space is not w.space and tuple(clone.body.position) == w.position
+        a = [w2.move_to(w2.px + 0.1, w2.py + 0.02) for w2 in (clone,) for _ in range(8)]
+        assert len(a) == 8
+    ref = pickle.loads(pickle.dumps(w))
+    out1 = [w.move_to(w.px + 0.1, w.py + 0.02) for _ in range(8)]
+    out2 = [ref.move_to(ref.px + 0.1, ref.py + 0.02) for _ in range(8)]
+    assert out1 == out2 and w.position == ref.position and w.cx == ref.cx
+
+
+# -- the controller ----------------------------------------------------------------------------------
+
+
+def _random_inputs(rng, n):
+    rho = rng.uniform(-0.05, 3.0, n)
+    ang = rng.uniform(-math.pi, math.pi, n)
+    dgx, dgy = rng.normal(size=2).tolist()
+    return (
+        dgx,
+        dgy,
+        math.sqrt(dgx * dgx + dgy * dgy),
+        rho.tolist(),
+        np.cos(ang).tolist(),
+        np.sin(ang).tolist(),
+    )
+
+
+@pytest.mark.parametrize("field", [FieldConfig(), FieldConfig(zeta=0.7, eta=1.6, rho0=1.5)])
+def test_fast_controller_agrees_with_direction_xy(field):
+    rng = np.random.default_rng(0)
+    fast = Controller(field, 1e-6, "fast")
+    core = Controller(field, 1e-6, "core")
+    for _ in range(3000):
+        n = int(rng.integers(0, 5))
+        dgx, dgy, rg, rho, ux, uy = _random_inputs(rng, n)
+        lam = float(rng.choice([0.0, 1.0, rng.uniform(0.0, 1.0), rng.uniform(1.0, 4.0)]))
+        a = fast.direction(dgx, dgy, rg, rho, ux, uy, lam)
+        b = core.direction(dgx, dgy, rg, rho, ux, uy, lam)
+        assert a[2] == b[2]
+        assert a[0] == pytest.approx(b[0], abs=1e-13) and a[1] == pytest.approx(b[1], abs=1e-13)
+        if not a[2]:
+            assert math.hypot(a[0], a[1]) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_controller_matches_step_direction():
+    rng = np.random.default_rng(1)
+    field = FieldConfig()
+    ctrl = Controller(field)
+    for _ in range(200):
+        dgx, dgy, rg, rho, ux, uy = _random_inputs(rng, 3)
+        lam = float(rng.uniform(0, 2))
+        dx, dy, stuck = ctrl.direction(dgx, dgy, rg, rho, ux, uy, lam)
+        cf, cv = lambda_weights(np.array([lam]))
+        d, s = step_direction(
+            np.array([[dgx, dgy]]),
+            np.array([rg]),
+            np.array([rho]),
+            np.stack((ux, uy), axis=-1)[None],
+            cf,
+            cv,
+            field,
+        )
+        np.testing.assert_allclose([dx, dy], d[0], atol=1e-13)
+        assert stuck == bool(s[0])
+
+
+def test_controller_edge_cases():
+    field = FieldConfig()
+    for kernel in Controller.KERNELS:
+        c = Controller(field, kernel=kernel)
+        # no obstacles: straight at the goal, for any lam including 0
+        for lam in (0.0, 0.5, 1.0, 3.0):
+            dx, dy, stuck = c.direction(3.0, 4.0, 5.0, [], [], [], lam)
+            assert (dx, dy, stuck) == pytest.approx((0.6, 0.8, False))
+        # lam = 0 with the virtual obstacle out of range (rho_vo > rho0): the plain field, no NaN
+        dx, dy, stuck = c.direction(6.0, 0.0, 6.0, [2.5], [0.0], [1.0], 0.0)
+        assert not stuck and math.isfinite(dx) and dx > 0
+        # an exact zero of the force: attraction 6 against a repulsion of 6, virtual obstacle out of range
+        dx, dy, stuck = c.direction(6.0, 0.0, 6.0, [0.5], [-1.0], [0.0], 0.5)
+        assert stuck and (dx, dy) == (0.0, 0.0)
+        # inside an obstacle (rho < 0): a large finite push
+        dx, dy, stuck = c.direction(1.0, 0.0, 1.0, [-0.1], [0.0], [1.0], 0.5)
+        assert not stuck and dy == pytest.approx(1.0, abs=1e-6)
+
+
+def test_controller_weights_are_lambda_weights():
+    c = Controller(FieldConfig())
+    for lam in np.concatenate(([0.0, 1.0], np.random.default_rng(3).uniform(0, 5, 500))):
+        cf, cv = lambda_weights(np.array([lam]))
+        assert c.weights(float(lam)) == (float(cf[0]), float(cv[0]))
+
+
+def test_controller_bad_kernel():
+    with pytest.raises(ValueError, match="kernel"):
+        Controller(FieldConfig(), kernel="gpu")
+
+
+def test_direction_xy_reference_still_has_the_expected_signature():
+    """The fast kernel mirrors direction_xy: the reference must stay callable the same way."""
+    out = direction_xy(
+        np.array([1.0]),
+        np.array([0.0]),
+        np.array([1.0]),
+        np.zeros((0, 1)),
+        np.zeros((0, 1)),
+        np.zeros((0, 1)),
+        np.array([1.0]),
+        np.array([1.0]),
+        FieldConfig(),
+    )
+    assert out[0][0] == pytest.approx(1.0)
