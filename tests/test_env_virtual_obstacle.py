@@ -691,3 +691,23 @@ def test_blocked_final_move_still_ends_the_episode():
     _, _, infos, terminated, truncated = run_episode(env)
     assert truncated and not terminated and not infos[-1]["reached"]
     assert any(i["collided"] for i in infos) and infos[-1]["steps"] >= 40
+
+
+def test_classic_apf_without_the_virtual_obstacle_equals_the_planner():
+    """``virtual_obstacle=False`` is the core planner's ``lam=None``: on the GNRON line it stalls."""
+    import gymnasium as gym
+
+    from vo_gym import RobotConfig, rollout
+
+    env = gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a1", sensing="exact", virtual_obstacle=False,
+                   diameter=0.2, step=0.1, margin=0.05)
+    env.reset(seed=0)
+    while True:
+        _, _, term, trunc, info = env.step(np.array([0.0], dtype=np.float32))  # the action is ignored
+        if term or trunc:
+            break
+    ref = rollout("paper-a1", RobotConfig(0.2, 0.1, 0.05), None)
+    assert not info["reached"] and not ref.reached[0]
+    np.testing.assert_allclose(info["path"], ref.path(0), atol=1e-9)
+    with pytest.raises(ValueError, match="virtual_obstacle"):
+        gym.make("vo_gym/VirtualObstacle-v0", virtual_obstacle="no")

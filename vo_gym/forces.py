@@ -8,6 +8,9 @@ infinite strength) and large ``lam`` give finite, NaN-free directions.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
 
 from .config import FieldConfig
@@ -24,6 +27,7 @@ __all__ = [
     "lambda_weights",
     "step_direction",
     "direction_xy",
+    "direction_scalar",
     "attractive_potential",
     "repulsive_potential",
 ]
@@ -269,6 +273,81 @@ def direction_xy(
     dx *= norm
     dy *= norm
     return dx, dy, stuck
+
+
+def direction_scalar(
+    dgx: float,
+    dgy: float,
+    rho_g: float,
+    rho: Sequence[float],
+    ux: Sequence[float],
+    uy: Sequence[float],
+    c_field: float,
+    c_vo: float,
+    fc: FieldConfig,
+    rho_floor: float,
+) -> tuple[float, float, bool]:
+    """:func:`direction_xy` for one robot, in the same order of operations, on Python floats.
+
+    ``rho, ux, uy`` are sequences of the ``n`` sensed obstacles. Per call it is several times faster
+    than the array version for one robot (the pymunk world's hot path); tests check that both give
+    the same directions.
+    """
+    eta = fc.eta
+    inv_rho0 = 1.0 / fc.rho0
+    # the virtual obstacle, before its 1/lam^3: k = eta (1/rho_vo - 1/rho0) / rho_vo^2 / rho_g
+    if rho:
+        rho_vo = rho_g + min(rho)
+        rho_vo *= 0.5
+        if rho_vo < rho_floor:  # only possible inside an obstacle
+            rho_vo = rho_floor
+        inv = 1.0 / rho_vo
+        k = inv - inv_rho0
+        if k < 0.0:
+            k = 0.0
+        k *= inv
+        k *= inv
+    else:
+        k = 0.0
+    k *= c_vo
+    if eta != 1.0:
+        k *= eta
+    k /= rho_g
+    # c_field * F = c_field * (zeta dg + sum f_i) + k dg
+    ce = c_field * eta if eta != 1.0 else c_field
+    coef = c_field * fc.zeta if fc.zeta != 1.0 else c_field
+    coef += k
+    dx = coef * dgx
+    dy = coef * dgy
+    for r, vx, vy in zip(rho, ux, uy):
+        inv = 1.0 / (r if r > rho_floor else rho_floor)
+        mag = inv - inv_rho0
+        if mag > 0.0:
+            mag *= inv
+            mag *= inv
+            mag *= ce
+            dx += mag * vx
+            dy += mag * vy
+    norm = dx * dx
+    norm += dy * dy
+    if norm == 0.0 and c_field == 0.0:
+        # lam = 0 with the virtual obstacle out of range: the limit is the plain field
+        dx = fc.zeta * dgx
+        dy = fc.zeta * dgy
+        for r, vx, vy in zip(rho, ux, uy):
+            inv = 1.0 / (r if r > rho_floor else rho_floor)
+            mag = inv - inv_rho0
+            if mag > 0.0:
+                mag *= inv
+                mag *= inv
+                mag *= eta
+                dx += mag * vx
+                dy += mag * vy
+        norm = dx * dx + dy * dy
+    if norm == 0.0:
+        return 0.0, 0.0, True
+    norm = 1.0 / math.sqrt(norm)
+    return dx * norm, dy * norm, False
 
 
 def step_direction(

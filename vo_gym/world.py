@@ -44,7 +44,7 @@ import numpy as np
 import pymunk
 
 from .config import FieldConfig, RobotConfig, check_real
-from .forces import direction_xy, lambda_weights
+from .forces import direction_scalar, direction_xy, lambda_weights
 from .scenarios import Scenario
 
 __all__ = ["ObstacleMotion", "World", "Controller", "ROBOT", "OBSTACLE", "WALL"]
@@ -398,13 +398,16 @@ class Controller:
         field: the gains (``zeta``, ``eta``, ``rho0``).
         rho_floor: distances are floored to this inside the repulsion (see
             :class:`vo_gym.config.PlannerConfig`).
-        kernel: ``"fast"`` (Python floats, the same operations as :func:`vo_gym.forces.direction_xy`)
-            or ``"core"`` (calls it).
+        kernel: ``"fast"`` (:func:`vo_gym.forces.direction_scalar`, on Python floats) or ``"core"``
+            (:func:`vo_gym.forces.direction_xy`, on arrays).
+        virtual_obstacle: ``False`` for the classic APF (no virtual obstacle; lam is ignored).
     """
 
     KERNELS = ("fast", "core")
 
-    def __init__(self, field: FieldConfig, rho_floor: float = 1e-6, kernel: str = "fast") -> None:
+    def __init__(
+        self, field: FieldConfig, rho_floor: float = 1e-6, kernel: str = "fast", *, virtual_obstacle: bool = True
+    ) -> None:
         if kernel not in self.KERNELS:
             raise ValueError(f"kernel must be one of {self.KERNELS}, got {kernel!r}")
         self.field = field
@@ -412,9 +415,12 @@ class Controller:
         self.kernel = kernel
         self._lam: float | None = None
         self._weights = (1.0, 1.0)
+        self.virtual_obstacle = bool(virtual_obstacle)
 
     def weights(self, lam: float) -> tuple[float, float]:
         """``(c_field, c_vo)`` of :func:`vo_gym.forces.lambda_weights` for one ``lam >= 0``."""
+        if not self.virtual_obstacle:
+            return 1.0, 0.0  # the classic APF (lambda_weights(None))
         if lam != self._lam:
             if self.kernel == "core":
                 cf, cv = lambda_weights(np.array([lam]))
@@ -459,74 +465,4 @@ class Controller:
                 self.rho_floor,
             )
             return float(dx[0]), float(dy[0]), bool(stuck[0])
-        return _direction_fast(dgx, dgy, rho_g, rho, ux, uy, c_field, c_vo, self.field, self.rho_floor)
-
-
-def _direction_fast(
-    dgx: float,
-    dgy: float,
-    rho_g: float,
-    rho: Sequence[float],
-    ux: Sequence[float],
-    uy: Sequence[float],
-    c_field: float,
-    c_vo: float,
-    fc: FieldConfig,
-    rho_floor: float,
-) -> tuple[float, float, bool]:
-    """:func:`vo_gym.forces.direction_xy` for one robot, in the same order, on Python floats."""
-    eta = fc.eta
-    inv_rho0 = 1.0 / fc.rho0
-    # the virtual obstacle, before its 1/lam^3: k = eta (1/rho_vo - 1/rho0) / rho_vo^2 / rho_g
-    if rho:
-        rho_vo = rho_g + min(rho)
-        rho_vo *= 0.5
-        if rho_vo < rho_floor:  # only possible inside an obstacle
-            rho_vo = rho_floor
-        inv = 1.0 / rho_vo
-        k = inv - inv_rho0
-        if k < 0.0:
-            k = 0.0
-        k *= inv
-        k *= inv
-    else:
-        k = 0.0
-    k *= c_vo
-    if eta != 1.0:
-        k *= eta
-    k /= rho_g
-    # c_field * F = c_field * (zeta dg + sum f_i) + k dg
-    ce = c_field * eta if eta != 1.0 else c_field
-    coef = c_field * fc.zeta if fc.zeta != 1.0 else c_field
-    coef += k
-    dx = coef * dgx
-    dy = coef * dgy
-    for r, vx, vy in zip(rho, ux, uy):
-        inv = 1.0 / (r if r > rho_floor else rho_floor)
-        mag = inv - inv_rho0
-        if mag > 0.0:
-            mag *= inv
-            mag *= inv
-            mag *= ce
-            dx += mag * vx
-            dy += mag * vy
-    norm = dx * dx
-    norm += dy * dy
-    if norm == 0.0 and c_field == 0.0:
-        # lam = 0 with the virtual obstacle out of range: the limit is the plain field
-        dx = fc.zeta * dgx
-        dy = fc.zeta * dgy
-        for r, vx, vy in zip(rho, ux, uy):
-            inv = 1.0 / (r if r > rho_floor else rho_floor)
-            mag = inv - inv_rho0
-            if mag > 0.0:
-                mag *= inv
-                mag *= inv
-                mag *= eta
-                dx += mag * vx
-                dy += mag * vy
-        norm = dx * dx + dy * dy
-    if norm == 0.0:
-        return 0.0, 0.0, True
-    norm = 1.0 / math.sqrt(norm)
-    return dx * norm, dy * norm, False
+        return direction_scalar(dgx, dgy, rho_g, rho, ux, uy, c_field, c_vo, self.field, self.rho_floor)

@@ -135,6 +135,8 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
     - ``progress_weight`` (1), ``reach_bonus`` (10), ``collision_penalty`` (10), ``terminate_on_collision``.
     - ``max_goal_distance``: the observation's bound on the goal distance, metres (10).
     - ``kernel``: ``"fast"`` (default) or ``"core"``, see :class:`vo_gym.world.Controller`.
+    - ``virtual_obstacle``: ``False`` gives the classic APF, without a virtual obstacle (the core
+      planner's ``lam=None``); λ then plays no part and the action is ignored (``info["lam"]`` is 1).
 
     Every argument is checked (``loops`` against each episode's scenario, at reset); a bad one
     raises ``ValueError`` naming it.
@@ -176,12 +178,18 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         max_goal_distance: float = 10.0,
         kernel: str = "fast",
         render_size: int = 600,
+        virtual_obstacle: bool = True,
     ) -> None:
         self.robot = RobotConfig(diameter=diameter, step=step, margin=margin)
         if sensing not in ("lidar", "exact"):
             raise ValueError(f"sensing must be 'lidar' or 'exact', got {sensing!r}")
         self.sensing = sensing
         self.lam = None if lam is None else check_real("lam", lam, nonnegative=True)
+        if not isinstance(virtual_obstacle, (bool, np.bool_)):
+            raise ValueError(f"virtual_obstacle must be True or False, got {virtual_obstacle!r}")
+        self.virtual_obstacle = bool(virtual_obstacle)
+        if not self.virtual_obstacle and self.lam is None:
+            self.lam = 1.0  # the classic APF: no lam at all, the action is ignored
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
@@ -318,7 +326,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         fc = self.field or sc.field_config
         self.field_config = fc
-        self.controller = Controller(fc, self.planner.rho_floor, self.kernel)
+        self.controller = Controller(fc, self.planner.rho_floor, self.kernel, virtual_obstacle=self.virtual_obstacle)
         self.fitness_tracker: FitnessTracker | _FastFitness = (
             FitnessTracker(robot, self.fitness_config)
             if self.kernel == "core"
