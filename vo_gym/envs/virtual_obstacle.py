@@ -187,8 +187,8 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         self.lam = None if lam is None else check_real("lam", lam, nonnegative=True)
         if not isinstance(virtual_obstacle, (bool, np.bool_)):
             raise ValueError(f"virtual_obstacle must be True or False, got {virtual_obstacle!r}")
-        self.virtual_obstacle = bool(virtual_obstacle)
-        if not self.virtual_obstacle and self.lam is None:
+        self.use_virtual_obstacle = bool(virtual_obstacle)
+        if not self.use_virtual_obstacle and self.lam is None:
             self.lam = 1.0  # the classic APF: no lam at all, the action is ignored
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -326,7 +326,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         fc = self.field or sc.field_config
         self.field_config = fc
-        self.controller = Controller(fc, self.planner.rho_floor, self.kernel, virtual_obstacle=self.virtual_obstacle)
+        self.controller = Controller(fc, self.planner.rho_floor, self.kernel, virtual_obstacle=self.use_virtual_obstacle)
         self.fitness_tracker: FitnessTracker | _FastFitness = (
             FitnessTracker(robot, self.fitness_config)
             if self.kernel == "core"
@@ -514,7 +514,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def virtual_obstacle(self) -> np.ndarray | None:
         """Where the virtual obstacle stands now (MODEL.md), from the sensed distances; None if at infinity."""
-        if self.world is None:
+        if self.world is None or not self.use_virtual_obstacle:
             return None
         px, py = self.world.position
         dgx, dgy = self._gx - px, self._gy - py
