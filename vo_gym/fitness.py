@@ -13,6 +13,7 @@ so for one robot moving in the pymunk world), so that all code paths share these
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,45 +156,64 @@ def path_fitness(
 class FitnessTracker:
     """The fitness of a path that grows one point at a time (one robot, as in the pymunk world).
 
-    ``add(point, safe)`` appends a point with its ``safe`` value; :meth:`terms` gives the terms of
-    the path so far, equal to :func:`path_fitness` of the same points. The increment of
-    ``current_fitness`` between two calls is what :class:`vo_gym.wrappers.FitnessReward` pays.
+    ``add(point, safe)`` appends a point (``(x, y)``, metres) with its ``safe`` value; :meth:`terms`
+    gives the terms of the path so far, equal to :func:`path_fitness` of the same points. The
+    increment of :meth:`partial_fitness` between two calls is what
+    :class:`vo_gym.wrappers.FitnessReward` pays. It works on Python floats (a call costs about a
+    microsecond; this is the env's per-step path) with the formulas of :func:`turn_term`,
+    :func:`window_term` and :func:`closest_term`, in the same order.
     """
+
+    __slots__ = ("cfg", "band", "_inv_S", "_neg", "alphapath", "d_band", "min_safe", "n_points", "_last", "_dir")
 
     def __init__(self, robot: RobotConfig, cfg: FitnessConfig | None = None) -> None:
         self.cfg = cfg or FitnessConfig()
         self.band = self.cfg.band_for(robot)
+        self._inv_S = 1.0 / self.cfg.S
+        self._neg = (self.cfg.w - 1.0) / self.cfg.S
         self.reset()
 
     def reset(self) -> None:
         self.alphapath = 0.0
         self.d_band = 0.0
-        self.min_safe = np.inf
+        self.min_safe = math.inf
         self.n_points = 0
-        self._last: np.ndarray | None = None
-        self._dir: np.ndarray | None = None
+        self._last: tuple[float, float] | None = None
+        self._dir: tuple[float, float] | None = None
 
-    def add(self, point: np.ndarray, safe: float) -> None:
-        point = np.asarray(point, dtype=np.float64)
-        if self._last is not None:
-            seg = point - self._last
-            if self._dir is not None:
-                self.alphapath += float(turn_term(self._dir[None], seg[None])[0])
-            self._dir = seg
-        self._last = point
+    def add(self, point, safe: float) -> None:
+        x, y = float(point[0]), float(point[1])
+        last = self._last
+        if last is not None:
+            sx, sy = x - last[0], y - last[1]
+            prev = self._dir
+            if prev is not None:
+                cross = prev[0] * sy - prev[1] * sx
+                dot = prev[0] * sx + prev[1] * sy
+                a = math.atan2(cross, dot) * (1.0 / math.pi)
+                self.alphapath += a * a
+            self._dir = (sx, sy)
+        self._last = (x, y)
         self.n_points += 1
-        if np.isfinite(safe):
-            self.d_band += float(window_term(np.array([safe]), self.band, self.cfg.w, self.cfg.S)[0])
-        self.min_safe = min(self.min_safe, float(safe))
+        safe = float(safe)
+        if safe <= self.band and math.isfinite(safe):
+            s = safe * (self._inv_S + self._neg * (safe < 0))
+            self.d_band += s * s
+        if safe < self.min_safe:
+            self.min_safe = safe
 
     @property
     def d(self) -> float:
-        return self.d_band + float(closest_term(self.min_safe, self.band, self.cfg.w, self.cfg.S))
+        m = self.min_safe
+        if m > self.band and math.isfinite(m):
+            s = m * self._inv_S
+            return self.d_band + s * s
+        return self.d_band
 
     def partial_fitness(self) -> float:
         """``w1 * alphapath + w2 * d`` of the path so far, as if it ended here (finite)."""
         return self.cfg.w1 * self.alphapath + self.cfg.w2 * self.d
 
     def terms(self, reached: bool) -> FitnessTerms:
-        f = float(combine(self.alphapath, self.d, reached, self.cfg))
+        f = self.partial_fitness() if reached else math.inf
         return FitnessTerms(self.alphapath, self.d, f, self.min_safe, bool(reached))

@@ -327,11 +327,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         fc = self.field or sc.field_config
         self.field_config = fc
         self.controller = Controller(fc, self.planner.rho_floor, self.kernel, virtual_obstacle=self.use_virtual_obstacle)
-        self.fitness_tracker: FitnessTracker | _FastFitness = (
-            FitnessTracker(robot, self.fitness_config)
-            if self.kernel == "core"
-            else _FastFitness(robot, self.fitness_config)
-        )
+        self.fitness_tracker = FitnessTracker(robot, self.fitness_config)
         self.budget = self.planner.budget(sc.distance, robot.step)
         if self.lidar is not None:
             self.lidar.set_walls(sc.bounds)
@@ -348,7 +344,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         px, py = self.world.position
         self._path = [(px, py)]
         self._sense(px, py)
-        self.fitness_tracker.add(np.array((px, py)) if self.kernel == "core" else (px, py), self._safe)
+        self.fitness_tracker.add((px, py), self._safe)
         dgx, dgy = self._gx - px, self._gy - py
         self.heading = math.atan2(dgy, dgx)
         self._rho_g = math.sqrt(dgx * dgx + dgy * dgy)
@@ -396,7 +392,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
                 self.steps += 1
             self._path.append((nx, ny))
             self._sense(nx, ny)
-            self.fitness_tracker.add(np.array((nx, ny)) if self.kernel == "core" else (nx, ny), self._safe)
+            self.fitness_tracker.add((nx, ny), self._safe)
             mx, my = nx - px, ny - py
             if mx != 0.0 or my != 0.0:
                 self.heading = math.atan2(my, mx)
@@ -560,75 +556,6 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-
-
-class _FastFitness:
-    """:class:`vo_gym.fitness.FitnessTracker` on Python floats (the env's per-step fitness).
-
-    The same formulas as the core's ``turn_term``, ``window_term`` and ``closest_term``, for one point
-    at a time; the tests check it against :func:`vo_gym.fitness.path_fitness`.
-    """
-
-    __slots__ = (
-        "cfg",
-        "band",
-        "_w",
-        "_inv_S",
-        "_neg",
-        "alphapath",
-        "d_band",
-        "min_safe",
-        "n_points",
-        "_last",
-        "_dir",
-    )
-
-    def __init__(self, robot: RobotConfig, cfg: FitnessConfig) -> None:
-        self.cfg = cfg
-        self.band = cfg.band_for(robot)
-        self._w = cfg.w
-        self._inv_S = 1.0 / cfg.S
-        self._neg = (cfg.w - 1.0) / cfg.S
-        self.reset()
-
-    def reset(self) -> None:
-        self.alphapath = 0.0
-        self.d_band = 0.0
-        self.min_safe = math.inf
-        self.n_points = 0
-        self._last: tuple[float, float] | None = None
-        self._dir: tuple[float, float] | None = None
-
-    def add(self, point: tuple[float, float], safe: float) -> None:
-        x, y = point
-        last = self._last
-        if last is not None:
-            sx, sy = x - last[0], y - last[1]
-            prev = self._dir
-            if prev is not None:
-                cross = prev[0] * sy - prev[1] * sx
-                dot = prev[0] * sx + prev[1] * sy
-                a = math.atan2(cross, dot) * (1.0 / math.pi)
-                self.alphapath += a * a
-            self._dir = (sx, sy)
-        self._last = (x, y)
-        self.n_points += 1
-        if safe <= self.band and math.isfinite(safe):
-            s = safe * (self._inv_S + self._neg * (safe < 0))
-            self.d_band += s * s
-        if safe < self.min_safe:
-            self.min_safe = safe
-
-    @property
-    def d(self) -> float:
-        m = self.min_safe
-        if m > self.band and math.isfinite(m):
-            s = m * self._inv_S
-            return self.d_band + s * s
-        return self.d_band + 0.0
-
-    def partial_fitness(self) -> float:
-        return self.cfg.w1 * self.alphapath + self.cfg.w2 * self.d
 
 
 def _config(cls, value, name: str):
