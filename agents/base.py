@@ -25,9 +25,7 @@ import importlib
 import io
 import json
 import math
-import os
 import sys
-import tempfile
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -37,6 +35,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from vo_gym.config import check_real
+from vo_gym.io import write_text_atomic
 
 from .objective import Evaluations, Objective
 
@@ -67,23 +66,6 @@ def check_budget(budget: Any, name: str = "budget") -> int:
 def json_number(x: float) -> float | None:
     """``x`` for JSON: ``None`` for inf/NaN (JSON has neither); callers say why next to it."""
     return float(x) if math.isfinite(x) else None
-
-
-def write_text_atomic(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, p)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return p
 
 
 @dataclass(frozen=True)

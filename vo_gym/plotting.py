@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from .io import write_atomic
 
 if TYPE_CHECKING:  # pragma: no cover
     from .planner import RolloutResult
@@ -35,15 +36,7 @@ def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
         raise ValueError(f"plot path must end in .png, .pdf, .svg or .jpg, got {str(p)!r}")
     if p.exists() and p.is_dir():
         raise ValueError(f"plot path {str(p)!r} is a directory, expected a file name")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.stem}.", suffix=p.suffix, dir=p.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-        os.replace(tmp, p)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_atomic(p, lambda fh: fig.savefig(fh, format=p.suffix.lower().lstrip(".").replace("jpg", "jpeg"), dpi=dpi, bbox_inches="tight"))
     return p
 
 

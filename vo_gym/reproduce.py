@@ -21,7 +21,6 @@ import csv
 import io
 import math
 import os
-import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -43,6 +42,7 @@ from .forces import (
     virtual_obstacle_distance,
     virtual_obstacle_magnitude,
 )
+from .io import write_atomic
 from .planner import RolloutResult, rollout
 from .scenarios import Scenario, get_scenario
 
@@ -814,40 +814,7 @@ def readings_csv(rows: Sequence[ReadingRow]) -> str:
 # ---------------------------------------------------------------------------------------------
 
 
-def _current_umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _current_umask()
-
-
-def write_atomic(path: Path, write: Callable[[io.BufferedWriter], None] | bytes | str) -> Path:
-    """Write ``path`` through a temporary file in the same directory, then :func:`os.replace`.
-
-    ``write`` is the content (``str`` is written as UTF-8) or a function that writes to a binary file.
-    A failure leaves the old file (if any) untouched and no temporary file behind.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the usual mode
-        with os.fdopen(fd, "wb") as fh:
-            if isinstance(write, str):
-                fh.write(write.encode("utf-8"))
-            elif isinstance(write, bytes):
-                fh.write(write)
-            else:
-                write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+# write_atomic lives in vo_gym.io (imported above); re-exported here for the reproduction's callers.
 
 
 # ---------------------------------------------------------------------------------------------
