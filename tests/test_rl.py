@@ -1,0 +1,333 @@
+"""Training with stable-baselines3 (agents.rl, ``vo-gym train``) and the amortised tuner (agents.amortised)."""
+
+import json
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import vo_gym  # noqa: F401  (registers the envs)
+from agents.amortised import AmortisedTuner, evaluate_amortised, held_out_configs, summarise_regret
+from agents.rl import (
+    DEFAULTS,
+    CollisionPenalty,
+    ResidualLambda,
+    apply_overrides,
+    latest_checkpoint,
+    load_config,
+    load_run,
+    make_vec,
+    train,
+    validate_config,
+)
+from vo_gym.cli import main
+from vo_gym.config import RobotConfig
+
+
+def tiny_ppo(**changes):
+    """PPO on LambdaTuning-v0 with a fixed robot: a few hundred steps take a second or two."""
+    cfg = load_config("vo_gym/LambdaTuning-v0")
+    cfg.update(
+        algo="ppo",
+        total_timesteps=256,
+        eval_freq=128,
+        n_eval_episodes=4,
+        checkpoint_freq=128,
+        env_kwargs={"scenario": "paper-a3"},
+        hyperparams={"n_steps": 64, "batch_size": 32, "n_epochs": 1},
+    )
+    cfg.update(changes)
+    return cfg
+
+
+def test_training_runs_end_to_end_and_saves_a_loadable_model(tmp_path):
+    cfg = tiny_ppo()
+    res = train(cfg, tmp_path, command="vo-gym train --test")
+    assert res.num_timesteps == 256 and res.resumed_from is None
+    # the run directory
+    saved = yaml.safe_load((tmp_path / "config.yml").read_text())
+    assert saved["algo"] == "ppo" and saved["env_id"] == "vo_gym/LambdaTuning-v0"
+    assert saved["total_timesteps"] == 256 and saved["hyperparams"]["n_steps"] == 64
+    assert set(saved) == set(DEFAULTS)
+    assert (tmp_path / "command.txt").read_text() == "vo-gym train --test\n"
+    import stable_baselines3
+    import torch
+
+    versions = json.loads((tmp_path / "versions.json").read_text())
+    assert versions["stable_baselines3"] == stable_baselines3.__version__
+    assert versions["torch"] == torch.__version__ and versions["gymnasium"] == gym.__version__
+    assert latest_checkpoint(tmp_path).name == "model_256_steps.zip"
+    ev = np.load(tmp_path / "eval" / "evaluations.npz")
+    assert ev["timesteps"].tolist() == [128, 256] and ev["results"].shape == (2, 4)
+    assert ev["successes"].all()  # paper-a3: every lambda reaches the goal
+    assert list((tmp_path / "tb").iterdir())
+    # the model loads and acts
+    model, cfg2 = load_run(tmp_path)
+    assert cfg2 == saved and model.num_timesteps == 256
+    env = gym.make("vo_gym/LambdaTuning-v0")
+    obs, _ = env.reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    assert action.shape == (1,) and -1 <= action[0] <= 1
+    np.testing.assert_array_equal(
+        model.predict(obs, deterministic=True)[0], res.model.predict(obs, deterministic=True)[0]
+    )
+
+
+def test_resuming_continues_the_step_count(tmp_path):
+    train(tiny_ppo(), tmp_path, command="first")
+    res = train(tiny_ppo(total_timesteps=512), tmp_path, command="second")
+    assert res.resumed_from is not None and res.resumed_from.name == "model_256_steps.zip"
+    assert res.num_timesteps == 512 and res.session_steps == 256
+    assert (tmp_path / "command.txt").read_text().splitlines() == ["first", "second"]
+    sessions = json.loads((tmp_path / "summary.json").read_text())
+    assert [s["started_at_step"] for s in sessions] == [0, 256]
+    assert [s["num_timesteps"] for s in sessions] == [256, 512]
+    # the evaluation history is kept, not restarted
+    ev = np.load(tmp_path / "eval" / "evaluations.npz")
+    assert ev["timesteps"].tolist() == [128, 256, 384, 512]
+    # a budget already reached trains no further
+    again = train(tiny_ppo(total_timesteps=512), tmp_path, command="third")
+    assert again.num_timesteps == 512 and again.session_steps == 0
+    # another algorithm cannot resume this run
+    with pytest.raises(ValueError, match="algo"):
+        train(tiny_ppo(algo="a2c", hyperparams={"n_steps": 64}), tmp_path)
+
+
+def test_an_incomplete_checkpoint_is_skipped(tmp_path):
+    train(tiny_ppo(), tmp_path)
+    (tmp_path / "checkpoints" / "model_999_steps.zip").write_bytes(b"cut short")
+    with pytest.warns(UserWarning, match="incomplete"):
+        assert latest_checkpoint(tmp_path).name == "model_256_steps.zip"
+
+
+def test_off_policy_resume_restores_the_replay_buffer(tmp_path):
+    cfg = load_config("vo_gym/LambdaTuning-v0")
+    cfg.update(total_timesteps=120, eval_freq=0, checkpoint_freq=60, env_kwargs={"scenario": "paper-a3"})
+    cfg["hyperparams"] = {**cfg["hyperparams"], "learning_starts": 50, "batch_size": 16}
+    first = train(cfg, tmp_path)
+    assert first.model.replay_buffer.size() == 120
+    assert (tmp_path / "checkpoints" / "model_replay_buffer_120_steps.pkl").is_file()
+    res = train({**cfg, "total_timesteps": 180}, tmp_path)
+    assert res.num_timesteps == 180 and res.model.replay_buffer.size() == 180
+
+
+def test_subproc_vec_env_workers_make_the_envs(tmp_path):
+    cfg = load_config("vo_gym/VirtualObstacle-v0")
+    cfg.update(n_envs=2, vec_env="subproc")
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = make_vec(cfg)
+    try:
+        assert isinstance(venv, SubprocVecEnv) and venv.num_envs == 2
+        obs = venv.reset()
+        assert obs.shape == (2, 94) and np.isfinite(obs).all()
+        # env k is seeded seed + k: two different scenarios
+        assert not np.array_equal(obs[0], obs[1])
+        obs, rew, done, info = venv.step(np.zeros((2, 1), dtype=np.float32))
+        assert rew.shape == (2,) and np.isfinite(rew).all()
+    finally:
+        venv.close()
+
+
+def test_vo_gym_train_cli_and_its_command_line(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = main(
+        [
+            "train",
+            "--env",
+            "vo_gym/LambdaTuning-v0",
+            "--algo",
+            "ppo",
+            "--timesteps",
+            "128",
+            "--seed",
+            "3",
+            "--set",
+            "env_kwargs={scenario: paper-a3}",
+            "--set",
+            "hyperparams={n_steps: 64, batch_size: 32}",
+            "--set",
+            "eval_freq=0",
+            "--out",
+            str(out),
+        ]
+    )
+    assert rc == 0
+    assert "128 steps" in capsys.readouterr().out
+    saved = yaml.safe_load((out / "config.yml").read_text())
+    assert (
+        saved["seed"] == 3
+        and saved["algo"] == "ppo"
+        and saved["hyperparams"] == {"n_steps": 64, "batch_size": 32}
+    )
+    line = (out / "command.txt").read_text().strip()
+    assert line.startswith("vo-gym train --env vo_gym/LambdaTuning-v0") and "--timesteps 128" in line
+    assert "--set 'hyperparams={n_steps: 64, batch_size: 32}'" in line
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--algo", "xyz"], "algo must be one of"),
+        (["--set", "hyperparams.gamma"], "key=value"),
+        (["--set", "nonsense=3"], "unknown key 'nonsense'"),
+        (["--config", "no/such/file.yml"], "no file"),
+        (["--env", "vo_gym/Nope-v0"], "no file"),
+        (["--seed", "-1"], "seed must be a whole number"),
+        (["--n-envs", "0"], "n_envs must be a whole number >= 1"),
+        (["--set", "hyperparams.not_a_param=1"], "not_a_param"),
+        (["--set", "wrappers=[nope]"], "unknown wrapper 'nope'"),
+    ],
+)
+def test_vo_gym_train_bad_arguments_name_the_argument(tmp_path, capsys, argv, match):
+    rc = main(["train", "--out", str(tmp_path / "r"), "--timesteps", "64", *argv])
+    assert rc == 2
+    assert match in capsys.readouterr().err
+    assert not (tmp_path / "r" / "model.zip").exists()
+
+
+def test_overrides_parse_yaml_values():
+    cfg = apply_overrides(
+        load_config("vo_gym/LambdaTuning-v0"),
+        ["hyperparams.learning_rate=3e-4", "env_kwargs.margin=[0.0, 0.2]", "normalize_reward=true"],
+    )
+    assert cfg["hyperparams"]["learning_rate"] == 3e-4 and cfg["env_kwargs"]["margin"] == [0.0, 0.2]
+    assert cfg["normalize_reward"] is True
+    with pytest.raises(ValueError, match="eval_seed"):
+        validate_config({**cfg, "eval_seed": 1.5})
+    with pytest.raises(ValueError, match="torch_threads"):
+        validate_config({**cfg, "torch_threads": -1})
+
+
+def test_residual_lambda_and_collision_penalty_wrappers():
+    env = ResidualLambda(gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3"), base=0.2, scale=0.5)
+    assert env.action_space.low[0] == -1 and env.action_space.high[0] == 1
+    assert env.action(np.array([0.0]))[0] == pytest.approx(0.2)
+    assert env.action(np.array([1.0]))[0] == pytest.approx(0.7)
+    assert env.action(np.array([-1.0]))[0] == 0.0  # clipped at 0
+    assert env.action(np.array([5.0]))[0] == pytest.approx(0.7)
+    with pytest.raises(ValueError, match="finite"):
+        env.action(np.array([np.nan]))
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.6], dtype=np.float32))
+    assert info["lam"] == pytest.approx(0.5)
+    # a robot driven straight into the paper's obstacle collides; the penalty is charged on that step
+    plain = gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3", lam=0.0, sensing="exact")
+    pen = CollisionPenalty(
+        gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3", lam=0.0, sensing="exact"), 50.0
+    )
+    plain.reset(seed=0)
+    pen.reset(seed=0)
+    while True:
+        _, r0, t0, tr0, i0 = plain.step(None)
+        _, r1, t1, tr1, _ = pen.step(None)
+        assert r1 == pytest.approx(r0 - (50.0 if i0["collided"] else 0.0))
+        if t0 or tr0:
+            break
+    with pytest.raises(ValueError, match="penalty"):
+        CollisionPenalty(plain, -1.0)
+
+
+def amortised_cfg(steps):
+    cfg = load_config("vo_gym/LambdaTuning-v0")
+    cfg.update(total_timesteps=steps, eval_freq=0, checkpoint_freq=0, seed=0)
+    cfg["hyperparams"] = {**cfg["hyperparams"], "learning_starts": 200}
+    return cfg
+
+
+def test_an_amortised_policy_trained_from_scratch_beats_a_random_lambda(tmp_path):
+    res = train(amortised_cfg(1200), tmp_path)
+    tuner = AmortisedTuner(res.model, yaml.safe_load((tmp_path / "config.yml").read_text()))
+    results, info = evaluate_amortised(tuner, 40, resolution=0.01, static_configs=0, paper_lam=None)
+    rows = {r["method"]: r for r in summarise_regret(results)}
+    ours, rand = rows["amortised"], rows["uniform random λ"]
+    assert ours["regret_F"] < 0.5 * rand["regret_F"]
+    assert ours["regret_lam"] < rand["regret_lam"]
+    assert info["held_out_seed"] not in (0, 10_000)
+
+
+def test_the_amortised_tuner_predicts_a_batch_in_one_pass_as_the_env_would(tmp_path):
+    res = train(amortised_cfg(64), tmp_path)
+    cfg = yaml.safe_load((tmp_path / "config.yml").read_text())
+    tuner = AmortisedTuner(res.model, cfg)
+    robots = [RobotConfig(0.3, 0.1, 0.113), RobotConfig(0.5, 0.2, 0.05), RobotConfig(0.7, 0.3, 0.3)]
+    lam = tuner.predict(robots)
+    assert lam.shape == (3,) and np.all((0 <= lam) & (lam <= 1))
+    # the same lambda the policy applies through the env and its wrappers
+    from agents.rl import make_env
+
+    env = make_env("vo_gym/LambdaTuning-v0", cfg["env_kwargs"], cfg["wrappers"])
+    for r, expected in zip(robots, lam):
+        obs, _ = env.reset(options={"diameter": r.diameter, "step": r.step, "margin": r.margin})
+        action, _ = res.model.predict(obs, deterministic=True)
+        _, _, _, _, info = env.step(action)
+        assert info["lam"] == pytest.approx(expected, abs=1e-6)
+    # behind the tuner interface: one evaluation, the predicted lambda
+    from agents.objective import Objective
+
+    out = tuner.tune(Objective(("paper-a3",), robots[1]))
+    assert out.n_evaluations == 1 and out.lam == pytest.approx(lam[1], abs=1e-9)
+    with pytest.raises(ValueError, match="seed of training"):
+        held_out_configs(cfg, 5, seed=0)
+    with pytest.raises(ValueError, match="LambdaTuning"):
+        AmortisedTuner(res.model, {**cfg, "env_id": "vo_gym/VirtualObstacle-v0"})
+
+
+def test_vo_gym_evaluate_amortised_mode(tmp_path, capsys):
+    run = tmp_path / "run"
+    train(amortised_cfg(64), run)
+    rc = main(
+        [
+            "evaluate",
+            "--run",
+            str(run),
+            "--configs",
+            "5",
+            "--static-configs",
+            "5",
+            "--resolution",
+            "0.01",
+            "--out",
+            str(tmp_path / "ev"),
+        ]
+    )
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "uniform random λ" in text and "amortised" in text
+    assert (tmp_path / "ev" / "amortised.md").is_file() and (
+        tmp_path / "ev" / "amortised_configs.csv"
+    ).is_file()
+    meta = json.loads((tmp_path / "ev" / "amortised.json").read_text())
+    assert meta["n_configs"] == 5 and 0 <= meta["static_lambda"] <= 1
+
+
+@pytest.fixture(autouse=True)
+def _quiet():
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=UserWarning, message=".*step.*radius.*")
+        yield
+
+
+def test_hyperparams_files_load():
+    for name in (
+        "LambdaTuning-v0",
+        "VirtualObstacle-v0",
+        "VirtualObstacle-v0-moving",
+        "VirtualObstacle-v0-default-reward",
+    ):
+        cfg = load_config(name)
+        assert cfg["env_id"] in ("vo_gym/LambdaTuning-v0", "vo_gym/VirtualObstacle-v0")
+        assert (Path(__file__).resolve().parent.parent / "scripts" / "hyperparams" / f"{name}.yml").is_file()
+    assert load_config("VirtualObstacle-v0-moving")["env_kwargs"]["scenario"] == "moving"
+
+
+def test_no_resume_starts_afresh_and_keeps_the_old_run_aside(tmp_path):
+    train(tiny_ppo(), tmp_path)
+    res = train(tiny_ppo(total_timesteps=128), tmp_path, resume=False)
+    assert res.resumed_from is None and res.num_timesteps == 128
+    assert latest_checkpoint(tmp_path).name == "model_128_steps.zip"
+    kept = [p for p in tmp_path.iterdir() if p.name.startswith("checkpoints.replaced-")]
+    assert len(kept) == 1 and (kept[0] / "model_256_steps.zip").is_file()
