@@ -465,7 +465,7 @@ def write_table(
 
     Empty CSV cells are values that do not exist (e.g. mean F when no episode reached the goal).
     """
-    from .base import write_text_atomic
+    from vo_gym.io import write_text_atomic
 
     out = Path(out_dir)
     md = write_text_atomic(
@@ -477,7 +477,7 @@ def write_table(
 
 def write_episodes(episodes: Sequence[Episode], path: str | Path) -> Path:
     """Every episode's scalars as CSV (``fitness`` is ``inf`` when the goal was not reached)."""
-    from .base import write_text_atomic
+    from vo_gym.io import write_text_atomic
 
     return write_text_atomic(path, _csv_text([e.row() for e in episodes]))
 

@@ -41,7 +41,6 @@ import os
 import platform
 import re
 import sys
-import tempfile
 import time
 import warnings
 import zipfile
@@ -53,6 +52,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from vo_gym.io import write_text_atomic
 
 __all__ = [
     "ALGOS",
@@ -490,20 +491,6 @@ def _vecnormalize_of(ckpt: Path) -> Path:
     return ckpt.with_name(ckpt.name.replace("model_", "model_vecnormalize_").replace(".zip", ".pkl"))
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def _save_model(model: Any, path: Path) -> None:
     """``model.save`` through a temporary file and ``os.replace`` (a reader never sees half a zip)."""
     tmp = path.with_name(f".{path.stem}.tmp.zip")
@@ -768,11 +755,11 @@ def train(
             old = out / name
             if old.exists():
                 os.replace(old, out / f"{name}.replaced-{stamp}")
-    _atomic_write(out / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
+    write_text_atomic(out / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
     line = command if command is not None else " ".join(sys.argv)
     with open(out / "command.txt", "a") as fh:
         fh.write(line + "\n")
-    _atomic_write(out / "versions.json", json.dumps(versions(), indent=2) + "\n")
+    write_text_atomic(out / "versions.json", json.dumps(versions(), indent=2) + "\n")
 
     if cfg["torch_threads"]:
         import torch
@@ -854,7 +841,7 @@ def train(
         }
         summary_path = out / "summary.json"
         sessions = json.loads(summary_path.read_text()) if summary_path.is_file() and resume else []
-        _atomic_write(summary_path, json.dumps([*sessions, session], indent=2) + "\n")
+        write_text_atomic(summary_path, json.dumps([*sessions, session], indent=2) + "\n")
         if interrupted:
             raise KeyboardInterrupt
     finally:
