@@ -275,6 +275,23 @@ def direction_xy(
     return dx, dy, stuck
 
 
+def _add_repulsion(
+    dx: float, dy: float, rho: Sequence[float], ux: Sequence[float], uy: Sequence[float],
+    scale: float, inv_rho0: float, rho_floor: float,
+) -> tuple[float, float]:
+    """``(dx, dy) + scale * sum_i (1/rho_i - 1/rho0) / rho_i^2 * u_i``, obstacle by obstacle, in order."""
+    for r, vx, vy in zip(rho, ux, uy):
+        inv = 1.0 / (r if r > rho_floor else rho_floor)
+        mag = inv - inv_rho0
+        if mag > 0.0:
+            mag *= inv
+            mag *= inv
+            mag *= scale
+            dx += mag * vx
+            dy += mag * vy
+    return dx, dy
+
+
 def direction_scalar(
     dgx: float,
     dgy: float,
@@ -317,32 +334,12 @@ def direction_scalar(
     ce = c_field * eta if eta != 1.0 else c_field
     coef = c_field * fc.zeta if fc.zeta != 1.0 else c_field
     coef += k
-    dx = coef * dgx
-    dy = coef * dgy
-    for r, vx, vy in zip(rho, ux, uy):
-        inv = 1.0 / (r if r > rho_floor else rho_floor)
-        mag = inv - inv_rho0
-        if mag > 0.0:
-            mag *= inv
-            mag *= inv
-            mag *= ce
-            dx += mag * vx
-            dy += mag * vy
+    dx, dy = _add_repulsion(coef * dgx, coef * dgy, rho, ux, uy, ce, inv_rho0, rho_floor)
     norm = dx * dx
     norm += dy * dy
     if norm == 0.0 and c_field == 0.0:
         # lam = 0 with the virtual obstacle out of range: the limit is the plain field
-        dx = fc.zeta * dgx
-        dy = fc.zeta * dgy
-        for r, vx, vy in zip(rho, ux, uy):
-            inv = 1.0 / (r if r > rho_floor else rho_floor)
-            mag = inv - inv_rho0
-            if mag > 0.0:
-                mag *= inv
-                mag *= inv
-                mag *= eta
-                dx += mag * vx
-                dy += mag * vy
+        dx, dy = _add_repulsion(fc.zeta * dgx, fc.zeta * dgy, rho, ux, uy, eta, inv_rho0, rho_floor)
         norm = dx * dx + dy * dy
     if norm == 0.0:
         return 0.0, 0.0, True
