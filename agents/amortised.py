@@ -3,14 +3,14 @@
 :class:`AmortisedTuner` wraps a trained SB3 policy. :meth:`AmortisedTuner.predict` turns a batch of
 robot configurations (diameter, step, margin) on a scenario into observations, exactly as the env
 makes them, and answers with λ for all of them in one forward pass. Behind the tuner interface of
-:mod:`agents.base` it spends a single evaluation (the predicted λ) on an objective.
+:mod:`vo_gym.agents.base` it spends a single evaluation (the predicted λ) on an objective.
 
 :func:`evaluate_amortised` measures it on held-out configurations (drawn by the training env's own
 random configuration rule from a seed that training does not use) against the per-configuration
-optimum of the tuning harness (:func:`agents.grid.algorithm2` on a dense grid, 0.001 by default):
+optimum of the tuning harness (:func:`vo_gym.core.algorithm2.algorithm2` on a dense grid, 0.001 by default):
 
 - regret in F: ``F(λ_predicted) - F(λ*)`` (failures count as the env's finite penalty, see
-  :func:`vo_gym.envs.lambda_tuning.penalised_fitness`; on the paper's test case every λ arrives),
+  :func:`vo_gym.core.algorithm2.penalised_fitness`; on the paper's test case every λ arrives),
 - regret in λ: ``|λ_predicted - λ*|``,
 
 and the same for baselines: a uniformly random λ (its *expected* regret, exactly: the mean over the
@@ -30,12 +30,11 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from vo_gym.agents.base import Recorder, Tuner
+from vo_gym.agents.objective import Objective
+from vo_gym.agents.stats import mean_ci
 
-from vo_gym.config import RobotConfig
-
-from .base import Recorder, Tuner
-from .objective import Objective
-from .stats import mean_ci
+from vo_gym.core.config import RobotConfig
 
 __all__ = [
     "AmortisedTuner",
@@ -93,14 +92,14 @@ class AmortisedTuner(Tuner):
             )
         self.model = model
         self.config = copy.deepcopy(dict(config))
-        from .rl import make_env
+        from vo_gym.agents.rl import make_env
 
         self._env = make_env(ENV_ID, self.config.get("env_kwargs", {}), self.config.get("wrappers", []))
 
     @classmethod
     def from_run(cls, run: str | Path, which: str = "final", **kwargs: Any) -> AmortisedTuner:
         """The tuner of a ``vo-gym train`` run directory (or a model zip inside one)."""
-        from .rl import load_run
+        from vo_gym.agents.rl import load_run
 
         model, cfg = load_run(run, which)
         return cls(model, cfg, **kwargs)
@@ -198,10 +197,8 @@ def grid_fitness(
     robot: RobotConfig, scenario: Any, resolution: float = 0.001, penalty: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, Any]:
     """The harness' dense grid (Algorithm 2's λ values) and the penalised F of each, plus the rollout."""
-    from vo_gym.envs.lambda_tuning import DEFAULT_FAILURE_PENALTY, penalised_fitness
-    from vo_gym.planner import rollout
-
-    from .grid import lambda_grid
+    from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, lambda_grid, penalised_fitness
+    from vo_gym.core.planner import rollout
 
     grid = lambda_grid(resolution)
     with warnings.catch_warnings():
@@ -318,8 +315,8 @@ def evaluate_amortised(
 
 
 def _evaluate_lams(robot: RobotConfig, scenario: Any, lams: np.ndarray):
-    from vo_gym.envs.lambda_tuning import DEFAULT_FAILURE_PENALTY, penalised_fitness
-    from vo_gym.planner import rollout
+    from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, penalised_fitness
+    from vo_gym.core.planner import rollout
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -2,8 +2,8 @@
 
 Every tuner (``grid``, ``ga``, ``tpe``, ``gp``, ``cma``, ``nsga2``) is a :class:`Tuner`::
 
-    from agents import Objective, get_tuner
-    from vo_gym.config import RobotConfig
+    from vo_gym.agents import Objective, get_tuner
+    from vo_gym.core.config import RobotConfig
 
     objective = Objective(("paper-a3",), RobotConfig(0.3, 0.1, 0.113))
     result = get_tuner("tpe", seed=0).tune(objective, budget=100)
@@ -33,11 +33,10 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
+from vo_gym.agents.objective import Evaluations, Objective
 
-from vo_gym.config import check_real
-from vo_gym.io import write_text_atomic
-
-from .objective import Evaluations, Objective
+from vo_gym.core.config import check_real
+from vo_gym.core.io import write_text_atomic
 
 __all__ = [
     "Trial",
@@ -337,7 +336,7 @@ def best_index(history: list[Trial]) -> int:
 
 
 class Tuner(ABC):
-    """A tuner of an :class:`~agents.objective.Objective`.
+    """A tuner of an :class:`~vo_gym.agents.objective.Objective`.
 
     Subclasses set :attr:`name`, implement :meth:`_run` (which evaluates only through the
     recorder) and :meth:`default_budget`.
@@ -393,12 +392,12 @@ class Tuner(ABC):
 
 # name -> "module:Class" (imported on demand: optuna and pymoo take a while to import)
 TUNERS: dict[str, str] = {
-    "grid": "agents.base:GridTuner",
-    "ga": "agents.ga:GATuner",
-    "tpe": "agents.optuna_tuners:TPETuner",
-    "gp": "agents.optuna_tuners:GPTuner",
-    "cma": "agents.cma_tuner:CMATuner",
-    "nsga2": "agents.pareto:NSGA2Tuner",
+    "grid": "vo_gym.agents.base:GridTuner",
+    "ga": "vo_gym.agents.ga:GATuner",
+    "tpe": "vo_gym.agents.optuna_tuners:TPETuner",
+    "gp": "vo_gym.agents.optuna_tuners:GPTuner",
+    "cma": "vo_gym.agents.cma_tuner:CMATuner",
+    "nsga2": "vo_gym.agents.pareto:NSGA2Tuner",
 }
 
 
@@ -421,7 +420,7 @@ def get_tuner(name: str, **options: Any) -> Tuner:
 class GridTuner(Tuner):
     """The paper's Algorithm 2 behind the tuner interface: every point of a grid, lowest score wins.
 
-    With lam alone the grid is :func:`agents.grid.lambda_grid` over lam's bounds, with
+    With lam alone the grid is :func:`vo_gym.core.algorithm2.lambda_grid` over lam's bounds, with
     ``resolution`` (when given; the budget must then hold the whole grid) or ``budget`` points
     (default 101: resolution 0.01 on [0, 1], the values ``vo-gym tune`` has always used). With
     several parameters it is the full factorial grid of ``floor(budget ** (1 / P))`` points per
@@ -445,7 +444,7 @@ class GridTuner(Tuner):
 
     def points(self, objective: Objective, budget: int) -> np.ndarray:
         """The grid, ``(N, P)`` with ``N <= budget``."""
-        from .grid import lambda_grid
+        from vo_gym.core.algorithm2 import lambda_grid
 
         p0 = objective.params[0]
         if objective.dim == 1:

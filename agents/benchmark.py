@@ -28,15 +28,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from vo_gym.agents.base import check_budget, get_tuner, tuner_class, tuner_names, write_text_atomic
+from vo_gym.agents.objective import Objective, make_robot
 
-from vo_gym.config import RobotConfig, StepSizeWarning, check_real
-from vo_gym.generators import random_scenario
-from vo_gym.planner import rollout
-from vo_gym.scenarios import Scenario, get_scenario
-
-from .base import check_budget, get_tuner, tuner_class, tuner_names, write_text_atomic
-from .grid import lambda_grid
-from .objective import Objective, make_robot
+from vo_gym.core.algorithm2 import lambda_grid
+from vo_gym.core.config import RobotConfig, StepSizeWarning, check_real
+from vo_gym.core.generators import random_scenario
+from vo_gym.core.planner import rollout
+from vo_gym.core.scenarios import Scenario, get_scenario
 
 __all__ = ["PAPER_ROBOTS", "Problem", "make_problems", "run_benchmark"]
 
@@ -331,7 +330,7 @@ def run_benchmark(
         "table": str(out / "table.md"),
     }
     if plot:
-        from .plots import plot_convergence
+        from vo_gym.agents.plots import plot_convergence
 
         curves: dict[str, dict[str, list[np.ndarray]]] = {p.name: {} for p in problems}
         for r, curve in results:

@@ -25,11 +25,10 @@ import warnings
 from typing import Any
 
 import numpy as np
+from vo_gym.agents.base import Recorder, Tuner
+from vo_gym.agents.objective import Objective
 
-from vo_gym.config import check_real
-
-from .base import Recorder, Tuner
-from .objective import Objective
+from vo_gym.core.config import check_real
 
 __all__ = ["CMATuner"]
 

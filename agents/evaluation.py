@@ -19,7 +19,7 @@ per controller:
 - ``mean_lambda``: the average λ the controller applied.
 
 Rates come with Wilson 95 % intervals, means with seeded percentile-bootstrap 95 % intervals over
-the seeds (:mod:`agents.stats`). :func:`paired_difference` gives the mean paired difference of F
+the seeds (:mod:`vo_gym.agents.stats`). :func:`paired_difference` gives the mean paired difference of F
 between two controllers on their common reached seeds, with its bootstrap interval.
 """
 
@@ -37,8 +37,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
-from .stats import mean_ci, rate_ci
+from vo_gym.agents.stats import mean_ci, rate_ci
 
 __all__ = [
     "HELD_OUT_SEED0",
@@ -82,7 +81,7 @@ ENV_ID = "vo_gym/VirtualObstacle-v0"
 class Controller:
     """How λ is chosen. ``env_kwargs`` are merged into the evaluation env's; ``act(obs)`` gives the action.
 
-    ``wrappers`` are the names (or ``{name: kwargs}``) of :data:`agents.rl.WRAPPERS` applied to the
+    ``wrappers`` are the names (or ``{name: kwargs}``) of :data:`vo_gym.agents.rl.WRAPPERS` applied to the
     env, as in training.
     """
 
@@ -117,7 +116,7 @@ _APF_FALLBACK_LAMBDA = 1e6
 
 
 def _env_accepts(kwarg: str) -> bool:
-    from vo_gym.envs.virtual_obstacle import VirtualObstacleEnv
+    from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
 
     return kwarg in inspect.signature(VirtualObstacleEnv.__init__).parameters
 
@@ -162,7 +161,7 @@ class PolicyController(Controller):
     ) -> PolicyController:
         """The policy of a ``vo-gym train`` run directory on ``VirtualObstacle-v0`` (or a model zip in one);
         the controller's env gets the run's env arguments and wrappers."""
-        from .rl import load_run
+        from vo_gym.agents.rl import load_run
 
         model, cfg = load_run(run, which)
         if cfg["env_id"].split(":")[-1] != ENV_ID:
@@ -253,7 +252,7 @@ def held_out_seeds(n: int, start: int = HELD_OUT_SEED0) -> list[int]:
 def make_eval_env(controller: Controller, env_kwargs: Mapping[str, Any]) -> gym.Env:
     """The env of ``controller``: ``VirtualObstacle-v0`` with ``env_kwargs`` (the evaluation's),
     then the controller's own arguments, then its wrappers."""
-    from .rl import WRAPPERS, _wrapper_spec
+    from vo_gym.agents.rl import WRAPPERS, _wrapper_spec
 
     kwargs = {**dict(env_kwargs), **controller.env_kwargs}
     kwargs.pop("render_mode", None)
@@ -465,7 +464,7 @@ def write_table(
 
     Empty CSV cells are values that do not exist (e.g. mean F when no episode reached the goal).
     """
-    from vo_gym.io import write_text_atomic
+    from vo_gym.core.io import write_text_atomic
 
     out = Path(out_dir)
     md = write_text_atomic(
@@ -477,7 +476,7 @@ def write_table(
 
 def write_episodes(episodes: Sequence[Episode], path: str | Path) -> Path:
     """Every episode's scalars as CSV (``fitness`` is ``inf`` when the goal was not reached)."""
-    from vo_gym.io import write_text_atomic
+    from vo_gym.core.io import write_text_atomic
 
     return write_text_atomic(path, _csv_text([e.row() for e in episodes]))
 
@@ -486,7 +485,7 @@ def plot_paths(episodes: Sequence[Episode], seeds: Sequence[int], path: str | Pa
     """The paths of every controller on the scenarios of ``seeds`` (one panel per seed), written
     atomically. Each panel lists every controller's F (or how it failed) in its colour; moving
     obstacles are drawn where they start, with an arrow of 5 s of their motion."""
-    from vo_gym.plotting import draw_scenario, require_matplotlib, save_figure
+    from vo_gym.sim.plotting import draw_scenario, require_matplotlib, save_figure
 
     seeds = check_seeds(seeds, "plot seeds")
     have = {e.seed for e in episodes}
@@ -584,14 +583,14 @@ def best_static_lambda(
 ) -> tuple[float, Any]:
     """The robust static λ of the tuning harness for the env's robot over the scenarios of ``seeds``.
 
-    An :class:`agents.objective.Objective` over those scenarios (the core planner, exact geometry;
+    An :class:`vo_gym.agents.objective.Objective` over those scenarios (the core planner, exact geometry;
     moving obstacles are taken where they start) tuned by ``method`` (``grid``: the paper's Algorithm 2,
     101 points of [0, 1]; or ``ga``, ``tpe``, ``gp``, ``cma``); failures count as the harness' penalty,
     so the λ that reaches the goal most often, then with the lowest mean F, wins. Returns ``(λ, TuneResult)``.
     Keep the seeds below :data:`HELD_OUT_SEED0` (they are training scenarios).
     """
-    from .base import get_tuner
-    from .objective import Objective
+    from vo_gym.agents.base import get_tuner
+    from vo_gym.agents.objective import Objective
 
     seeds = check_seeds(seeds, "static-lambda seeds")
     bad = [s for s in seeds if s >= HELD_OUT_SEED0]
@@ -619,12 +618,12 @@ def env_grid_lambda(
     search of Algorithm 2 with the adaptive policy's own training objective, so that both are
     judged by the same rule. A return is ``-F`` when the goal is reached and
     ``-(partial F + unreached_penalty)`` otherwise, ``collision_penalty`` more on a contact
-    (:class:`agents.rl.CollisionPenalty`). Returns ``(λ, rows)``, a row per grid point
+    (:class:`vo_gym.agents.rl.CollisionPenalty`). Returns ``(λ, rows)``, a row per grid point
     (``lam, mean_return, success, collision``); ties go to the smallest λ.
     """
-    from vo_gym.wrappers import FitnessReward
+    from vo_gym.agents.rl import CollisionPenalty
 
-    from .rl import CollisionPenalty
+    from vo_gym.sim.wrappers import FitnessReward
 
     seeds = check_seeds(seeds, "static-lambda seeds")
     bad = [s for s in seeds if s >= HELD_OUT_SEED0]

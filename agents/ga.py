@@ -2,8 +2,8 @@
 
 The paper tunes lam with a GA; this is pymoo's real-coded GA (tournament selection, simulated binary
 crossover, polynomial mutation, duplicates eliminated) driven through pymoo's ask-and-tell interface,
-so that each generation's population goes to :meth:`agents.objective.Objective.evaluate` as one
-array: with lam alone, one :func:`vo_gym.planner.rollout` call per scenario and generation. The
+so that each generation's population goes to :meth:`vo_gym.agents.objective.Objective.evaluate` as one
+array: with lam alone, one :func:`vo_gym.core.planner.rollout` call per scenario and generation. The
 search runs in the unit cube of the parameters (log-scale ones logarithmically).
 """
 
@@ -12,11 +12,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from vo_gym.agents.base import Recorder, Tuner
+from vo_gym.agents.objective import Objective
 
-from vo_gym.config import check_real
-
-from .base import Recorder, Tuner
-from .objective import Objective
+from vo_gym.core.config import check_real
 
 __all__ = ["GATuner"]
 

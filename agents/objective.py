@@ -3,13 +3,13 @@
 An :class:`Objective` fixes everything a tuner must not change (the scenarios, the robot, the fitness
 weights, the planner's budget) and names the parameters it may change, each with its bounds
 (:class:`Param`). :meth:`Objective.evaluate` scores a whole batch of candidates at once with the core
-planner (:func:`vo_gym.planner.rollout`), which is batched over lam for one potential field: the
+planner (:func:`vo_gym.core.planner.rollout`), which is batched over lam for one potential field: the
 candidates are grouped by field (their ``eta``, ``rho0``), so that a lam-only objective costs one
 rollout call per scenario for the whole batch, and a candidate with its own ``eta``/``rho0`` costs
 one call per scenario of its own.
 
 Failure and aggregation. A path that does not reach the goal has ``F = +inf`` (MODEL.md). Tuners
-need finite values, so each scenario's score is :func:`vo_gym.envs.lambda_tuning.penalised_fitness`
+need finite values, so each scenario's score is :func:`vo_gym.core.algorithm2.penalised_fitness`
 (the same score as the ``LambdaTuning-v0`` env's reward): ``F`` when reached (capped at ``penalty``,
 default :data:`DEFAULT_PENALTY`), and ``penalty * (1 + min(r / D, 1))`` when not, ``r`` the final
 distance to the goal and ``D`` the start-goal distance, so that a failure is worse than any arrival
@@ -35,11 +35,11 @@ from typing import Any
 
 import numpy as np
 
-from vo_gym.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
-from vo_gym.envs.lambda_tuning import DEFAULT_FAILURE_PENALTY, penalised_fitness
-from vo_gym.generators import random_scenarios
-from vo_gym.planner import RolloutResult, rollout
-from vo_gym.scenarios import Scenario, get_scenario
+from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, penalised_fitness
+from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
+from vo_gym.core.generators import random_scenarios
+from vo_gym.core.planner import RolloutResult, rollout
+from vo_gym.core.scenarios import Scenario, get_scenario
 
 __all__ = [
     "Param",
@@ -214,7 +214,7 @@ def build_scenarios(
 ) -> tuple[Scenario, ...]:
     """The scenario set of an objective: named/file scenarios and ``n_random`` random ones.
 
-    Random scenarios come from :func:`vo_gym.generators.random_scenarios` (``seed``, ``n_obstacles``
+    Random scenarios come from :func:`vo_gym.core.generators.random_scenarios` (``seed``, ``n_obstacles``
     circles of radius 0.1 to 0.4 m in a 6 m square). Without any, the set is ``paper-a3``.
     """
     if scenarios is None:
@@ -530,7 +530,7 @@ def lambda_report(
     ``oracle_mean_fitness`` (mean of the per-scenario optima over the scenarios this lam reached) and
     ``mean_regret`` (mean of F(lam) - F(oracle)) are added.
     """
-    from .grid import lambda_grid
+    from vo_gym.core.algorithm2 import lambda_grid
 
     lam_arr = np.asarray(lams, dtype=np.float64).reshape(-1)
     scs = list(scenarios)

@@ -12,7 +12,7 @@ may run the same command on the same study at once: each stops when the study ho
 complete trials (Optuna's ``MaxTrialsCallback``; the total can overshoot by at most one trial per
 extra worker). Trials left ``RUNNING`` by a killed worker are marked failed by Optuna's heartbeat
 after a grace period and never counted. A study remembers the objective it was made for (a
-fingerprint of :meth:`agents.objective.Objective.describe`) and refuses to be resumed with another.
+fingerprint of :meth:`vo_gym.agents.objective.Objective.describe`) and refuses to be resumed with another.
 
 Seeding. The sampler's seed is ``seed`` for a new study and ``seed + (trials already in the study)``
 for a resumed one, so that a resumed study does not replay its first samples; a new study with the
@@ -27,11 +27,10 @@ import warnings
 from typing import Any
 
 import numpy as np
+from vo_gym.agents.base import Recorder, Trial, Tuner, json_number
+from vo_gym.agents.objective import Objective
 
-from vo_gym.config import check_real
-
-from .base import Recorder, Trial, Tuner, json_number
-from .objective import Objective
+from vo_gym.core.config import check_real
 
 __all__ = ["OptunaTuner", "TPETuner", "GPTuner", "open_study"]
 

@@ -17,11 +17,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from vo_gym.agents.base import Recorder, Tuner, TuneResult
+from vo_gym.agents.objective import Evaluations, Objective
 
-from vo_gym.config import check_real
-
-from .base import Recorder, Tuner, TuneResult
-from .objective import Evaluations, Objective
+from vo_gym.core.config import check_real
 
 __all__ = ["NSGA2Tuner", "pareto_front", "plot_pareto"]
 
@@ -102,7 +101,7 @@ class NSGA2Tuner(Tuner):
 def plot_pareto(result: TuneResult, path: str | Path, *, title: str = "") -> Path:
     """The front in the (alphapath, d) plane with the weighted optimum and its iso-F line, and the
     front's lam against F, alphapath and d."""
-    from vo_gym.plotting import require_matplotlib, save_figure
+    from vo_gym.sim.plotting import require_matplotlib, save_figure
 
     plt = require_matplotlib()
     h = result.history

@@ -1,7 +1,7 @@
 """Figures of the tuners (matplotlib, the ``plot`` extra): a tuning history and convergence curves.
 
-The Pareto figure lives with NSGA-II in :mod:`agents.pareto`, the lam table's heatmap with the table
-in :mod:`agents.table`; the paper's Figure A6 (the grid) in :func:`vo_gym.plotting.plot_tuning`.
+The Pareto figure lives with NSGA-II in :mod:`vo_gym.agents.pareto`, the lam table's heatmap with the table
+in :mod:`vo_gym.agents.table`; the paper's Figure A6 (the grid) in :func:`vo_gym.sim.plotting.plot_tuning`.
 """
 
 from __future__ import annotations
@@ -10,10 +10,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from vo_gym.agents.base import TuneResult
 
-from vo_gym.plotting import require_matplotlib, save_figure
-
-from .base import TuneResult
+from vo_gym.sim.plotting import require_matplotlib, save_figure
 
 __all__ = ["plot_history", "plot_convergence"]
 

@@ -22,8 +22,8 @@ evaluation history. An interrupted session (Ctrl-C) saves a checkpoint at the st
 Wrappers are named in the configuration, in the order they are applied, each either a name or a
 one-key mapping ``{name: {kwarg: value}}``:
 
-- ``fitness_reward``: :class:`vo_gym.wrappers.FitnessReward` (``unreached_penalty``),
-- ``rescale_action``: :class:`vo_gym.wrappers.RescaleLambda`, λ in [0, 1] as an action in [-1, 1],
+- ``fitness_reward``: :class:`vo_gym.sim.wrappers.FitnessReward` (``unreached_penalty``),
+- ``rescale_action``: :class:`vo_gym.sim.wrappers.RescaleLambda`, λ in [0, 1] as an action in [-1, 1],
 - ``collision_penalty``: :class:`CollisionPenalty` (``penalty``), an extra cost of a contact,
 - ``residual_lambda``: :class:`ResidualLambda` (``base``, ``scale``), λ = base + scale * a for a in [-1, 1],
 - ``flatten``: gymnasium's ``FlattenObservation``.
@@ -53,7 +53,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from vo_gym.io import write_text_atomic
+from vo_gym.core.io import write_text_atomic
 
 __all__ = [
     "ALGOS",
@@ -322,13 +322,13 @@ def _sb3_kwargs(algo_cls: type, algo: str, hyperparams: Mapping[str, Any]) -> di
 
 
 def _rescale_action(env: gym.Env, **kwargs: Any) -> gym.Env:
-    from vo_gym.wrappers import RescaleLambda
+    from vo_gym.sim.wrappers import RescaleLambda
 
     return RescaleLambda(env, **kwargs)
 
 
 def _fitness_reward(env: gym.Env, **kwargs: Any) -> gym.Env:
-    from vo_gym.wrappers import FitnessReward
+    from vo_gym.sim.wrappers import FitnessReward
 
     return FitnessReward(env, **kwargs)
 
@@ -342,7 +342,7 @@ def _flatten(env: gym.Env, **kwargs: Any) -> gym.Env:
 class CollisionPenalty(gym.Wrapper):
     """Subtracts ``penalty`` from the reward of a step with a contact (``info["collided"]``).
 
-    On top of :class:`vo_gym.wrappers.FitnessReward`, whose unreached penalty is the same for a
+    On top of :class:`vo_gym.sim.wrappers.FitnessReward`, whose unreached penalty is the same for a
     collision as for a local minimum, it makes a collision worse than getting stuck: the paper's
     F charges a collision only through ``d``, and an episode that ends on contact has a short path
     (a small partial F), so without it hitting an obstacle can pay better than oscillating in a
@@ -351,7 +351,7 @@ class CollisionPenalty(gym.Wrapper):
 
     def __init__(self, env: gym.Env, penalty: float = 100.0) -> None:
         super().__init__(env)
-        from vo_gym.config import check_real
+        from vo_gym.core.config import check_real
 
         self.penalty = check_real("penalty", penalty, nonnegative=True)
 
@@ -372,7 +372,7 @@ class ResidualLambda(gym.ActionWrapper):
 
     def __init__(self, env: gym.Env, base: float = 0.2, scale: float = 0.5) -> None:
         super().__init__(env)
-        from vo_gym.config import check_real
+        from vo_gym.core.config import check_real
 
         space = env.action_space
         if not isinstance(space, gym.spaces.Box) or space.shape != (1,):
@@ -621,7 +621,7 @@ def command_line(subcommand: str, args: Any) -> str:
     """The ``vo-gym`` command equivalent to parsed ``args`` (every option spelled out), for command.txt.
 
     Built from the parsed namespace rather than ``sys.argv``, so that it is right however the command
-    was started (``vo-gym``, ``python scripts/train.py``, ``vo_gym.cli.main([...])``).
+    was started (``vo-gym``, ``python scripts/train.py``, ``vo_gym.app.cli.main([...])``).
     """
     import shlex
 

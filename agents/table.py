@@ -19,7 +19,7 @@ writes, holding an exclusive lock on the journal. Every row is computed by :func
 task alone, so local and Ray runs give the same table (the ``seconds`` column aside).
 
 Step larger than the radius. The paper assumes ``step <= radius`` (its assumption 4;
-:class:`vo_gym.config.StepSizeWarning`). Such combinations are kept by default, with
+:class:`vo_gym.core.config.StepSizeWarning`). Such combinations are kept by default, with
 ``step_le_radius = False`` in their row and one warning for all of them; ``skip_step_over_radius``
 leaves them out of the table instead.
 """
@@ -40,11 +40,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from vo_gym.agents.base import check_budget, get_tuner, json_number, tuner_class, write_text_atomic
+from vo_gym.agents.objective import Objective, make_robot
 
-from vo_gym.config import StepSizeWarning, check_real
-
-from .base import check_budget, get_tuner, json_number, tuner_class, write_text_atomic
-from .objective import Objective, make_robot
+from vo_gym.core.config import StepSizeWarning, check_real
 
 __all__ = ["TableSpec", "make_table", "tune_row", "parse_values", "read_rows", "plot_heatmap", "COLUMNS"]
 
@@ -497,7 +496,7 @@ def plot_heatmap(rows: Iterable[dict[str, Any]], path: str | Path, *, title: str
 
     Cells whose step exceeds the radius are marked with a hatch; missing combinations stay blank.
     """
-    from vo_gym.plotting import require_matplotlib, save_figure
+    from vo_gym.sim.plotting import require_matplotlib, save_figure
 
     plt = require_matplotlib()
     rows = list(rows)

@@ -6,7 +6,7 @@ python scripts/benchmark_tuners.py --out results/benchmark-tuners --random 2 --s
 
 import sys
 
-from vo_gym.cli import main
+from vo_gym.app.cli import main
 
 if __name__ == "__main__":
     sys.exit(main(["benchmark-tuners", *sys.argv[1:]]))

@@ -7,7 +7,7 @@ LambdaTuning-v0 (regret against the per-configuration optimum). See docs/rl.md.
 
 import sys
 
-from vo_gym.cli import main
+from vo_gym.app.cli import main
 
 if __name__ == "__main__":
     sys.exit(main(["evaluate", *sys.argv[1:]]))

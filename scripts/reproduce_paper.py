@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-from vo_gym.cli import main
+from vo_gym.app.cli import main
 
 if __name__ == "__main__":
     sys.exit(main(["reproduce", *sys.argv[1:]]))

@@ -5,7 +5,7 @@ The same as ``vo-gym train``; see ``agents/rl.py`` for the run directory's conte
 
 import sys
 
-from vo_gym.cli import main
+from vo_gym.app.cli import main
 
 if __name__ == "__main__":
     sys.exit(main(["train", *sys.argv[1:]]))

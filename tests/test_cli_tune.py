@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from agents.grid import algorithm2
-from vo_gym.cli import main
-from vo_gym.config import RobotConfig
+from vo_gym.app.cli import main
+from vo_gym.core.algorithm2 import algorithm2
+from vo_gym.core.config import RobotConfig
 
 A3 = ["--diameter", "0.3", "--margin", "0.113", "--step", "0.1"]
 
@@ -250,7 +250,7 @@ def test_two_workers_share_one_study(tmp_path):
     argv = [
         sys.executable,
         "-m",
-        "vo_gym.cli",
+        "vo_gym.app.cli",
         "tune",
         *A3,
         "--method",

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from vo_gym import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, Scenario, StepSizeWarning
-from vo_gym.scenarios import PAPER_SCENARIOS, get_scenario, load_scenario
+from vo_gym.core.scenarios import PAPER_SCENARIOS, get_scenario, load_scenario
 
 
 @pytest.mark.parametrize(

@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 
 import vo_gym  # noqa: F401  (registers the envs)
-from vo_gym.config import FieldConfig, RobotConfig
-from vo_gym.envs.virtual_obstacle import VirtualObstacleEnv
-from vo_gym.fitness import path_fitness
-from vo_gym.planner import rollout
-from vo_gym.scenarios import PAPER_SCENARIOS, Scenario
-from vo_gym.wrappers import RescaleLambda
+from vo_gym.core.config import FieldConfig, RobotConfig
+from vo_gym.core.fitness import path_fitness
+from vo_gym.core.planner import rollout
+from vo_gym.core.scenarios import PAPER_SCENARIOS, Scenario
+from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
+from vo_gym.sim.wrappers import RescaleLambda
 
 ENV_ID = "vo_gym/VirtualObstacle-v0"
 

@@ -1,4 +1,4 @@
-"""The evaluation of lambda controllers (agents.evaluation) and ``vo-gym evaluate``."""
+"""The evaluation of lambda controllers (vo_gym.agents.evaluation) and ``vo-gym evaluate``."""
 
 import csv
 import json
@@ -7,8 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
-
-from agents.evaluation import (
+from vo_gym.agents.evaluation import (
     HELD_OUT_SEED0,
     ClassicAPF,
     Episode,
@@ -23,7 +22,8 @@ from agents.evaluation import (
     write_episodes,
     write_table,
 )
-from vo_gym.cli import main
+
+from vo_gym.app.cli import main
 
 
 def ep(controller, seed, reached, collided=False, fitness=None, min_safe=0.1, length=1.2, lam=0.5):
@@ -183,7 +183,7 @@ def test_plot_paths_writes_a_small_figure(tmp_path):
 
 @pytest.fixture(scope="module")
 def tiny_adaptive_run(tmp_path_factory):
-    from agents.rl import load_config, train
+    from vo_gym.agents.rl import load_config, train
 
     cfg = load_config("vo_gym/VirtualObstacle-v0")
     cfg.update(

@@ -3,8 +3,15 @@
 import numpy as np
 import pytest
 
-from vo_gym.config import FitnessConfig, RobotConfig
-from vo_gym.fitness import FitnessTracker, algorithm1, path_fitness, safe_values, turn_angles, window_mask
+from vo_gym.core.config import FitnessConfig, RobotConfig
+from vo_gym.core.fitness import (
+    FitnessTracker,
+    algorithm1,
+    path_fitness,
+    safe_values,
+    turn_angles,
+    window_mask,
+)
 
 PATH = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 1.0], [3.0, 1.0]])
 ONE = np.array([[1.0, 0.5]]), np.array([0.0])

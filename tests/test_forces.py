@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from vo_gym.config import FieldConfig
-from vo_gym.forces import (
+from vo_gym.core.config import FieldConfig
+from vo_gym.core.forces import (
     attraction,
     attractive_potential,
     lambda_weights,

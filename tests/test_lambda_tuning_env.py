@@ -17,15 +17,15 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.wrappers import RescaleAction
 
 import vo_gym  # noqa: F401  (registers the envs)
-from vo_gym.config import RobotConfig
-from vo_gym.envs.lambda_tuning import (
-    DEFAULT_FAILURE_PENALTY,
+from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY
+from vo_gym.core.config import RobotConfig
+from vo_gym.core.generators import random_scenarios
+from vo_gym.core.planner import rollout
+from vo_gym.sim.envs.lambda_tuning import (
     OBSERVATION_NAMES,
     LambdaTuningEnv,
     scenario_features,
 )
-from vo_gym.generators import random_scenarios
-from vo_gym.planner import rollout
 
 ENV_ID = "vo_gym/LambdaTuning-v0"
 PAPER_ROBOTS = [(0.3, 0.1, 0.113), (0.4, 0.2, 0.4), (0.7, 0.35, 0.245)]

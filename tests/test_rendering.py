@@ -1,4 +1,4 @@
-"""Rendering (vo_gym.rendering), RecordVideo, and the ``vo-gym play`` command."""
+"""Rendering (vo_gym.sim.rendering), RecordVideo, and the ``vo-gym play`` command."""
 
 import os
 
@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 import vo_gym  # noqa: F401
-from vo_gym.cli import main
-from vo_gym.envs.virtual_obstacle import VirtualObstacleEnv
-from vo_gym.rendering import Renderer, view_of
+from vo_gym.app.cli import main
+from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
+from vo_gym.sim.rendering import Renderer, view_of
 
 pytest.importorskip("pygame")
 

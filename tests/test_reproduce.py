@@ -1,4 +1,4 @@
-"""Tests of the paper's reproduction (vo_gym.reproduce and ``vo-gym reproduce``)."""
+"""Tests of the paper's reproduction (vo_gym.app.reproduce and ``vo-gym reproduce``)."""
 
 from __future__ import annotations
 
@@ -19,13 +19,13 @@ import pytest
 pytest.importorskip("matplotlib")
 import matplotlib.image as mpimg  # noqa: E402
 
-from agents.grid import algorithm2, lambda_grid  # noqa: E402
-from vo_gym import reproduce as R  # noqa: E402
-from vo_gym.cli import main  # noqa: E402
-from vo_gym.config import RobotConfig  # noqa: E402
-from vo_gym.fitness import safe_values  # noqa: E402
-from vo_gym.planner import rollout  # noqa: E402
-from vo_gym.scenarios import get_scenario  # noqa: E402
+from vo_gym.app import reproduce as R  # noqa: E402
+from vo_gym.app.cli import main  # noqa: E402
+from vo_gym.core.algorithm2 import algorithm2, lambda_grid  # noqa: E402
+from vo_gym.core.config import RobotConfig  # noqa: E402
+from vo_gym.core.fitness import safe_values  # noqa: E402
+from vo_gym.core.planner import rollout  # noqa: E402
+from vo_gym.core.scenarios import get_scenario  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DPI = 60  # small figures keep the test fast; the sizes scale with the dpi

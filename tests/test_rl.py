@@ -1,4 +1,4 @@
-"""Training with stable-baselines3 (agents.rl, ``vo-gym train``) and the amortised tuner (agents.amortised)."""
+"""Training with stable-baselines3 (vo_gym.agents.rl, ``vo-gym train``) and the amortised tuner (vo_gym.agents.amortised)."""
 
 import json
 import warnings
@@ -8,10 +8,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
-
-import vo_gym  # noqa: F401  (registers the envs)
-from agents.amortised import AmortisedTuner, evaluate_amortised, held_out_configs, summarise_regret
-from agents.rl import (
+from vo_gym.agents.amortised import AmortisedTuner, evaluate_amortised, held_out_configs, summarise_regret
+from vo_gym.agents.rl import (
     DEFAULTS,
     CollisionPenalty,
     ResidualLambda,
@@ -23,8 +21,10 @@ from agents.rl import (
     train,
     validate_config,
 )
-from vo_gym.cli import main
-from vo_gym.config import RobotConfig
+
+import vo_gym  # noqa: F401  (registers the envs)
+from vo_gym.app.cli import main
+from vo_gym.core.config import RobotConfig
 
 
 def tiny_ppo(**changes):
@@ -257,7 +257,7 @@ def test_the_amortised_tuner_predicts_a_batch_in_one_pass_as_the_env_would(tmp_p
     lam = tuner.predict(robots)
     assert lam.shape == (3,) and np.all((0 <= lam) & (lam <= 1))
     # the same lambda the policy applies through the env and its wrappers
-    from agents.rl import make_env
+    from vo_gym.agents.rl import make_env
 
     env = make_env("vo_gym/LambdaTuning-v0", cfg["env_kwargs"], cfg["wrappers"])
     for r, expected in zip(robots, lam):
@@ -266,7 +266,7 @@ def test_the_amortised_tuner_predicts_a_batch_in_one_pass_as_the_env_would(tmp_p
         _, _, _, _, info = env.step(action)
         assert info["lam"] == pytest.approx(expected, abs=1e-6)
     # behind the tuner interface: one evaluation, the predicted lambda
-    from agents.objective import Objective
+    from vo_gym.agents.objective import Objective
 
     out = tuner.tune(Objective(("paper-a3",), robots[1]))
     assert out.n_evaluations == 1 and out.lam == pytest.approx(lam[1], abs=1e-9)

@@ -1,4 +1,4 @@
-"""The sensors: exact geometry (the planner's arithmetic) and the laser scanner (vo_gym.sensing)."""
+"""The sensors: exact geometry (the planner's arithmetic) and the laser scanner (vo_gym.sim.sensing)."""
 
 import os
 
@@ -11,12 +11,12 @@ import numpy as np
 import pymunk
 import pytest
 
-from vo_gym.config import RobotConfig
-from vo_gym.forces import obstacle_geometry
-from vo_gym.generators import random_scenario
-from vo_gym.planner import rollout
-from vo_gym.scenarios import PAPER_SCENARIOS
-from vo_gym.sensing import Lidar, exact_directions, exact_geometry, pymunk_scan
+from vo_gym.core.config import RobotConfig
+from vo_gym.core.forces import obstacle_geometry
+from vo_gym.core.generators import random_scenario
+from vo_gym.core.planner import rollout
+from vo_gym.core.scenarios import PAPER_SCENARIOS
+from vo_gym.sim.sensing import Lidar, exact_directions, exact_geometry, pymunk_scan
 
 
 def _space(scenario):

@@ -1,11 +1,10 @@
-"""Confidence intervals of the evaluation tables (agents.stats)."""
+"""Confidence intervals of the evaluation tables (vo_gym.agents.stats)."""
 
 import math
 
 import numpy as np
 import pytest
-
-from agents.stats import mean_ci, rate_ci
+from vo_gym.agents.stats import mean_ci, rate_ci
 
 
 def test_mean_ci_is_the_sample_mean_with_an_interval_around_it():

@@ -11,12 +11,12 @@ import time
 from pathlib import Path
 
 import pytest
+from vo_gym.agents.base import get_tuner
+from vo_gym.agents.objective import Objective, make_robot
+from vo_gym.agents.table import TableSpec, make_table, parse_values, read_rows
 
-from agents.base import get_tuner
-from agents.grid import algorithm2
-from agents.objective import Objective, make_robot
-from agents.table import TableSpec, make_table, parse_values, read_rows
-from vo_gym.config import RobotConfig
+from vo_gym.core.algorithm2 import algorithm2
+from vo_gym.core.config import RobotConfig
 
 
 def _spec(method: str = "grid", budget: int | None = None, **kw) -> TableSpec:
@@ -86,7 +86,7 @@ def test_killed_table_run_resumes_without_duplicates(tmp_path):
     args = [
         sys.executable,
         "-m",
-        "vo_gym.cli",
+        "vo_gym.app.cli",
         "table",
         "--diameters",
         "0.3,0.4,0.5,0.6",

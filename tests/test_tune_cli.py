@@ -8,9 +8,9 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from agents.grid import algorithm2, lambda_grid
 from vo_gym import RobotConfig
-from vo_gym.cli import main
+from vo_gym.app.cli import main
+from vo_gym.core.algorithm2 import algorithm2, lambda_grid
 
 
 def test_lambda_grid():

@@ -7,10 +7,8 @@ import math
 
 import numpy as np
 import pytest
-
-from agents.base import GridTuner, get_tuner, tuner_names
-from agents.grid import algorithm2
-from agents.objective import (
+from vo_gym.agents.base import GridTuner, get_tuner, tuner_names
+from vo_gym.agents.objective import (
     PARAMETERS,
     Objective,
     Param,
@@ -19,10 +17,11 @@ from agents.objective import (
     parse_bounds,
     parse_params,
 )
-from agents.pareto import pareto_front, plot_pareto
-from vo_gym.config import FieldConfig, RobotConfig
-from vo_gym.envs.lambda_tuning import penalised_fitness
-from vo_gym.planner import rollout
+from vo_gym.agents.pareto import pareto_front, plot_pareto
+
+from vo_gym.core.algorithm2 import algorithm2, penalised_fitness
+from vo_gym.core.config import FieldConfig, RobotConfig
+from vo_gym.core.planner import rollout
 
 ROBOT = RobotConfig(diameter=0.3, step=0.1, margin=0.113)
 

@@ -1,4 +1,4 @@
-"""The pymunk world, the obstacles' motion and the controller (vo_gym.world)."""
+"""The pymunk world, the obstacles' motion and the controller (vo_gym.sim.world)."""
 
 import os
 
@@ -13,10 +13,10 @@ import numpy as np
 import pymunk
 import pytest
 
-from vo_gym.config import FieldConfig, RobotConfig
-from vo_gym.forces import direction_xy, lambda_weights, step_direction
-from vo_gym.scenarios import PAPER_SCENARIOS, Scenario
-from vo_gym.world import OBSTACLE, ROBOT, WALL, Controller, ObstacleMotion, World
+from vo_gym.core.config import FieldConfig, RobotConfig
+from vo_gym.core.forces import direction_xy, lambda_weights, step_direction
+from vo_gym.core.scenarios import PAPER_SCENARIOS, Scenario
+from vo_gym.sim.world import OBSTACLE, ROBOT, WALL, Controller, ObstacleMotion, World
 
 ROBOT_CFG = RobotConfig(diameter=0.3, step=0.1, margin=0.113)
 

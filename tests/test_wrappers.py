@@ -1,4 +1,4 @@
-"""vo_gym.wrappers: FitnessReward (the return is minus the paper's fitness) and RescaleLambda."""
+"""vo_gym.sim.wrappers: FitnessReward (the return is minus the paper's fitness) and RescaleLambda."""
 
 import os
 
@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 import vo_gym  # noqa: F401
-from vo_gym.config import FitnessConfig, RobotConfig
-from vo_gym.envs.virtual_obstacle import VirtualObstacleEnv
-from vo_gym.fitness import path_fitness
-from vo_gym.planner import rollout
-from vo_gym.scenarios import PAPER_SCENARIOS
-from vo_gym.wrappers import FitnessReward, RescaleLambda
+from vo_gym.core.config import FitnessConfig, RobotConfig
+from vo_gym.core.fitness import path_fitness
+from vo_gym.core.planner import rollout
+from vo_gym.core.scenarios import PAPER_SCENARIOS
+from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
+from vo_gym.sim.wrappers import FitnessReward, RescaleLambda
 
 A3 = PAPER_SCENARIOS["paper-a3"]
 

@@ -6,11 +6,11 @@ Importing the package registers the Gymnasium envs ``vo_gym/VirtualObstacle-v0``
 
 __version__ = "0.1.0"
 
-from . import envs as _envs  # noqa: E402,F401  (registers the envs)
-from .config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, StepSizeWarning
-from .fitness import FitnessTerms, FitnessTracker, path_fitness
-from .planner import RolloutResult, rollout
-from .scenarios import PAPER_SCENARIOS, Scenario, get_scenario, load_scenario
+from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, StepSizeWarning
+from vo_gym.core.fitness import FitnessTerms, FitnessTracker, path_fitness
+from vo_gym.core.planner import RolloutResult, rollout
+from vo_gym.core.scenarios import PAPER_SCENARIOS, Scenario, get_scenario, load_scenario
+from vo_gym.sim import envs as _envs  # noqa: E402,F401  (registers the envs)
 
 __all__ = [
     "FieldConfig",

@@ -1,0 +1,1 @@
+"""Subcommands of ``vo-gym``: one module each, exposing ``register(subparsers)``."""

@@ -1,0 +1,120 @@
+"""``vo-gym check-lambda``: how a lam does on many random scenarios (the paper's robustness claim).
+
+The paper says the lam tuned on its test case "should be suitable for any other test case". This
+command measures it: for each lam given, on ``--n`` random scenarios of the env's generator (or on the
+``--scenario`` ones), the success rate, the collision rate, how often and how deep the robot enters the
+safety margin, the mean F of the paths that reach the goal, and the path length over the straight
+start-goal distance. ``--oracle R`` also tunes each scenario on a grid of resolution R and reports the
+mean regret of the lam against those per-scenario optima.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from vo_gym.app.commands.tune import add_robot_arguments, finite_or_none, robot_from_args
+
+
+def _lams(text: str) -> list[float]:
+    out = []
+    for item in str(text).split(","):
+        item = item.strip()
+        try:
+            v = float(item)
+        except ValueError:
+            raise ValueError(
+                f"--lam must be a number or a comma-separated list of numbers, got {text!r}"
+            ) from None
+        if not v >= 0 or v == float("inf"):
+            raise ValueError(f"--lam values must be finite and >= 0, got {item!r}")
+        out.append(v)
+    return out
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "check-lambda",
+        help="measure a lam on N random scenarios: success, collisions, margin violations, F, path length",
+        description="Report how a lam (or several, comma-separated) does on random scenarios of the env's generator.",
+    )
+    p.add_argument(
+        "--lam", required=True, help="the lam to check, or several separated by commas (e.g. 0.46,0.2)"
+    )
+    p.add_argument("--n", type=int, default=100, help="number of random scenarios (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random scenarios (default 0)")
+    p.add_argument("--obstacles", type=int, default=10, help="obstacles per random scenario (default 10)")
+    p.add_argument(
+        "--scenario",
+        action="append",
+        metavar="NAME|FILE",
+        help="check on these scenarios instead of random ones (repeatable)",
+    )
+    add_robot_arguments(p, required=False)
+    p.add_argument(
+        "--oracle",
+        type=float,
+        default=None,
+        metavar="RES",
+        help="also tune every scenario on a lam grid of this resolution and report the regret",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def _pct(x) -> str:
+    return "-" if x is None else f"{100 * x:.1f} %"
+
+
+def _num(x, fmt: str = ".4g") -> str:
+    return "-" if x is None else format(x, fmt)
+
+
+def run(args: argparse.Namespace) -> int:
+    from vo_gym.agents.objective import build_scenarios, lambda_report
+
+    lams = _lams(args.lam)
+    if args.n < 1:
+        raise ValueError(f"--n must be >= 1 (scenarios), got {args.n}")
+    if args.obstacles < 0:
+        raise ValueError(f"--obstacles must be >= 0, got {args.obstacles}")
+    if args.oracle is not None and not 0 < args.oracle <= 1:
+        raise ValueError(f"--oracle must be a grid resolution in (0, 1], got {args.oracle}")
+    robot = robot_from_args(args)
+    if args.scenario:
+        scenarios = build_scenarios(args.scenario)
+        source = ", ".join(sc.name for sc in scenarios)
+    else:
+        scenarios = build_scenarios(None, n_random=args.n, seed=args.seed, n_obstacles=args.obstacles)
+        source = f"{args.n} random scenarios (seed {args.seed}, {args.obstacles} obstacles)"
+    rows = lambda_report(lams, robot, scenarios, oracle_resolution=args.oracle)
+    if args.json:
+        out = {
+            "diameter": robot.diameter,
+            "step": robot.step,
+            "margin": robot.margin,
+            "scenarios": source,
+            "results": [finite_or_none(r) for r in rows],
+        }
+        print(json.dumps(out))
+        return 0
+    print(f"robot: diameter {robot.diameter} m, step {robot.step} m, margin {robot.margin} m; on {source}")
+    head = ["lambda", "success", "collision", "in margin", "depth m", "mean F", "median F", "length/line"]
+    if args.oracle:
+        head += ["oracle F", "regret"]
+    print("  ".join(f"{h:>11}" for h in head))
+    for r in rows:
+        cells = [
+            _num(r["lambda"]),
+            _pct(r["success_rate"]),
+            _pct(r["collision_rate"]),
+            _pct(r["margin_violation_rate"]),
+            _num(r["mean_violation_depth"], ".4f"),
+            _num(r["mean_fitness"]),
+            _num(r["median_fitness"]),
+            _num(r["length_ratio"], ".3f"),
+        ]
+        if args.oracle:
+            cells += [_num(r["oracle_mean_fitness"]), _num(r["mean_regret"])]
+        print("  ".join(f"{c:>11}" for c in cells))
+    return 0

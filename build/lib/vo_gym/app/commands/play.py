@@ -1,0 +1,119 @@
+"""``vo-gym play``: run one episode of ``vo_gym/VirtualObstacle-v0`` and record it (the ``render`` extra).
+
+``vo-gym play --scenario paper-a3 --lam 0.48 --out a3.gif`` writes an animated GIF (or an MP4 for
+``.mp4``); without ``--out`` the episode is shown in a window.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "play",
+        help="run one episode of VirtualObstacle-v0 with a fixed lam and record it (GIF or MP4)",
+        description=(
+            "Run one episode of vo_gym/VirtualObstacle-v0 with a fixed lam and write its frames to "
+            "FILE.gif or FILE.mp4 (or show them in a window without --out)."
+        ),
+    )
+    p.add_argument(
+        "--scenario",
+        default="paper-a3",
+        help="paper-a1, paper-a2, paper-a3, random, moving, or a .toml/.json file (default paper-a3)",
+    )
+    p.add_argument("--lam", type=float, default=0.48, help="the robot size factor (>= 0; default 0.48)")
+    p.add_argument("--out", help="FILE.gif or FILE.mp4 (default: show in a window)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the episode (random scenarios; default 0)")
+    p.add_argument("--sensing", choices=("lidar", "exact"), default="lidar", help="default lidar")
+    p.add_argument("--diameter", type=float, default=0.3, help="robot diameter, metres (default 0.3)")
+    p.add_argument("--step", type=float, default=0.1, help="step size, metres (default 0.1)")
+    p.add_argument("--margin", type=float, default=0.113, help="safety margin, metres (default 0.113)")
+    p.add_argument("--fps", type=int, default=10, help="frames per second of the recording (default 10)")
+    p.add_argument("--size", type=int, default=600, help="frame size in pixels (default 600)")
+    p.add_argument("--max-steps", type=int, help="step budget (default: the planner's)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+
+    import vo_gym  # noqa: F401  (registers the envs)
+
+    out = Path(args.out) if args.out else None
+    if out is not None and out.suffix.lower() not in (".gif", ".mp4"):
+        raise ValueError(f"--out must end in .gif or .mp4, got {str(out)!r}")
+    if args.fps < 1:
+        raise ValueError(f"--fps must be >= 1, got {args.fps}")
+    kwargs: dict[str, Any] = dict(
+        scenario=args.scenario,
+        lam=args.lam,
+        sensing=args.sensing,
+        diameter=args.diameter,
+        step=args.step,
+        margin=args.margin,
+        render_size=args.size,
+        render_mode="rgb_array" if out is not None else "human",
+    )
+    if args.max_steps is not None:
+        kwargs["max_steps"] = args.max_steps
+    env = gym.make("vo_gym/VirtualObstacle-v0", **kwargs)
+    try:
+        frames, info = play_episode(env, seed=args.seed, record=out is not None)
+    finally:
+        env.close()
+    if out is not None:
+        write_video(frames, out, args.fps)
+    status = (
+        "reached the goal"
+        if info["reached"]
+        else "collided"
+        if info["collided"]
+        else "stuck"
+        if info["stuck"]
+        else "did not reach the goal"
+    )
+    print(
+        f"{args.scenario}, lam={args.lam}: {status} after {info['steps']} steps; fitness {info['fitness']:.6g} "
+        f"(alphapath {info['alphapath']:.6g}, d {info['d']:.6g}), min safe {info['min_safe']:.4g} m"
+        + (f"; wrote {len(frames)} frames to {out}" if out is not None else "")
+    )
+    return 0
+
+
+def play_episode(
+    env: Any, seed: int | None = 0, record: bool = True
+) -> tuple[list[np.ndarray], dict[str, Any]]:
+    """Run one episode (the action is ignored: lam is fixed); return its frames and the last info."""
+    _, info = env.reset(seed=seed)
+    frames = [env.render()] if record else []
+    action = np.zeros(1, dtype=np.float32)
+    while True:
+        _, _, terminated, truncated, info = env.step(action)
+        if record:
+            frames.append(env.render())
+        if terminated or truncated:
+            return frames, info
+
+
+def write_video(frames: list[np.ndarray], path: Path, fps: int) -> None:
+    """Write ``frames`` (uint8 H x W x 3) to a GIF (imageio) or an MP4 (imageio-ffmpeg)."""
+    try:
+        import imageio.v2 as imageio
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ValueError("recording needs imageio: pip install 'vo-gym[render]'") from exc
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".gif":
+        imageio.mimsave(path, frames, duration=1000.0 / fps, loop=0)
+    else:
+        try:
+            with imageio.get_writer(path, fps=fps, codec="libx264", macro_block_size=1) as writer:
+                for f in frames:
+                    writer.append_data(f)
+        except (ImportError, ValueError, RuntimeError) as exc:
+            raise ValueError(f"could not write {str(path)!r} (MP4 needs imageio-ffmpeg): {exc}") from exc

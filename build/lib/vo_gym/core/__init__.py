@@ -1,0 +1,13 @@
+"""The core layer: the paper's model on NumPy arrays, with no simulator and no learning.
+
+- :mod:`~vo_gym.core.config`: validated robot, field, fitness and planner settings.
+- :mod:`~vo_gym.core.scenarios`: scenarios (the paper's and files); :mod:`~vo_gym.core.generators`: random ones.
+- :mod:`~vo_gym.core.paper`: the paper's constants (its robots, its reported lambda values).
+- :mod:`~vo_gym.core.forces`: the potential field, equations (3.1)-(3.4).
+- :mod:`~vo_gym.core.fitness`: the fitness, equations (3.5)-(3.8) and Algorithm 1.
+- :mod:`~vo_gym.core.planner`: the batched constant-step planner.
+- :mod:`~vo_gym.core.algorithm2`: the paper's grid tuner and the finite failure score.
+- :mod:`~vo_gym.core.io`: atomic file writes.
+
+The core imports nothing of the layers above it (``sim``, ``agents``, ``app``); see ``docs/model.md``.
+"""

@@ -1,0 +1,61 @@
+"""Writing result files atomically: a temporary file in the same folder, flushed, then a rename.
+
+A reader (or a run interrupted part way) sees either the old file or the new one, never half of it.
+Every result file of the project (tables, figures, configurations, histories) goes through here.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import BinaryIO
+
+__all__ = ["write_atomic", "write_text_atomic"]
+
+
+def _current_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _current_umask()
+
+
+def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes | str) -> Path:
+    """Write ``path`` atomically; ``content`` is text (UTF-8), bytes, or a function writing to a binary file.
+
+    The parent folder is created if needed. A failure leaves the old file (if any) untouched and
+    no temporary file behind.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"path {str(p)!r} is a directory, expected a file name")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the usual mode
+        with os.fdopen(fd, "wb") as fh:
+            if isinstance(content, str):
+                fh.write(content.encode("utf-8"))
+            elif isinstance(content, bytes):
+                fh.write(content)
+            else:
+                content(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return p
+
+
+def write_text_atomic(path: str | Path, text: str) -> Path:
+    """:func:`write_atomic` for text."""
+    return write_atomic(path, text)

@@ -1,0 +1,87 @@
+"""Wrappers for ``vo_gym/VirtualObstacle-v0``.
+
+- :class:`FitnessReward`: the reward becomes minus the increment of the paper's fitness of the path,
+  so that an episode's return is minus ``F`` of its path (equations 3.5 to 3.8).
+- :class:`RescaleLambda`: actions in ``[-1, 1]`` instead of ``[0, 1]`` (what stable-baselines3 and
+  most continuous-action agents expect); ``a`` becomes ``lam = (a + 1) / 2``. It is gymnasium's
+  ``RescaleAction(env, -1, 1)`` under a name: λ keeps its meaning, only the agent's scale changes.
+  As in the env, actions outside the range are clipped (after rescaling) and NaN raises.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.wrappers import RescaleAction
+
+from vo_gym.core.config import check_real
+
+__all__ = ["FitnessReward", "RescaleLambda"]
+
+
+class FitnessReward(gym.Wrapper):
+    """Reward = minus the increment of the paper's fitness ``F = w1 alphapath + w2 d`` of the path.
+
+    At each step the env reports ``info["partial_fitness"]``, the fitness of the path so far (as if
+    it ended there; finite). This wrapper pays ``previous - current`` (with ``previous = 0`` after a
+    reset), so the rewards telescope: an episode that reaches the goal returns exactly ``-F`` of its
+    path (to rounding), the quantity the paper's tuner minimises.
+
+    Episodes that end without reaching the goal (a collision, a local minimum, the step budget or a
+    time limit) have ``F = +inf`` in the paper, which no return can be. On their last step the
+    wrapper adds ``-unreached_penalty`` (default 100, larger than any fitness of a reached path
+    in the paper's cases), so their return is ``-(partial fitness + unreached_penalty)``: worse than
+    every reached path of fitness below the penalty, and still ordered by how good the path was.
+    ``info["fitness"]`` keeps the true value (``+inf``) and ``info["fitness_return"]`` gives the
+    episode's return so far.
+
+    Args:
+        env: a VirtualObstacle env (or a wrapper of one).
+        unreached_penalty: the penalty of an unreached episode (finite, >= 0).
+    """
+
+    def __init__(self, env: gym.Env, unreached_penalty: float = 100.0) -> None:
+        super().__init__(env)
+        self.unreached_penalty = check_real("unreached_penalty", unreached_penalty, nonnegative=True)
+        self._previous = 0.0
+        self._return = 0.0
+
+    def reset(self, **kwargs: Any):
+        obs, info = self.env.reset(**kwargs)
+        self._previous = 0.0
+        self._return = 0.0
+        info["fitness_return"] = 0.0
+        return obs, info
+
+    def step(self, action: Any):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        try:
+            current = float(info["partial_fitness"])
+        except KeyError:
+            raise ValueError(
+                "FitnessReward needs info['partial_fitness'] from the env: wrap a vo_gym VirtualObstacle env"
+            ) from None
+        reward = self._previous - current
+        self._previous = current
+        if (terminated or truncated) and not info.get("reached", False):
+            reward -= self.unreached_penalty
+        self._return += reward
+        info["fitness_return"] = self._return
+        if not math.isfinite(reward):  # pragma: no cover - the env's terms are finite
+            raise ValueError(f"FitnessReward: non-finite reward {reward!r} (partial fitness {current!r})")
+        return obs, float(reward), terminated, truncated, info
+
+
+class RescaleLambda(RescaleAction):
+    """Actions in ``[-1, 1]`` for λ in ``[0, 1]``: ``lam = (a + 1) / 2`` (gymnasium's ``RescaleAction``)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        space = env.action_space
+        if not isinstance(space, gym.spaces.Box) or space.shape != (1,):
+            raise ValueError(f"RescaleLambda expects a Box action space of shape (1,), got {space!r}")
+        super().__init__(env, np.float32(-1.0), np.float32(1.0))
+        # recorded for gymnasium's wrapper specs: this wrapper takes no argument
+        self._saved_kwargs = {}

@@ -1,0 +1,1 @@
+"""The application layer: the ``vo-gym`` command line and the reproduction of the paper."""

@@ -1,0 +1,324 @@
+"""``vo-gym tune``: the optimal robot size factor lam (and optionally eta, rho0) for a robot.
+
+The paper's Algorithm 2 (``--method grid``, the default) or another tuner of :mod:`agents`
+(``ga, tpe, gp, cma, nsga2``) on one scenario or on a set (``--scenario`` repeated, ``--random N``),
+aggregated by mean or worst case. The argument helpers here are shared by ``vo-gym table`` and
+``vo-gym check-lambda``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import warnings
+from typing import Any
+
+from vo_gym.core.config import FitnessConfig, RobotConfig
+
+METHODS = ("grid", "ga", "tpe", "gp", "cma", "nsga2")
+
+
+# -- shared argument groups ------------------------------------------------------------------------
+def add_robot_arguments(p: argparse.ArgumentParser, *, required: bool = True) -> None:
+    """``--diameter --margin --step`` (metres); required, or defaulting to the paper's first robot."""
+    for name, default, what in (
+        ("diameter", 0.3, "robot diameter"),
+        ("margin", 0.113, "safety margin"),
+        ("step", 0.1, "step size"),
+    ):
+        if required:
+            p.add_argument(f"--{name}", type=float, required=True, help=f"{what}, metres")
+        else:
+            p.add_argument(
+                f"--{name}", type=float, default=default, help=f"{what}, metres (default {default})"
+            )
+
+
+def add_objective_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("objective (scenario set, aggregation, fitness weights)")
+    g.add_argument(
+        "--scenario",
+        action="append",
+        metavar="NAME|FILE",
+        help="a scenario name (paper-a1, paper-a2, paper-a3) or a .toml/.json file; repeat for a "
+        "set (default paper-a3 unless --random is given)",
+    )
+    g.add_argument(
+        "--random",
+        type=int,
+        default=0,
+        metavar="N",
+        help="add N random scenarios from the env's generator (robust lam)",
+    )
+    g.add_argument(
+        "--scenario-seed", type=int, default=0, metavar="S", help="seed of the random scenarios (default 0)"
+    )
+    g.add_argument(
+        "--obstacles", type=int, default=10, metavar="K", help="obstacles per random scenario (default 10)"
+    )
+    g.add_argument(
+        "--aggregate",
+        choices=("mean", "worst"),
+        default="mean",
+        help="combine the scenarios' F by their mean or the worst (default mean)",
+    )
+    g.add_argument(
+        "--penalty",
+        type=float,
+        default=None,
+        help="F counted for a scenario whose goal is not reached (default 1000)",
+    )
+    g.add_argument("--w1", type=float, default=1.0, help="weight of alphapath in F (default 1)")
+    g.add_argument("--w2", type=float, default=1.0, help="weight of d in F (default 1)")
+
+
+def add_tuner_arguments(p: argparse.ArgumentParser, *, storage: bool = True) -> None:
+    g = p.add_argument_group("tuner")
+    g.add_argument(
+        "--method",
+        default="grid",
+        metavar="|".join(METHODS),
+        help="grid (the paper's Algorithm 2, default), ga (pymoo), tpe or gp (Optuna), cma (pycma), "
+        "nsga2 (pymoo, Pareto front of alphapath and d)",
+    )
+    g.add_argument(
+        "--budget",
+        type=int,
+        default=None,
+        metavar="N",
+        help="evaluations (default per method: grid 101, ga 300, tpe 100, gp 30, cma 150, nsga2 400 "
+        "for lam alone)",
+    )
+    g.add_argument("--seed", type=int, default=0, help="the tuner's seed (default 0)")
+    g.add_argument(
+        "--params",
+        default="lam",
+        metavar="lam[,eta][,rho0]",
+        help="parameters to tune (default lam); eta and rho0 change the potential field",
+    )
+    g.add_argument(
+        "--bounds",
+        action="append",
+        metavar="NAME=LOW:HIGH",
+        help="search bounds of a parameter (defaults lam=0:1, eta=0.1:10 log-scale, rho0=0.5:4)",
+    )
+    g.add_argument(
+        "--resolution",
+        type=float,
+        default=None,
+        help="grid resolution in lam (grid only; default 0.01, i.e. 101 points over [0, 1])",
+    )
+    if storage:
+        g.add_argument(
+            "--storage",
+            metavar="URL",
+            help="an Optuna storage such as sqlite:///study.db (tpe, gp): the study resumes after an "
+            "interruption and can be shared by several workers",
+        )
+        g.add_argument(
+            "--study-name",
+            metavar="NAME",
+            help="the Optuna study's name (default derived from the objective)",
+        )
+    g.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show a progress bar on stderr (default: when stderr is a terminal)",
+    )
+
+
+def robot_from_args(args: argparse.Namespace) -> RobotConfig:
+    """The robot, its StepSizeWarning printed as a warning line on stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        robot = RobotConfig(diameter=args.diameter, step=args.step, margin=args.margin)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    return robot
+
+
+def scenarios_from_args(args: argparse.Namespace):
+    from vo_gym.agents.objective import build_scenarios
+
+    if args.random < 0:
+        raise ValueError(f"--random must be >= 0, got {args.random}")
+    if args.obstacles < 0:
+        raise ValueError(f"--obstacles must be >= 0, got {args.obstacles}")
+    return build_scenarios(
+        args.scenario, n_random=args.random, seed=args.scenario_seed, n_obstacles=args.obstacles
+    )
+
+
+def objective_from_args(args: argparse.Namespace, robot: RobotConfig):
+    from vo_gym.agents.objective import DEFAULT_PENALTY, Objective, parse_bounds, parse_params
+
+    params = parse_params(args.params, parse_bounds(args.bounds))
+    return Objective(
+        scenarios_from_args(args),
+        robot,
+        params,
+        fitness=FitnessConfig(w1=args.w1, w2=args.w2),
+        aggregate=args.aggregate,
+        penalty=DEFAULT_PENALTY if args.penalty is None else args.penalty,
+    )
+
+
+def progress_from_args(args: argparse.Namespace) -> bool:
+    return sys.stderr.isatty() if args.progress is None else bool(args.progress)
+
+
+def tuner_options(args: argparse.Namespace) -> dict[str, Any]:
+    """Keyword arguments of :func:`agents.get_tuner` from the tuner arguments (validated)."""
+    if args.method not in METHODS:
+        raise ValueError(f"--method must be one of {', '.join(METHODS)}, got {args.method!r}")
+    if args.budget is not None and args.budget < 1:
+        raise ValueError(f"--budget must be a whole number >= 1 (evaluations), got {args.budget}")
+    opts: dict[str, Any] = {"seed": args.seed, "progress": progress_from_args(args)}
+    if args.resolution is not None:
+        if args.method != "grid":
+            raise ValueError(f"--resolution is for --method grid, got --method {args.method}")
+        opts["resolution"] = args.resolution
+    storage = getattr(args, "storage", None)
+    study = getattr(args, "study_name", None)
+    if storage or study:
+        if args.method not in ("tpe", "gp"):
+            raise ValueError(
+                f"--storage and --study-name are for --method tpe or gp (Optuna), got --method {args.method}"
+            )
+        opts["storage"] = storage
+        opts["study_name"] = study
+    if args.method == "grid":
+        opts.pop("seed")
+    return opts
+
+
+def finite_or_none(d: dict[str, Any]) -> dict[str, Any]:
+    """``d`` with non-finite floats replaced by ``None`` (JSON has no inf or NaN)."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+# -- the command -----------------------------------------------------------------------------------
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "tune",
+        help="tune lam for a robot (the paper's Algorithm 2 by default, or GA, TPE, GP, CMA-ES, NSGA-II)",
+        description="Find the lam (and optionally eta, rho0) that minimises the paper's fitness F for a robot "
+        "on a scenario or a set of scenarios.",
+    )
+    add_robot_arguments(p)
+    add_objective_arguments(p)
+    add_tuner_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="write a figure: the paper's Figure A6 (grid over lam), the Pareto front (nsga2), "
+        "or the tuning history (other methods)",
+    )
+    p.add_argument(
+        "--history", metavar="FILE.csv|FILE.json", help="write every evaluation (params, F, terms, time)"
+    )
+    p.set_defaults(func=run)
+
+
+def _fmt(result: dict) -> str:
+    lines = [f"lambda*    {result['lambda']:.4g}"]
+    for k in ("eta", "rho0"):
+        if k in result:
+            lines.append(f"{k + '*':<10} {result[k]:.4g}")
+    lines += [
+        f"F*         {result['fitness']:.6g}",
+        f"alphapath  {result['alphapath']:.6g}",
+        f"d          {result['d']:.6g}",
+        f"min safe   {result['min_safe']:+.4f} m"
+        if result.get("min_safe") is not None
+        else "min safe   none (no obstacle)",
+        f"reached    {'yes' if result['reached'] else 'no'}",
+    ]
+    if result.get("n_scenarios", 1) > 1:
+        lines.append(
+            f"success    {result['success_rate']:.0%} of {result['n_scenarios']} scenarios ({result['aggregate']})"
+        )
+    lines.append(
+        f"method     {result['method']} ({result['evaluations']} evaluations, {result['seconds']:.2f} s)"
+    )
+    if "study_name" in result:
+        lines.append(f"study      {result['study_name']} ({result['storage']})")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from vo_gym.agents.base import get_tuner
+
+    opts = tuner_options(args)
+    robot = robot_from_args(args)
+    objective = objective_from_args(args, robot)
+    tuner = get_tuner(args.method, **opts)
+    res = tuner.tune(objective, args.budget)
+    best = res.best
+    if best.success == 0.0:
+        raise ValueError(
+            f"no candidate reached the goal on any scenario ({res.n_evaluations} evaluations with {robot}): "
+            "every fitness is +inf"
+        )
+    if best.success < 1.0:
+        print(
+            f"warning: the best candidate reaches the goal on {best.success:.0%} of the scenarios; its F counts "
+            f"{objective.penalty:g} for each of the others",
+            file=sys.stderr,
+        )
+    result = res.summary()
+    result.update(
+        scenario=objective.scenario_label,
+        diameter=robot.diameter,
+        margin=robot.margin,
+        step=robot.step,
+        n_scenarios=len(objective.scenarios),
+        aggregate=objective.aggregate,
+    )
+    if len(objective.scenarios) > 1:
+        result["scenarios"] = [sc.name for sc in objective.scenarios]
+    if res.extra.get("storage"):
+        for k in ("study_name", "storage", "resumed_from"):
+            result[k] = res.extra[k]
+    if "front" in res.extra:
+        result["front_size"] = len(res.extra["front"])
+    if args.history:
+        res.write_history(args.history)
+        result["history"] = str(args.history)
+    if args.plot:
+        _plot(res, args.plot)
+        result["plot"] = str(args.plot)
+    if args.json:
+        print(json.dumps(finite_or_none(result)))
+    else:
+        print(_fmt(result))
+        if args.plot:
+            print(f"figure     {args.plot}")
+    return 0
+
+
+def _plot(res, path: str) -> None:
+    obj = res.objective
+    if res.method == "nsga2":
+        from vo_gym.agents.pareto import plot_pareto
+
+        plot_pareto(res, path)
+    elif res.method == "grid" and obj.dim == 1 and len(obj.scenarios) == 1:
+        import numpy as np
+
+        from vo_gym.core.planner import rollout
+        from vo_gym.sim.plotting import plot_tuning
+
+        lam = np.array([t.params["lam"] for t in res.history])
+        ro = rollout(
+            obj.scenarios[0], obj.robot, lam, field=obj.field, fitness=obj.fitness, planner=obj.planner
+        )
+        plot_tuning(ro, res.best_index, path)
+    else:
+        from vo_gym.agents.plots import plot_history
+
+        plot_history(res, path)

@@ -1,0 +1,326 @@
+"""Scenarios: a start, a goal and circular obstacles, with optional field gains.
+
+The paper's cases are named, immutable objects (``paper-a1``, ``paper-a2``, ``paper-a3``); user
+scenarios load from a TOML or JSON file (see :func:`load_scenario` for the format). Arrays held by a
+:class:`Scenario` are read-only.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vo_gym.core.config import FieldConfig, check_real
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = ["Scenario", "PAPER_SCENARIOS", "get_scenario", "load_scenario", "scenario_names"]
+
+
+def _point(name: str, value: Any) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a pair of numbers [x, y], got {value!r}") from exc
+    if arr.shape != (2,):
+        raise ValueError(f"{name} must be a pair of numbers [x, y], got {value!r}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return arr
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr = np.array(arr, dtype=np.float64, copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A start, a goal and circular obstacles (centre, radius >= 0; radius 0 is a point).
+
+    Attributes:
+        name: a short identifier.
+        start, goal: positions in metres, shape (2,).
+        centers: obstacle centres in metres, shape (n, 2).
+        radii: obstacle radii in metres, shape (n,), each >= 0.
+        field: the field gains of this scenario (``None``: the defaults of :class:`FieldConfig`).
+        velocities: obstacle velocities in metres per second, shape (n, 2); zeros for static ones.
+            The core planner ignores them; the pymunk world moves those obstacles.
+        bounds: optional arena ``(xmin, ymin, xmax, ymax)`` in metres.
+        description: free text.
+    """
+
+    name: str
+    start: np.ndarray
+    goal: np.ndarray
+    centers: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    field: FieldConfig | None = None
+    velocities: np.ndarray | None = None
+    bounds: tuple[float, float, float, float] | None = None
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"name must be a non-empty string, got {self.name!r}")
+        start = _point("start", self.start)
+        goal = _point("goal", self.goal)
+        if np.array_equal(start, goal):
+            raise ValueError(f"goal must differ from start, both are {start.tolist()}")
+        try:
+            centers = np.asarray(self.centers, dtype=np.float64).reshape(-1, 2)
+            radii = np.asarray(self.radii, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(
+                f"centers must be an (n, 2) array and radii an (n,) array, got {self.centers!r} "
+                f"and {self.radii!r}"
+            ) from exc
+        if centers.shape[0] != radii.shape[0]:
+            raise ValueError(
+                f"centers and radii must have the same length, got {centers.shape[0]} centres and "
+                f"{radii.shape[0]} radii"
+            )
+        for i in range(len(radii)):
+            if not np.all(np.isfinite(centers[i])):
+                raise ValueError(f"obstacles[{i}].center must be finite, got {centers[i].tolist()}")
+            r = radii[i]
+            if not math.isfinite(r) or r < 0:
+                raise ValueError(f"obstacles[{i}].radius must be finite and >= 0, got {r!r}")
+            for label, p in (("start", start), ("goal", goal)):
+                dist = float(np.hypot(*(p - centers[i])))
+                if dist <= r:
+                    raise ValueError(
+                        f"obstacles[{i}] (center {centers[i].tolist()}, radius {r}) contains the "
+                        f"{label} {p.tolist()}: expected the {label} outside every obstacle"
+                    )
+        if self.velocities is None:
+            velocities = np.zeros_like(centers)
+        else:
+            try:
+                velocities = np.asarray(self.velocities, dtype=np.float64).reshape(centers.shape)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(
+                    f"velocities must have the shape of centers {centers.shape}, got {self.velocities!r}"
+                ) from exc
+            if not np.all(np.isfinite(velocities)):
+                raise ValueError(f"velocities must be finite, got {velocities.tolist()}")
+        if self.field is not None and not isinstance(self.field, FieldConfig):
+            raise ValueError(f"field must be a FieldConfig or None, got {self.field!r}")
+        bounds = self.bounds
+        if bounds is not None:
+            try:
+                bounds = tuple(check_real(f"bounds[{k}]", b) for k, b in enumerate(bounds))
+            except TypeError as exc:
+                raise ValueError(f"bounds must be (xmin, ymin, xmax, ymax), got {self.bounds!r}") from exc
+            if len(bounds) != 4 or not (bounds[0] < bounds[2] and bounds[1] < bounds[3]):
+                raise ValueError(
+                    f"bounds must be (xmin, ymin, xmax, ymax) with xmin < xmax and ymin < ymax, "
+                    f"got {self.bounds!r}"
+                )
+        object.__setattr__(self, "start", _readonly(start))
+        object.__setattr__(self, "goal", _readonly(goal))
+        object.__setattr__(self, "centers", _readonly(centers))
+        object.__setattr__(self, "radii", _readonly(radii))
+        object.__setattr__(self, "velocities", _readonly(velocities))
+        object.__setattr__(self, "bounds", bounds)
+
+    # -- derived ------------------------------------------------------------------------------
+    @property
+    def n_obstacles(self) -> int:
+        return int(self.radii.shape[0])
+
+    @property
+    def field_config(self) -> FieldConfig:
+        """The scenario's gains, or the defaults."""
+        return self.field if self.field is not None else FieldConfig()
+
+    @property
+    def distance(self) -> float:
+        """Straight-line distance from start to goal in metres."""
+        return float(np.hypot(*(self.goal - self.start)))
+
+    @property
+    def is_static(self) -> bool:
+        return not bool(np.any(self.velocities))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    def __hash__(self) -> int:
+        return hash(json.dumps(self.to_dict(), sort_keys=True))
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain dictionary in the file format of :func:`load_scenario`."""
+        out: dict[str, Any] = {
+            "name": self.name,
+            "start": self.start.tolist(),
+            "goal": self.goal.tolist(),
+            "obstacles": [
+                {"center": c.tolist(), "radius": float(r)}
+                | ({"velocity": v.tolist()} if np.any(v) else {})
+                for c, r, v in zip(self.centers, self.radii, self.velocities)
+            ],
+        }
+        if self.field is not None:
+            out["field"] = self.field.to_dict()
+        if self.bounds is not None:
+            out["bounds"] = list(self.bounds)
+        if self.description:
+            out["description"] = self.description
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, source: str = "scenario") -> Scenario:
+        """Build a scenario from the file format of :func:`load_scenario`."""
+        if not isinstance(data, Mapping):
+            raise ValueError(f"{source}: expected a table with start, goal and obstacles, got {data!r}")
+        known = {"name", "start", "goal", "obstacles", "field", "bounds", "description"}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"{source}: unknown key(s) {unknown}; expected some of {sorted(known)}")
+        for key in ("start", "goal"):
+            if key not in data:
+                raise ValueError(f"{source}: missing key {key!r} (a pair of numbers [x, y])")
+        obstacles = data.get("obstacles", [])
+        if not isinstance(obstacles, list):
+            raise ValueError(f"{source}: obstacles must be a list of tables, got {obstacles!r}")
+        centers, radii, velocities = [], [], []
+        for i, ob in enumerate(obstacles):
+            if not isinstance(ob, Mapping) or "center" not in ob:
+                raise ValueError(
+                    f"{source}: obstacles[{i}] must be a table with 'center' and optional 'radius', "
+                    f"got {ob!r}"
+                )
+            extra = sorted(set(ob) - {"center", "radius", "velocity"})
+            if extra:
+                raise ValueError(f"{source}: obstacles[{i}] has unknown key(s) {extra}")
+            centers.append(_point(f"{source}: obstacles[{i}].center", ob["center"]))
+            radii.append(check_real(f"{source}: obstacles[{i}].radius", ob.get("radius", 0.0)))
+            velocities.append(_point(f"{source}: obstacles[{i}].velocity", ob.get("velocity", [0, 0])))
+        try:
+            return cls(
+                name=str(data.get("name", Path(source).stem or "scenario")),
+                start=_point(f"{source}: start", data["start"]),
+                goal=_point(f"{source}: goal", data["goal"]),
+                centers=np.array(centers).reshape(-1, 2),
+                radii=np.array(radii, dtype=np.float64),
+                velocities=np.array(velocities).reshape(-1, 2),
+                field=FieldConfig.from_dict(data["field"], where=f"{source}: field")
+                if "field" in data
+                else None,
+                bounds=tuple(data["bounds"]) if "bounds" in data else None,
+                description=str(data.get("description", "")),
+            )
+        except ValueError as exc:
+            msg = str(exc)
+            raise ValueError(msg if msg.startswith(source) else f"{source}: {msg}") from None
+
+    def with_obstacles(self, centers: Iterable, radii: Iterable) -> Scenario:
+        """A copy with other obstacles (static)."""
+        return Scenario(
+            name=self.name, start=self.start, goal=self.goal, centers=np.asarray(centers),
+            radii=np.asarray(radii), field=self.field, bounds=self.bounds,
+            description=self.description,
+        )
+
+
+PAPER_SCENARIOS: dict[str, Scenario] = {
+    "paper-a1": Scenario(
+        name="paper-a1",
+        start=np.array([0.0, 0.0]),
+        goal=np.array([3.0, 0.0]),
+        centers=np.array([[3.5, 0.0]]),
+        radii=np.array([0.0]),
+        description=(
+            "Figure A1, the GNRON line: goal (3, 0) with an obstacle behind it at (3.5, 0). Without "
+            "the virtual obstacle the field has a local minimum at (2.5, 0). The start (0, 0) is our "
+            "choice; the paper draws the line only."
+        ),
+    ),
+    "paper-a2": Scenario(
+        name="paper-a2",
+        start=np.array([0.5, 1.0]),
+        goal=np.array([2.0, 1.0]),
+        centers=np.array([[1.5, 1.05]]),
+        radii=np.array([0.0]),
+        description=(
+            "Figure A2: robot (0.5, 1), obstacle (1.5, 1), goal (2, 1). The three are collinear in "
+            "the paper, where a robot on the line would meet the point obstacle head on; we offset "
+            "the obstacle by 0.05 m in y (as the paper itself does, by 0.1 m, in its test case) so "
+            "that the path goes around it."
+        ),
+    ),
+    "paper-a3": Scenario(
+        name="paper-a3",
+        start=np.array([-2.0, 0.0]),
+        goal=np.array([0.5, 0.0]),
+        centers=np.array([[0.0, 0.1]]),
+        radii=np.array([0.0]),
+        description="Figure A3, the paper's test case: start (-2, 0), point obstacle (0, 0.1), goal (0.5, 0).",
+    ),
+}
+
+
+def scenario_names() -> list[str]:
+    """Names accepted by :func:`get_scenario`."""
+    return sorted(PAPER_SCENARIOS)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load a scenario from a ``.toml`` or ``.json`` file.
+
+    The format (TOML shown; JSON has the same keys)::
+
+        name = "corridor"            # optional
+        start = [-2.0, 0.0]
+        goal = [0.5, 0.0]
+        [[obstacles]]
+        center = [0.0, 0.1]
+        radius = 0.0                 # optional, default 0 (a point)
+        velocity = [0.0, 0.0]        # optional, for the pymunk world's moving obstacles
+        [field]                      # optional gains
+        zeta = 1.0
+        eta = 1.0
+        rho0 = 2.0
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"scenario file {str(p)!r} does not exist")
+    text = p.read_bytes()
+    suffix = p.suffix.lower()
+    try:
+        if suffix == ".toml":
+            data = tomllib.loads(text.decode("utf-8"))
+        elif suffix == ".json":
+            data = json.loads(text.decode("utf-8"))
+        else:
+            raise ValueError(f"scenario file {str(p)!r}: expected a .toml or .json file, got {suffix!r}")
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"scenario file {str(p)!r} is malformed: {exc}") from exc
+    return Scenario.from_dict(data, source=f"scenario file {str(p)!r}")
+
+
+def get_scenario(spec: str | Path | Scenario) -> Scenario:
+    """A scenario from a name (``paper-a1`` ...), a file path, or a :class:`Scenario` itself."""
+    if isinstance(spec, Scenario):
+        return spec
+    if isinstance(spec, str) and spec in PAPER_SCENARIOS:
+        return PAPER_SCENARIOS[spec]
+    if isinstance(spec, (str, Path)) and Path(spec).suffix.lower() in (".toml", ".json"):
+        return load_scenario(spec)
+    raise ValueError(
+        f"scenario must be one of {scenario_names()}, a .toml/.json file, or a Scenario; got {spec!r}"
+    )

@@ -1,0 +1,30 @@
+"""Gymnasium environments, registered under the ``vo_gym/`` namespace when ``vo_gym`` is imported.
+
+- ``vo_gym/VirtualObstacle-v0``: :class:`vo_gym.sim.envs.virtual_obstacle.VirtualObstacleEnv`, a disc robot
+  in a pymunk world steered by the APF + virtual obstacle controller; the action is lam.
+- ``vo_gym/LambdaTuning-v0``: :class:`vo_gym.sim.envs.lambda_tuning.LambdaTuningEnv`, one-step episodes:
+  the action is lam, the reward minus the paper's fitness of the whole path.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+ENV_IDS = ("vo_gym/VirtualObstacle-v0", "vo_gym/LambdaTuning-v0")
+
+
+def register_envs() -> None:
+    """Register the envs (idempotent)."""
+    if "vo_gym/VirtualObstacle-v0" not in registry:
+        register(
+            id="vo_gym/VirtualObstacle-v0",
+            entry_point="vo_gym.sim.envs.virtual_obstacle:VirtualObstacleEnv",
+        )
+    if "vo_gym/LambdaTuning-v0" not in registry:
+        register(
+            id="vo_gym/LambdaTuning-v0",
+            entry_point="vo_gym.sim.envs.lambda_tuning:LambdaTuningEnv",
+        )
+
+
+register_envs()

@@ -1,0 +1,468 @@
+"""The pymunk world: a disc robot among circular obstacles, and the APF + virtual obstacle controller.
+
+- :class:`ObstacleMotion`: where the obstacles are at time ``t`` (static, straight lines that bounce
+  off the arena's bounds, or closed loops through waypoints at constant speed). The motion is a
+  closed-form function of time, so it is exact, reproducible and costs nothing to rewind.
+- :class:`World`: a fresh ``pymunk.Space`` per episode with a dynamic disc robot (radius ``R_r``,
+  infinite moment of inertia: it never rotates), circles on the space's static body for the static
+  obstacles, kinematic bodies for the moving ones and static segments for the arena's walls. No gravity, no damping.
+  :meth:`World.move_to` runs one control step: it sets the robot's velocity so that the ``substeps``
+  physics steps carry it to the target, and counts contacts with a pymunk 7 collision handler
+  (``space.on_collision``).
+- :class:`Controller`: MODEL.md's step direction ``F / |F|`` from sensed distances and directions.
+
+Exactness. pymunk integrates ``p += v dt`` in floating point, which would drift from the
+controller's target ``q + s F/|F|`` by about 1e-17 m per sub-step. When no contact happened during a
+control step the robot is put exactly on the target, so that with exact sensing the world traces the
+core planner's path bit for bit; after a contact the position is pymunk's (the contact resolved).
+
+No tunnelling. Besides pymunk's contacts (detected at the end of each sub-step), every control step
+is checked in closed form: the smallest distance between the robot's straight move and each
+obstacle's (straight, over one step) move, and the robot against the walls. A robot that grazes an
+obstacle between two sub-steps is therefore still reported in contact; with ``step <= R_r`` (the
+paper's assumption) no obstacle can be crossed unseen.
+
+The controller. :meth:`Controller.direction` is :func:`vo_gym.core.forces.direction_xy` for one robot.
+With ``kernel="core"`` it calls that function itself (bit for bit the planner's arithmetic); with
+``kernel="fast"`` (the default) it evaluates the same formula, in the same order, on Python floats:
+one robot is a few dozen numbers, on which numpy's per-call overhead is ten times the arithmetic.
+The two agree to rounding (the tests compare them on random inputs, edge cases and whole
+episodes, and the env's paths against the planner's to 1e-9); the fast kernel must follow any
+change of formula in ``direction_xy``.
+
+Units: metres, seconds, radians.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pymunk
+
+from vo_gym.core.config import FieldConfig, RobotConfig, check_real
+from vo_gym.core.forces import direction_scalar, direction_xy, lambda_weights
+from vo_gym.core.scenarios import Scenario
+
+__all__ = ["ObstacleMotion", "World", "Controller", "ROBOT", "OBSTACLE", "WALL"]
+
+#: pymunk collision types
+ROBOT, OBSTACLE, WALL = 1, 2, 3
+
+
+# ---------------------------------------------------------------------------------------------------
+# obstacle motion
+# ---------------------------------------------------------------------------------------------------
+
+
+class ObstacleMotion:
+    """Closed-form motion of the obstacles of a scenario.
+
+    Args:
+        centers: initial centres ``(n, 2)`` in metres; radii: ``(n,)``.
+        velocities: ``(n, 2)`` in m/s. An obstacle with a nonzero velocity and no loop moves in a
+            straight line; with ``bounds`` it bounces elastically off the walls (its surface touches
+            the wall at the bounce).
+        bounds: the arena ``(xmin, ymin, xmax, ymax)`` or None.
+        loops: ``{i: [[x, y], ...]}``: obstacle ``i`` goes round the closed polyline from its centre
+            through the waypoints and back, at the speed ``|velocities[i]|`` (or ``loop_speed`` if
+            that is zero).
+        loop_speed: the default speed of loops in m/s (> 0).
+    """
+
+    def __init__(
+        self,
+        centers: np.ndarray,
+        radii: np.ndarray,
+        velocities: np.ndarray,
+        bounds: tuple[float, float, float, float] | None = None,
+        loops: Mapping[int, Sequence[Sequence[float]]] | None = None,
+        loop_speed: float = 0.2,
+    ) -> None:
+        self.centers = np.array(centers, dtype=np.float64).reshape(-1, 2)
+        self.radii = np.array(radii, dtype=np.float64).reshape(-1)
+        n = self.radii.shape[0]
+        self.velocities = np.array(velocities, dtype=np.float64).reshape(n, 2)
+        self.bounds = bounds
+        loop_speed = check_real("loop_speed", loop_speed, positive=True)
+        self._loops: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
+        for key, pts in (loops or {}).items():
+            if isinstance(key, bool) or not isinstance(key, (int, np.integer)) or not 0 <= int(key) < n:
+                raise ValueError(f"loops: keys must be obstacle indices in [0, {n}), got {key!r}")
+            i = int(key)
+            try:
+                way = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"loops[{i}] must be a list of [x, y] waypoints, got {pts!r}") from exc
+            if way.shape[0] < 1 or not np.all(np.isfinite(way)):
+                raise ValueError(f"loops[{i}] must hold at least one finite waypoint, got {pts!r}")
+            ring = np.vstack((self.centers[i], way, self.centers[i]))
+            seg = np.hypot(*np.diff(ring, axis=0).T)
+            if seg.sum() <= 0:
+                raise ValueError(f"loops[{i}]: the waypoints all coincide with the obstacle's centre")
+            speed = float(np.hypot(*self.velocities[i])) or loop_speed
+            self._loops[i] = (ring, np.concatenate(([0.0], np.cumsum(seg))), speed)
+        moving = np.hypot(self.velocities[:, 0], self.velocities[:, 1]) > 0
+        for i in self._loops:
+            moving[i] = True
+        self.moving = np.flatnonzero(moving)
+        self._line = np.array([i for i in self.moving if i not in self._loops], dtype=np.intp)
+        if bounds is not None and self._line.size:
+            xmin, ymin, xmax, ymax = bounds
+            r = self.radii[self._line]
+            self._lo = np.stack((xmin + r, ymin + r), axis=1)
+            self._hi = np.stack((xmax - r, ymax - r), axis=1)
+            c = self.centers[self._line]
+            if np.any(self._hi < self._lo) or np.any(c < self._lo - 1e-9) or np.any(c > self._hi + 1e-9):
+                bad = int(
+                    self._line[np.argmax(np.any((c < self._lo - 1e-9) | (c > self._hi + 1e-9), axis=1))]
+                )
+                raise ValueError(
+                    f"moving obstacle {bad} (center {self.centers[bad].tolist()}, radius "
+                    f"{self.radii[bad]}) does not fit inside the bounds {tuple(bounds)}"
+                )
+        # speeds bound how far an obstacle moves in a step (for the no-tunnelling check)
+        self.speeds = np.hypot(self.velocities[:, 0], self.velocities[:, 1])
+        for i, (_, _, sp) in self._loops.items():
+            self.speeds[i] = sp
+
+    @property
+    def is_static(self) -> bool:
+        return self.moving.size == 0
+
+    def positions(self, t: float) -> np.ndarray:
+        """Centres at time ``t`` (seconds), shape ``(n, 2)``; a new array."""
+        out = self.centers.copy()
+        if self.moving.size == 0:
+            return out
+        if self._line.size:
+            p = self.centers[self._line] + self.velocities[self._line] * t
+            if self.bounds is not None:
+                lo, hi = self._lo, self._hi
+                span = hi - lo
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    u = np.mod(p - lo, 2.0 * span)
+                    folded = lo + np.where(u <= span, u, 2.0 * span - u)
+                p = np.where(span > 0, folded, lo)
+            out[self._line] = p
+        for i, (ring, cum, speed) in self._loops.items():
+            s = (speed * t) % cum[-1]
+            k = min(bisect_right(cum.tolist(), s) - 1, len(cum) - 2)
+            seg = cum[k + 1] - cum[k]
+            f = 0.0 if seg == 0 else (s - cum[k]) / seg
+            out[i] = ring[k] + f * (ring[k + 1] - ring[k])
+        return out
+
+
+# ---------------------------------------------------------------------------------------------------
+# the world
+# ---------------------------------------------------------------------------------------------------
+
+
+class World:
+    """A pymunk space holding one scenario: the robot, the obstacles and the walls.
+
+    Args:
+        scenario: start, goal, obstacles (and their velocities and bounds).
+        robot: the robot's size (its radius is half the diameter).
+        dt: duration of a control step in seconds (> 0); the robot's speed is ``step / dt``.
+        substeps: physics steps per control step (>= 1).
+        loops, loop_speed: waypoint loops of moving obstacles (see :class:`ObstacleMotion`).
+
+    The robot starts at the scenario's start; ``time`` is 0.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        robot: RobotConfig,
+        *,
+        dt: float = 0.1,
+        substeps: int = 2,
+        loops: Mapping[int, Sequence[Sequence[float]]] | None = None,
+        loop_speed: float = 0.2,
+    ) -> None:
+        self.scenario = scenario
+        self.robot = robot
+        self.dt = check_real("dt", dt, positive=True)
+        self.substeps = int(check_real("substeps", substeps, positive=True, integer=True))
+        self.motion = ObstacleMotion(
+            scenario.centers, scenario.radii, scenario.velocities, scenario.bounds, loops, loop_speed
+        )
+        self._loops = loops
+        self._loop_speed = loop_speed
+        self.radii = self.motion.radii
+        self.radius = robot.radius
+        self.px = float(scenario.start[0])
+        self.py = float(scenario.start[1])
+        self.time = 0.0
+        self.contacts = 0  #: contact events (pymunk ``begin``) so far
+        self.wall_contacts = 0
+        self._build()
+
+    # -- construction and pickling -----------------------------------------------------------------
+    def _build(self) -> None:
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.damping = 1.0  # pymunk's damping is the velocity kept per second: 1 = none
+        space.collision_slop = 1e-4  # metres of overlap tolerated by the solver (default 0.1 is huge here)
+        self.space = space
+        body = pymunk.Body(1.0, float("inf"))
+        body.position = (self.px, self.py)
+        shape = pymunk.Circle(body, self.radius)  # friction and elasticity: pymunk's defaults, 0
+        shape.collision_type = ROBOT
+        shape.filter = pymunk.ShapeFilter(group=1)
+        space.add(body, shape)
+        self.body = body
+        self.shape = shape
+        centers = self.motion.positions(self.time)
+        self._set_centers(centers)
+        self._kinematic: list[tuple[int, pymunk.Body]] = []
+        self.obstacle_shapes: list[pymunk.Circle] = []
+        moving = set(self.motion.moving.tolist())
+        static = space.static_body
+        for i, (x, y, r) in enumerate(zip(self.cx, self.cy, self.radii.tolist())):
+            if i in moving:
+                ob = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+                ob.position = (x, y)
+                sh = pymunk.Circle(ob, r)
+                space.add(ob, sh)
+                self._kinematic.append((i, ob))
+            else:  # static obstacles: circles on the space's static body, offset to their centres
+                sh = pymunk.Circle(static, r, offset=(x, y))
+                space.add(sh)
+            sh.collision_type = OBSTACLE
+            self.obstacle_shapes.append(sh)
+        self.wall_shapes: list[pymunk.Segment] = []
+        b = self.scenario.bounds
+        if b is not None:
+            xmin, ymin, xmax, ymax = b
+            corners = [(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)]
+            for k in range(4):
+                seg = pymunk.Segment(static, corners[k], corners[(k + 1) % 4], 0.0)
+                seg.collision_type = WALL
+                space.add(seg)
+                self.wall_shapes.append(seg)
+        space.on_collision(ROBOT, OBSTACLE, begin=self._begin, pre_solve=self._touching)
+        space.on_collision(ROBOT, WALL, begin=self._begin_wall, pre_solve=self._touching)
+        self._touch = False
+        # per-episode constants of the no-tunnelling check
+        self._reach = (self.radius + self.radii).tolist()  # centre distances below which they overlap
+        prune = self.radius + self.motion.speeds * self.dt  # + the robot's move: out of reach beyond
+        self._prune = prune.tolist()
+        self._prune_max = float(prune.max()) if prune.size else 0.0
+        self._sub_dt = self.dt / self.substeps
+        self._inv_dt = 1.0 / self.dt
+        if b is not None:
+            R = self.radius
+            self._box = (b[0] + R, b[1] + R, b[2] - R, b[3] - R)
+        else:
+            self._box = None
+
+    def _set_centers(self, centers: np.ndarray) -> None:
+        self.centers = centers
+        self.cx = centers[:, 0].tolist()  #: current obstacle centres (lists, metres)
+        self.cy = centers[:, 1].tolist()
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for key in ("space", "body", "shape", "obstacle_shapes", "wall_shapes", "_kinematic"):
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._build()
+
+    # -- the collision handler ---------------------------------------------------------------------
+    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        self.contacts += 1
+        self._touch = True
+
+    def _begin_wall(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        self.contacts += 1
+        self.wall_contacts += 1
+        self._touch = True
+
+    def _touching(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        self._touch = True
+
+    # -- stepping ----------------------------------------------------------------------------------
+    @property
+    def position(self) -> tuple[float, float]:
+        """The robot centre in metres."""
+        return self.px, self.py
+
+    @property
+    def is_static(self) -> bool:
+        return self.motion.is_static
+
+    def move_to(self, tx: float, ty: float, rho: Sequence[float] | None = None) -> bool:
+        """One control step: drive the robot towards ``(tx, ty)`` for ``dt`` seconds.
+
+        ``rho`` (optional) are the obstacles' true surface distances at the current position, used
+        to skip the closed-form contact check for the obstacles out of reach. Returns whether the
+        robot touched an obstacle or a wall during the step (pymunk's contacts or the closed-form
+        check). Without contact the robot ends exactly on the target.
+        """
+        px, py = self.px, self.py
+        self._touch = False
+        inv_dt = self._inv_dt
+        self.body.velocity = ((tx - px) * inv_dt, (ty - py) * inv_dt)
+        t1 = self.time + self.dt
+        new_centers = None
+        if self._kinematic:
+            new_centers = self.motion.positions(t1)
+            cx, cy = self.cx, self.cy
+            for i, ob in self._kinematic:
+                ox, oy = cx[i], cy[i]
+                ob.position = (ox, oy)
+                ob.velocity = (
+                    (float(new_centers[i, 0]) - ox) * inv_dt,
+                    (float(new_centers[i, 1]) - oy) * inv_dt,
+                )
+        space = self.space
+        h = self._sub_dt
+        for _ in range(self.substeps):
+            space.step(h)
+        contact = self._touch or self._swept_contact(px, py, tx, ty, rho, new_centers)
+        if contact:
+            p = self.body.position
+            self.px, self.py = float(p.x), float(p.y)
+        else:
+            self.body.position = (tx, ty)
+            self.px, self.py = tx, ty
+        self.time = t1
+        if new_centers is not None:
+            self._set_centers(new_centers)
+        return bool(contact)
+
+    def _swept_contact(
+        self,
+        px: float,
+        py: float,
+        tx: float,
+        ty: float,
+        rho: Sequence[float] | None,
+        new_centers: np.ndarray | None,
+    ) -> bool:
+        """Closed-form check: does the robot's move overlap an obstacle (or leave the arena) on the way?"""
+        box = self._box
+        if box is not None and not (box[0] <= tx <= box[2] and box[1] <= ty <= box[3]):
+            return True  # the arena is convex: a move between two points inside it stays inside
+        if not self._reach:
+            return False
+        mx, my = tx - px, ty - py
+        move = math.sqrt(mx * mx + my * my)
+        cx, cy = self.cx, self.cy
+        if rho is None:
+            rho = [math.hypot(px - x, py - y) - r for x, y, r in zip(cx, cy, self.radii.tolist())]
+        if min(rho) >= self._prune_max + move:
+            return False
+        prune, reach = self._prune, self._reach
+        for i, v in enumerate(rho):
+            if v >= prune[i] + move:
+                continue
+            ox, oy = cx[i], cy[i]
+            if new_centers is not None:
+                vx, vy = float(new_centers[i, 0]) - ox, float(new_centers[i, 1]) - oy
+            else:
+                vx = vy = 0.0
+            # the relative position e(s) = (p - o) + s (m - v), s in [0, 1], against the sum of radii
+            ex, ey = px - ox, py - oy
+            wx, wy = mx - vx, my - vy
+            ww = wx * wx + wy * wy
+            s = 0.0 if ww == 0 else min(1.0, max(0.0, -(ex * wx + ey * wy) / ww))
+            qx, qy = ex + s * wx, ey + s * wy
+            if qx * qx + qy * qy < reach[i] * reach[i]:
+                return True
+        return False
+
+    def touching(self) -> bool:
+        """Whether the robot overlaps an obstacle or a wall now (pymunk shape query)."""
+        return bool(self.space.shape_query(self.shape))
+
+
+# ---------------------------------------------------------------------------------------------------
+# the controller
+# ---------------------------------------------------------------------------------------------------
+
+
+class Controller:
+    """MODEL.md's controller for one robot: the unit direction of ``F_att + sum f_i + F_vo``.
+
+    Args:
+        field: the gains (``zeta``, ``eta``, ``rho0``).
+        rho_floor: distances are floored to this inside the repulsion (see
+            :class:`vo_gym.core.config.PlannerConfig`).
+        kernel: ``"fast"`` (:func:`vo_gym.core.forces.direction_scalar`, on Python floats) or ``"core"``
+            (:func:`vo_gym.core.forces.direction_xy`, on arrays).
+        virtual_obstacle: ``False`` for the classic APF (no virtual obstacle; lam is ignored).
+    """
+
+    KERNELS = ("fast", "core")
+
+    def __init__(
+        self, field: FieldConfig, rho_floor: float = 1e-6, kernel: str = "fast", *, virtual_obstacle: bool = True
+    ) -> None:
+        if kernel not in self.KERNELS:
+            raise ValueError(f"kernel must be one of {self.KERNELS}, got {kernel!r}")
+        self.field = field
+        self.rho_floor = float(rho_floor)
+        self.kernel = kernel
+        self._lam: float | None = None
+        self._weights = (1.0, 1.0)
+        self.virtual_obstacle = bool(virtual_obstacle)
+
+    def weights(self, lam: float) -> tuple[float, float]:
+        """``(c_field, c_vo)`` of :func:`vo_gym.core.forces.lambda_weights` for one ``lam >= 0``."""
+        if not self.virtual_obstacle:
+            return 1.0, 0.0  # the classic APF (lambda_weights(None))
+        if lam != self._lam:
+            if self.kernel == "core":
+                cf, cv = lambda_weights(np.array([lam]))
+                self._weights = (float(cf[0]), float(cv[0]))
+            # numpy's power, as in lambda_weights: its cube may differ from Python's by one ulp
+            elif lam < 1.0:
+                self._weights = (float(np.power(lam, 3.0)), 1.0)
+            else:
+                self._weights = (1.0, 1.0 / float(np.power(lam, 3.0)))
+            self._lam = lam
+        return self._weights
+
+    def direction(
+        self,
+        dgx: float,
+        dgy: float,
+        rho_g: float,
+        rho: Sequence[float],
+        ux: Sequence[float],
+        uy: Sequence[float],
+        lam: float,
+    ) -> tuple[float, float, bool]:
+        """The unit step direction ``(dx, dy)`` and whether the force is exactly zero (stuck).
+
+        ``dgx, dgy`` is ``q_g - q_r`` and ``rho_g`` its norm (> 0); ``rho, ux, uy`` the sensed
+        distances of the obstacles and the unit vectors from them towards the robot (sequences of
+        length ``n``).
+        """
+        c_field, c_vo = self.weights(lam)
+        if self.kernel == "core":
+            col = lambda v: np.asarray(v, dtype=np.float64).reshape(-1, 1)  # noqa: E731
+            dx, dy, stuck = direction_xy(
+                np.array([dgx]),
+                np.array([dgy]),
+                np.array([rho_g]),
+                col(rho),
+                col(ux),
+                col(uy),
+                np.array([c_field]),
+                np.array([c_vo]),
+                self.field,
+                self.rho_floor,
+            )
+            return float(dx[0]), float(dy[0]), bool(stuck[0])
+        return direction_scalar(dgx, dgy, rho_g, rho, ux, uy, c_field, c_vo, self.field, self.rho_floor)
