@@ -34,17 +34,14 @@ from vo_gym.agents.objective import Objective, make_robot
 from vo_gym.core.algorithm2 import lambda_grid
 from vo_gym.core.config import RobotConfig, StepSizeWarning, check_real
 from vo_gym.core.generators import random_scenario
+from vo_gym.core.paper import PAPER_ROBOTS as _PAPER
 from vo_gym.core.planner import rollout
 from vo_gym.core.scenarios import Scenario, get_scenario
 
 __all__ = ["PAPER_ROBOTS", "Problem", "make_problems", "run_benchmark"]
 
 #: The paper's three robots: (diameter, step, margin) in metres.
-PAPER_ROBOTS: tuple[tuple[float, float, float], ...] = (
-    (0.3, 0.1, 0.113),
-    (0.4, 0.2, 0.4),
-    (0.7, 0.35, 0.245),
-)
+PAPER_ROBOTS: tuple[tuple[float, float, float], ...] = tuple((p.diameter, p.step, p.margin) for p in _PAPER)
 
 TARGET = 0.01  # "within 1 %"
 

@@ -8,7 +8,7 @@ candidates are grouped by field (their ``eta``, ``rho0``), so that a lam-only ob
 rollout call per scenario for the whole batch, and a candidate with its own ``eta``/``rho0`` costs
 one call per scenario of its own.
 
-Failure and aggregation. A path that does not reach the goal has ``F = +inf`` (MODEL.md). Tuners
+Failure and aggregation. A path that does not reach the goal has ``F = +inf`` (docs/model.md). Tuners
 need finite values, so each scenario's score is :func:`vo_gym.core.algorithm2.penalised_fitness`
 (the same score as the ``LambdaTuning-v0`` env's reward): ``F`` when reached (capped at ``penalty``,
 default :data:`DEFAULT_PENALTY`), and ``penalty * (1 + min(r / D, 1))`` when not, ``r`` the final

@@ -126,7 +126,7 @@ def test_load_toml_and_json(tmp_path):
     sc = load_scenario(toml)
     assert sc.name == "case" and sc.n_obstacles == 2
     np.testing.assert_array_equal(sc.radii, [0.0, 0.3])
-    assert sc.field == FieldConfig(eta=2.0)
+    assert sc.gains == FieldConfig(eta=2.0)
     js = tmp_path / "case.json"
     js.write_text(json.dumps(sc.to_dict()))
     assert load_scenario(js) == sc

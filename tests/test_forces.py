@@ -1,4 +1,4 @@
-"""The field of MODEL.md: forces, the virtual obstacle, the controller's direction."""
+"""The field of docs/model.md: forces, the virtual obstacle, the controller's direction."""
 
 import numpy as np
 import pytest

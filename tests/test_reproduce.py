@@ -120,7 +120,7 @@ def test_paper_optima_are_close_to_ours() -> None:
     rows = R.reproduce_table()
     for r in rows:
         if r.robot.paper_lam is not None:
-            assert r.difference <= 0.05, r  # the reading of MODEL.md reproduces the paper's optima
+            assert r.difference <= 0.05, r  # the reading of docs/model.md reproduces the paper's optima
 
 
 # -- Figure A1's data -------------------------------------------------------------------------
@@ -175,7 +175,7 @@ def test_a1_bad_input() -> None:
 
 
 def test_plain_planner_reproduces_the_library() -> None:
-    """The loop used for the alternative readings gives MODEL.md's paths with push='goal'."""
+    """The loop used for the alternative readings gives docs/model.md's paths with push='goal'."""
     grid = lambda_grid(0.05)
     for pr in R.PAPER_ROBOTS:
         paths, reached = R.plan_constant_step("paper-a3", pr.robot, grid)
@@ -195,7 +195,7 @@ def test_readings_table(outdir: Path) -> None:
     for pr in R.PAPER_ROBOTS:
         g = algorithm2(pr.robot, resolution=R.READINGS_RESOLUTION)
         assert float(model[pr.label]["lambda"]) == pytest.approx(g.lam)
-    # 1/lam instead of 1/lam^3 is MODEL.md with lam' = lam^(1/3): the optimum moves to about lam*^3
+    # 1/lam instead of 1/lam^3 is docs/model.md with lam' = lam^(1/3): the optimum moves to about lam*^3
     inv = {r["robot"]: r for r in rows if r["reading"] == "inverse-lambda"}
     for pr in R.PAPER_ROBOTS[:2]:
         assert float(inv[pr.label]["lambda"]) == pytest.approx(

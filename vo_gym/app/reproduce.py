@@ -7,7 +7,7 @@ from the paper except the numbers it reports, which are labelled as the paper's.
 - :func:`gnron_line`: the data of Figure A1 (forces and potentials along the GNRON line).
 - :func:`reproduce_table`: the paper's three robots, the paper's lam and ours (Table).
 - :func:`alternative_optima`: lam* under other readings of the paper, **for the reproduction's
-  evidence only** (MODEL.md's reading is the project's; these exist to show why).
+  evidence only** (docs/model.md's reading is the project's; these exist to show why).
 - ``figure_a1`` ... ``figure_a7``: the figures, drawn with matplotlib's object API (no pyplot, so
   nothing depends on a display or on global state).
 - :func:`reproduce`: everything above, written atomically into one directory.
@@ -50,6 +50,17 @@ from vo_gym.core.forces import (
     virtual_obstacle_magnitude,
 )
 from vo_gym.core.io import write_atomic
+from vo_gym.core.paper import (
+    A1_LAMBDAS,
+    A2_LAMBDAS,
+    A2_ROBOT,
+    A4_LAMBDA,
+    A4_ROBOT,
+    A5_LAMBDA,
+    A5_ROBOT,
+    PAPER_ROBOTS,
+    PaperRobot,
+)
 from vo_gym.core.planner import RolloutResult, rollout
 from vo_gym.core.scenarios import Scenario, get_scenario
 
@@ -99,55 +110,6 @@ READINGS_RESOLUTION = 0.01
 #: Dots per inch of the written figures.
 DEFAULT_DPI = 110
 
-
-@dataclass(frozen=True)
-class PaperRobot:
-    """One of the paper's three robot configurations (Section 4) with the lam it reports.
-
-    Attributes:
-        label: a short name for tables and legends.
-        diameter, margin, step: metres.
-        paper_lam: the optimum the paper reports, ``None`` where it is not available (withheld).
-        paper_entry: how far the paper says the robot enters the margin (metres), if it says so.
-    """
-
-    label: str
-    diameter: float
-    margin: float
-    step: float
-    paper_lam: float | None
-    paper_entry: float | None = None
-
-    @property
-    def robot(self) -> RobotConfig:
-        return RobotConfig(diameter=self.diameter, step=self.step, margin=self.margin)
-
-
-PAPER_ROBOTS: tuple[PaperRobot, ...] = (
-    PaperRobot("robot 1 (A6 left)", 0.3, 0.113, 0.1, 0.48),
-    PaperRobot("robot 2 (A6 right)", 0.4, 0.4, 0.2, 0.78, paper_entry=0.035),
-    PaperRobot("robot 3 (A7)", 0.7, 0.245, 0.35, None),
-)
-
-#: Figure A1: the lam values drawn with the virtual obstacle (all in (0, 1]).
-A1_LAMBDAS: tuple[float, ...] = (0.5, 0.75, 1.0)
-#: Figure A2: the lam values whose paths are drawn.
-A2_LAMBDAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.75, 1.0)
-#: Figure A2's "point robot": the paper gives no size or step. The diameter only matters for the
-#: fitness (not drawn); the step 0.01 m gives smooth paths; margin 0.
-A2_ROBOT = dict(diameter=0.02, step=0.01, margin=0.0)
-#: Figure A4: diameter 0.4 and step 0.1 are the paper's; the margin is not stated. We take 0.2 m (one
-#: radius): then, as the paper describes, the window A..B is a stretch beside the obstacle that ends
-#: before the goal. With 0.4 m (the margin of the paper's other 0.4 m robot) the goal itself lies in
-#: the margin and B would be the goal. The margin moves the window and the safety circle only, not
-#: the path.
-A4_ROBOT = dict(diameter=0.4, step=0.1, margin=0.2)
-A4_LAMBDA = 0.64
-#: Figure A5: lam 0.8 and step 0.25 are the paper's; the diameter is not stated: 0.5 m makes the
-#: step equal to the radius (the paper's assumption 4, no StepSizeWarning). The margin (0.7 times
-#: the radius, as in Figure A7) only places the safety circle.
-A5_ROBOT = dict(diameter=0.5, step=0.25, margin=0.175)
-A5_LAMBDA = 0.8
 
 #: Figure sizes in inches (width, height); at ``dpi`` a figure is ``(h * dpi, w * dpi)`` pixels.
 FIGURE_SIZES: dict[str, tuple[float, float]] = {
@@ -575,13 +537,13 @@ def table_markdown(rows: Sequence[TableRow]) -> str:
 #: The readings compared in docs/reproduction.md. Only ``model`` is the project's model; the others
 #: are other ways to read the paper, computed here for the reproduction's evidence only.
 READINGS: dict[str, str] = {
-    "model": "MODEL.md: the virtual obstacle behind the robot on the goal line (pushes towards the "
+    "model": "docs/model.md: the virtual obstacle behind the robot on the goal line (pushes towards the "
     "goal), strength 1/λ³, window A..B = safe <= step plus the closest approach",
     "vo-towards-obstacle": "the virtual obstacle behind the robot on the line from the nearest obstacle "
     "(pushes the robot towards the nearest obstacle), strength 1/λ³",
-    "inverse-lambda": "as MODEL.md but the strength 1/λ (the 1/λ² of eq. 3.3 read as part of f_vo)",
-    "inverse-lambda-squared": "as MODEL.md but the strength 1/λ²",
-    "whole-path-window": "as MODEL.md but d summed over the whole path (no window A..B)",
+    "inverse-lambda": "as docs/model.md but the strength 1/λ (the 1/λ² of eq. 3.3 read as part of f_vo)",
+    "inverse-lambda-squared": "as docs/model.md but the strength 1/λ²",
+    "whole-path-window": "as docs/model.md but d summed over the whole path (no window A..B)",
 }
 
 
@@ -597,7 +559,7 @@ def plan_constant_step(
     """A plain constant-step planner built from :mod:`vo_gym.core.forces`, batched over lam.
 
     For the reproduction's evidence only: it lets the virtual obstacle push the robot in another
-    direction than MODEL.md's. ``push="goal"`` is MODEL.md's reading (and gives the paths of
+    direction than docs/model.md's. ``push="goal"`` is docs/model.md's reading (and gives the paths of
     :func:`vo_gym.core.planner.rollout`, which a test checks); ``push="obstacle"`` puts the virtual
     obstacle behind the robot on the line from the nearest obstacle, so that it pushes the robot
     towards that obstacle. Same stopping rules as the planner: reached when within one step of
@@ -687,7 +649,7 @@ def reading_rollout(
     """Fitness, reached and minimum clearance of each lam under ``reading`` (a key of :data:`READINGS`).
 
     For the reproduction's evidence only. The exponent readings reuse the planner exactly: a
-    strength ``1/lam^p`` equals MODEL.md's ``1/lam'^3`` with ``lam' = lam^(p/3)``. The whole-path
+    strength ``1/lam^p`` equals docs/model.md's ``1/lam'^3`` with ``lam' = lam^(p/3)``. The whole-path
     window uses a band larger than any ``safe`` value. The virtual obstacle towards the obstacle
     uses :func:`plan_constant_step` and :func:`vo_gym.core.fitness.path_fitness`.
     """

@@ -137,7 +137,7 @@ class RobotConfig(_Config):
 
 @dataclass(frozen=True)
 class FieldConfig(_Config):
-    """Gains of the potential field (MODEL.md, equations 3.1 to 3.4).
+    """Gains of the potential field (docs/model.md, equations 3.1 to 3.4).
 
     Attributes:
         zeta: attractive gain (> 0).
@@ -187,7 +187,7 @@ class FitnessConfig(_Config):
 
 @dataclass(frozen=True)
 class PlannerConfig(_Config):
-    """Choices of the constant-step planner that MODEL.md leaves open.
+    """Choices of the constant-step planner that docs/model.md leaves open.
 
     Attributes:
         budget_factor: the step budget is ``ceil(budget_factor * |goal - start| / step)`` (> 0).

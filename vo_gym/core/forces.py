@@ -1,4 +1,4 @@
-"""The potential field of MODEL.md: attraction (3.1), repulsion (3.2), the virtual obstacle (3.3, 3.4).
+"""The potential field of docs/model.md: attraction (3.1), repulsion (3.2), the virtual obstacle (3.3, 3.4).
 
 All functions work on arrays: robot positions of shape ``(..., 2)``, obstacle distances of shape
 ``(..., n)``. Lengths are in metres. The controller used by the planner and by the pymunk world is
@@ -121,7 +121,7 @@ def virtual_obstacle_force(
     eta: float = 1.0,
     rho0: float = 2.0,
 ) -> np.ndarray:
-    """Equation (3.3) as MODEL.md reads it: ``(eta / lam^3)(1/rho_vo - 1/rho0)(1/rho_vo^2) u_g``.
+    """Equation (3.3) as docs/model.md reads it: ``(eta / lam^3)(1/rho_vo - 1/rho0)(1/rho_vo^2) u_g``.
 
     ``u_g`` is the unit vector from the robot to the goal. ``lam`` must be > 0 here: the force is
     unbounded as ``lam -> 0``; :func:`step_direction` handles that limit.

@@ -11,7 +11,8 @@ import json
 import math
 import sys
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +55,7 @@ class Scenario:
         start, goal: positions in metres, shape (2,).
         centers: obstacle centres in metres, shape (n, 2).
         radii: obstacle radii in metres, shape (n,), each >= 0.
-        field: the field gains of this scenario (``None``: the defaults of :class:`FieldConfig`).
+        gains: the field gains of this scenario (``None``: the defaults of :class:`FieldConfig`).
         velocities: obstacle velocities in metres per second, shape (n, 2); zeros for static ones.
             The core planner ignores them; the pymunk world moves those obstacles.
         bounds: optional arena ``(xmin, ymin, xmax, ymax)`` in metres.
@@ -64,9 +65,9 @@ class Scenario:
     name: str
     start: np.ndarray
     goal: np.ndarray
-    centers: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    field: FieldConfig | None = None
+    centers: np.ndarray = dc_field(default_factory=lambda: np.zeros((0, 2)))
+    radii: np.ndarray = dc_field(default_factory=lambda: np.zeros(0))
+    gains: FieldConfig | None = None
     velocities: np.ndarray | None = None
     bounds: tuple[float, float, float, float] | None = None
     description: str = ""
@@ -115,8 +116,8 @@ class Scenario:
                 ) from exc
             if not np.all(np.isfinite(velocities)):
                 raise ValueError(f"velocities must be finite, got {velocities.tolist()}")
-        if self.field is not None and not isinstance(self.field, FieldConfig):
-            raise ValueError(f"field must be a FieldConfig or None, got {self.field!r}")
+        if self.gains is not None and not isinstance(self.gains, FieldConfig):
+            raise ValueError(f"gains must be a FieldConfig or None, got {self.gains!r}")
         bounds = self.bounds
         if bounds is not None:
             try:
@@ -143,7 +144,7 @@ class Scenario:
     @property
     def field_config(self) -> FieldConfig:
         """The scenario's gains, or the defaults."""
-        return self.field if self.field is not None else FieldConfig()
+        return self.gains if self.gains is not None else FieldConfig()
 
     @property
     def distance(self) -> float:
@@ -174,8 +175,8 @@ class Scenario:
                 for c, r, v in zip(self.centers, self.radii, self.velocities)
             ],
         }
-        if self.field is not None:
-            out["field"] = self.field.to_dict()
+        if self.gains is not None:
+            out["field"] = self.gains.to_dict()
         if self.bounds is not None:
             out["bounds"] = list(self.bounds)
         if self.description:
@@ -218,7 +219,7 @@ class Scenario:
                 centers=np.array(centers).reshape(-1, 2),
                 radii=np.array(radii, dtype=np.float64),
                 velocities=np.array(velocities).reshape(-1, 2),
-                field=FieldConfig.from_dict(data["field"], where=f"{source}: field")
+                gains=FieldConfig.from_dict(data["field"], where=f"{source}: field")
                 if "field" in data
                 else None,
                 bounds=tuple(data["bounds"]) if "bounds" in data else None,
@@ -232,7 +233,7 @@ class Scenario:
         """A copy with other obstacles (static)."""
         return Scenario(
             name=self.name, start=self.start, goal=self.goal, centers=np.asarray(centers),
-            radii=np.asarray(radii), field=self.field, bounds=self.bounds,
+            radii=np.asarray(radii), gains=self.gains, bounds=self.bounds,
             description=self.description,
         )
 

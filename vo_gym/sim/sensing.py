@@ -31,7 +31,7 @@ Consequences:
   pymunk's segment queries, and the tests compare the two.
 
 Walls. The arena's walls (if it has bounds) end the beams and appear in the scan, but they are not
-obstacles of the potential field (MODEL.md's obstacles are circles): they never give a ``rho``.
+obstacles of the potential field (docs/model.md's obstacles are circles): they never give a ``rho``.
 
 Speed. A scan is the env's hot path. It runs on Python floats: per obstacle only the sectors
 within its angular half-width of its centre direction are computed, and the work is a few dozen

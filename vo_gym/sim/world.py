@@ -9,7 +9,7 @@
   :meth:`World.move_to` runs one control step: it sets the robot's velocity so that the ``substeps``
   physics steps carry it to the target, and counts contacts with a pymunk 7 collision handler
   (``space.on_collision``).
-- :class:`Controller`: MODEL.md's step direction ``F / |F|`` from sensed distances and directions.
+- :class:`Controller`: docs/model.md's step direction ``F / |F|`` from sensed distances and directions.
 
 Exactness. pymunk integrates ``p += v dt`` in floating point, which would drift from the
 controller's target ``q + s F/|F|`` by about 1e-17 m per sub-step. When no contact happened during a
@@ -392,7 +392,7 @@ class World:
 
 
 class Controller:
-    """MODEL.md's controller for one robot: the unit direction of ``F_att + sum f_i + F_vo``.
+    """docs/model.md's controller for one robot: the unit direction of ``F_att + sum f_i + F_vo``.
 
     Args:
         field: the gains (``zeta``, ``eta``, ``rho0``).

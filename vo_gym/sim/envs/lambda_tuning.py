@@ -114,7 +114,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
     parameter optimization for mobile robot path planning*). At reset the env fixes a robot
     configuration (diameter, step, margin) and a scenario, either given or drawn at random per
     episode. The agent answers with the robot size factor lam; the whole path of the constant-step
-    planner with the virtual obstacle (MODEL.md) is rolled out with :func:`vo_gym.core.planner.rollout`,
+    planner with the virtual obstacle (docs/model.md) is rolled out with :func:`vo_gym.core.planner.rollout`,
     and the episode ends with the reward ``-F``, minus the paper's fitness of that path (3.8). A
     policy trained over random configurations predicts lam for robots it has never seen; tuners
     (GA, CMA-ES, TPE) can use the same interface, and :meth:`evaluate` scores many lam at once.
@@ -156,7 +156,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ``-F`` of the path (equation 3.8, ``w1 * alphapath + w2 * d``) when the path reaches the goal
     (exactly, unless F exceeds ``failure_penalty``; the reward is then ``-failure_penalty``).
-    A path that does not reach the goal has ``F = +inf`` (MODEL.md); its reward is
+    A path that does not reach the goal has ``F = +inf`` (docs/model.md); its reward is
     ``-failure_penalty * (1 + min(r / D, 1))``, ``r`` the distance from the path's last point to the
     goal and ``D`` the start-goal distance: between ``-2 * failure_penalty`` and ``-failure_penalty``
     (default 1000; paths that arrive have F below about 100 on the paper's cases), less negative when

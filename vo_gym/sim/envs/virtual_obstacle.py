@@ -1,5 +1,5 @@
 """``vo_gym/VirtualObstacle-v0``: a disc robot in a pymunk world, steered by the APF + virtual obstacle
-controller of MODEL.md; the agent chooses the robot size factor lam at every step."""
+controller of docs/model.md; the agent chooses the robot size factor lam at every step."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Description
 
     A disc robot (diameter ``diameter``) moves from a start to a goal among circular obstacles in a
-    pymunk world. At every control step the controller of MODEL.md (the paper's artificial potential
+    pymunk world. At every control step the controller of docs/model.md (the paper's artificial potential
     field with a virtual obstacle) turns the sensed obstacle distances into a direction, and the robot
     moves ``step`` metres along it. The agent's only lever is the virtual obstacle's robot size factor
     λ: small λ pushes the robot hard towards the goal (close to, or into, the obstacles), large λ
@@ -509,7 +509,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         return getattr(self, "_reading", None)
 
     def virtual_obstacle(self) -> np.ndarray | None:
-        """Where the virtual obstacle stands now (MODEL.md), from the sensed distances; None if at infinity."""
+        """Where the virtual obstacle stands now (docs/model.md), from the sensed distances; None if at infinity."""
         if self.world is None or not self.use_virtual_obstacle:
             return None
         px, py = self.world.position

@@ -1,1 +1,0 @@
-"""Subcommands of ``vo-gym``: one module each, exposing ``register(subparsers)``."""
