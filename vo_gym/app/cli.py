@@ -9,6 +9,7 @@ import pkgutil
 import sys
 
 from vo_gym import __version__
+from vo_gym.core.extras import MissingExtraError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,6 +37,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
+    except MissingExtraError as exc:
+        print(f"vo-gym {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     except ValueError as exc:
         print(f"vo-gym {args.command}: error: {exc}", file=sys.stderr)
         return 2
