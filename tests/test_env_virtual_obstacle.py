@@ -1,10 +1,5 @@
 """vo_gym/VirtualObstacle-v0: API, the planner's path, sensing, termination, seeding, vectorisation."""
 
-import os
-
-os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-os.environ.setdefault("MPLBACKEND", "Agg")
-
 import copy
 import math
 import pickle

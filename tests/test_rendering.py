@@ -1,11 +1,5 @@
 """Rendering (vo_gym.sim.rendering), RecordVideo, and the ``vo-gym play`` command."""
 
-import os
-
-os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
-os.environ.setdefault("MPLBACKEND", "Agg")
-
 import math
 import subprocess
 import sys

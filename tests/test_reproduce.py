@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MPLBACKEND", "Agg")  # headless, before matplotlib is imported anywhere
-
 import csv
 import io
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path

@@ -1,10 +1,5 @@
 """The sensors: exact geometry (the planner's arithmetic) and the laser scanner (vo_gym.sim.sensing)."""
 
-import os
-
-os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-os.environ.setdefault("MPLBACKEND", "Agg")
-
 import math
 
 import numpy as np

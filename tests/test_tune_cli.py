@@ -1,9 +1,6 @@
 """Algorithm 2 and ``vo-gym tune``: the paper's published optima."""
 
 import json
-import os
-
-os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest

@@ -1,10 +1,5 @@
 """The pymunk world, the obstacles' motion and the controller (vo_gym.sim.world)."""
 
-import os
-
-os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-os.environ.setdefault("MPLBACKEND", "Agg")
-
 import copy
 import math
 import pickle

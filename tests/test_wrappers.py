@@ -1,10 +1,5 @@
 """vo_gym.sim.wrappers: FitnessReward (the return is minus the paper's fitness) and RescaleLambda."""
 
-import os
-
-os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-os.environ.setdefault("MPLBACKEND", "Agg")
-
 import math
 import warnings
 
