@@ -92,16 +92,20 @@ class AmortisedTuner(Tuner):
             )
         self.model = model
         self.config = copy.deepcopy(dict(config))
-        from vo_gym.agents.rl import make_env
+        from vo_gym.agents.training import make_env
 
         self._env = make_env(ENV_ID, self.config.get("env_kwargs", {}), self.config.get("wrappers", []))
 
     @classmethod
-    def from_run(cls, run: str | Path, which: str = "final", **kwargs: Any) -> AmortisedTuner:
-        """The tuner of a ``vo-gym train`` run directory (or a model zip inside one)."""
-        from vo_gym.agents.rl import load_run
+    def from_run(
+        cls, run: str | Path, which: str = "final", *, trust_pickle: bool = False, **kwargs: Any
+    ) -> AmortisedTuner:
+        """The tuner of a ``vo-gym train`` run directory (or a policy file inside one), loaded from its
+        ``policy.safetensors`` and ``config.yml`` without unpickling anything
+        (:func:`vo_gym.agents.policy_io.load_run`; ``trust_pickle`` allows a run with SB3 zips only)."""
+        from vo_gym.agents.policy_io import load_run
 
-        model, cfg = load_run(run, which)
+        model, cfg = load_run(run, which, trust_pickle=trust_pickle)
         return cls(model, cfg, **kwargs)
 
     @property

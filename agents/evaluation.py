@@ -1,26 +1,27 @@
-"""Evaluation of λ controllers on ``vo_gym/VirtualObstacle-v0``: the adaptive policy against static λ.
+"""Evaluation of λ policies on ``vo_gym/VirtualObstacle-v0``: the adaptive policy against static λ.
 
-A *controller* decides λ: an SB3 policy choosing it at every step from the observation
-(:class:`PolicyController`, adaptive), a fixed λ (:class:`FixedLambda`: the best static λ from the
+A *policy* (:class:`Policy`) decides λ: an SB3 policy choosing it at every step from the observation
+(:class:`LearnedPolicy`, adaptive), a fixed λ (:class:`StaticLambdaPolicy`: the best static λ from the
 tuning harness, see :func:`best_static_lambda`, or a default), or the classic APF with no virtual
-obstacle at all (:class:`ClassicAPF`). :func:`evaluate_controllers` runs each on the same held-out
+obstacle at all (:class:`ClassicAPFPolicy`). The APF controller that turns λ into a step direction is
+:class:`vo_gym.sim.world.Controller`, inside the env. :func:`evaluate_policies` runs each on the same held-out
 seeds (``env.reset(seed=s)`` draws scenario ``s``; the seeds start at :data:`HELD_OUT_SEED0`, far
 above any seed training uses) and :func:`summarise` computes from those :class:`Episode` records,
-per controller:
+per policy:
 
 - ``success``: the goal was reached; ``collision``: a contact with an obstacle or a wall (the
   episode ends there); ``timeout``: neither (a local minimum, or the step budget ran out);
 - ``margin_violation``: the path entered the safety margin somewhere (``min safe < 0``);
 - ``fitness``: mean F (3.8) over the episodes that reached the goal (F is ``+inf`` otherwise);
-  ``fitness_common``: the same over the seeds on which *every* controller reached the goal, the
+  ``fitness_common``: the same over the seeds on which *every* policy reached the goal, the
   fair comparison when success rates differ;
 - ``length_ratio``: path length over the straight start-goal distance (reached episodes);
 - ``min_clearance``: the smallest distance from the robot's surface to an obstacle's, metres;
-- ``mean_lambda``: the average λ the controller applied.
+- ``mean_lambda``: the average λ the policy applied.
 
 Rates come with Wilson 95 % intervals, means with seeded percentile-bootstrap 95 % intervals over
 the seeds (:mod:`vo_gym.agents.stats`). :func:`paired_difference` gives the mean paired difference of F
-between two controllers on their common reached seeds, with its bootstrap interval.
+between two policies on their common reached seeds, with its bootstrap interval.
 """
 
 from __future__ import annotations
@@ -42,21 +43,22 @@ from vo_gym.agents.stats import mean_ci, rate_ci
 __all__ = [
     "HELD_OUT_SEED0",
     "DEFAULT_LAMBDA",
-    "Controller",
-    "PolicyController",
-    "FixedLambda",
-    "ClassicAPF",
+    "Policy",
+    "LearnedPolicy",
+    "StaticLambdaPolicy",
+    "ClassicAPFPolicy",
     "Episode",
     "check_seeds",
     "held_out_seeds",
     "make_eval_env",
     "run_episode",
-    "evaluate_controllers",
+    "evaluate_policies",
     "summarise",
     "paired_difference",
     "format_table",
     "write_table",
     "write_episodes",
+    "csv_text",
     "plot_paths",
     "best_static_lambda",
     "training_scenarios",
@@ -74,15 +76,15 @@ DEFAULT_LAMBDA = 0.48
 ENV_ID = "vo_gym/VirtualObstacle-v0"
 
 
-# -- controllers ------------------------------------------------------------------------------------
+# -- policies
 
 
 @dataclass
-class Controller:
+class Policy:
     """How λ is chosen. ``env_kwargs`` are merged into the evaluation env's; ``act(obs)`` gives the action.
 
-    ``wrappers`` are the names (or ``{name: kwargs}``) of :data:`vo_gym.agents.rl.WRAPPERS` applied to the
-    env, as in training.
+    ``wrappers`` are the names (or ``{name: kwargs}``) of :data:`vo_gym.agents.run_config.WRAPPERS`
+    applied to the env, as in training.
     """
 
     name: str
@@ -95,7 +97,7 @@ class Controller:
 
 
 @dataclass
-class FixedLambda(Controller):
+class StaticLambdaPolicy(Policy):
     """A static λ for the whole episode (the env's ``lam=x``; the action is ignored)."""
 
     lam: float = DEFAULT_LAMBDA
@@ -105,7 +107,7 @@ class FixedLambda(Controller):
             isinstance(self.lam, (int, float, np.floating)) and math.isfinite(self.lam) and self.lam >= 0
         ):
             raise ValueError(
-                f"lam of controller {self.name!r} must be a finite number >= 0, got {self.lam!r}"
+                f"lam of policy {self.name!r} must be a finite number >= 0, got {self.lam!r}"
             )
         self.env_kwargs = {**self.env_kwargs, "lam": float(self.lam)}
 
@@ -122,10 +124,10 @@ def _env_accepts(kwarg: str) -> bool:
 
 
 @dataclass
-class ClassicAPF(Controller):
+class ClassicAPFPolicy(Policy):
     """The plain APF: no virtual obstacle (the env's ``virtual_obstacle=False``).
 
-    If the installed env does not have that argument yet, the controller warns and uses
+    If the installed env does not have that argument yet, the policy warns and uses
     ``lam = 1e6`` instead, whose virtual obstacle force is ``1e-18`` times the paper's at λ = 1.
     """
 
@@ -142,28 +144,39 @@ class ClassicAPF(Controller):
 
 
 @dataclass
-class PolicyController(Controller):
+class LearnedPolicy(Policy):
     """An SB3 policy choosing λ each step (deterministically); its env is wrapped as in training."""
 
     model: Any = None
 
     def __post_init__(self) -> None:
         if self.model is None or not hasattr(self.model, "predict"):
-            raise ValueError(f"model of controller {self.name!r} must be an SB3 model, got {self.model!r}")
+            raise ValueError(f"model of policy {self.name!r} must be an SB3 model, got {self.model!r}")
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         action, _ = self.model.predict(obs, deterministic=True)
         return np.asarray(action, dtype=np.float32).reshape(1)
 
+    def check_env(self, env: gym.Env) -> None:
+        """Refuse an env whose observations the model was not trained on (one line naming both)."""
+        space = getattr(self.model, "observation_space", None)
+        got = env.observation_space
+        if space is not None and getattr(space, "shape", None) != getattr(got, "shape", None):
+            raise ValueError(
+                f"policy {self.name!r} was trained on observations of shape {space.shape}, the "
+                f"evaluation env gives {got.shape}: evaluate it with the env arguments it was trained on"
+            )
+
     @classmethod
     def from_run(
-        cls, run: str | Path, name: str = "adaptive (PPO)", which: str = "final"
-    ) -> PolicyController:
-        """The policy of a ``vo-gym train`` run directory on ``VirtualObstacle-v0`` (or a model zip in one);
-        the controller's env gets the run's env arguments and wrappers."""
-        from vo_gym.agents.rl import load_run
+        cls, run: str | Path, name: str = "adaptive (PPO)", which: str = "final", *, trust_pickle: bool = False
+    ) -> LearnedPolicy:
+        """The policy of a ``vo-gym train`` run directory on ``VirtualObstacle-v0`` (or a policy file in
+        one), loaded without unpickling (see :func:`vo_gym.agents.policy_io.load_run`); its env gets the
+        run's env arguments and wrappers."""
+        from vo_gym.agents.policy_io import load_run
 
-        model, cfg = load_run(run, which)
+        model, cfg = load_run(run, which, trust_pickle=trust_pickle)
         if cfg["env_id"].split(":")[-1] != ENV_ID:
             raise ValueError(f"run {str(run)!r} was trained on {cfg['env_id']!r}, expected {ENV_ID!r}")
         return cls(
@@ -171,15 +184,15 @@ class PolicyController(Controller):
         )
 
 
-# -- episodes ---------------------------------------------------------------------------------------
+# -- episodes
 
 
 @dataclass
 class Episode:
-    """One controller on one seed: the outcome, the fitness and the path.
+    """One policy on one seed: the outcome, the fitness and the path.
 
     Attributes:
-        controller, seed: which controller, which held-out scenario.
+        policy, seed: which policy (its name), which held-out scenario.
         reached, collided: the goal was reached / the robot touched an obstacle or a wall.
         min_safe: the smallest ``safe`` (3.5) along the path, metres (< 0: the margin was entered).
         min_clearance: ``min_safe + margin``: the smallest distance between the robot's surface and an
@@ -192,7 +205,7 @@ class Episode:
         scenario: the scenario of the episode (for figures).
     """
 
-    controller: str
+    policy: str
     seed: int
     reached: bool
     collided: bool
@@ -214,7 +227,7 @@ class Episode:
     def row(self) -> dict[str, Any]:
         """The scalar fields (for CSV); ``fitness`` is ``inf`` when not reached."""
         return {
-            "controller": self.controller,
+            "policy": self.policy,
             "seed": self.seed,
             "reached": self.reached,
             "collided": self.collided,
@@ -249,38 +262,37 @@ def held_out_seeds(n: int, start: int = HELD_OUT_SEED0) -> list[int]:
     return list(range(int(start), int(start) + int(n)))
 
 
-def make_eval_env(controller: Controller, env_kwargs: Mapping[str, Any]) -> gym.Env:
-    """The env of ``controller``: ``VirtualObstacle-v0`` with ``env_kwargs`` (the evaluation's),
-    then the controller's own arguments, then its wrappers."""
-    from vo_gym.agents.rl import WRAPPERS, _wrapper_spec
+def make_eval_env(policy: Policy, env_kwargs: Mapping[str, Any]) -> gym.Env:
+    """The env of ``policy``: ``VirtualObstacle-v0`` with ``env_kwargs`` (the evaluation's),
+    then the policy's own arguments, then its wrappers."""
+    from vo_gym.agents.run_config import apply_wrappers
 
-    kwargs = {**dict(env_kwargs), **controller.env_kwargs}
+    kwargs = {**dict(env_kwargs), **policy.env_kwargs}
     kwargs.pop("render_mode", None)
-    env = gym.make(ENV_ID, **kwargs)
-    for item in controller.wrappers:
-        name, kw = _wrapper_spec(item, f"wrappers of controller {controller.name!r}")
-        env = WRAPPERS[name](env, **kw)
+    env = apply_wrappers(gym.make(ENV_ID, **kwargs), policy.wrappers, f"wrappers of policy {policy.name!r}")
+    if isinstance(policy, LearnedPolicy):
+        policy.check_env(env)
     return env
 
 
-def run_episode(env: gym.Env, controller: Controller, seed: int) -> Episode:
-    """One episode with ``controller`` from ``env.reset(seed=seed)``; metrics from the env's ``info``."""
+def run_episode(env: gym.Env, policy: Policy, seed: int) -> Episode:
+    """One episode with ``policy`` from ``env.reset(seed=seed)``; metrics from the env and its ``info``."""
     obs, info = env.reset(seed=int(seed))
     base = env.unwrapped
     sc = base.scenario
     collided = bool(info.get("collided", False))
     lams: list[float] = []
     while True:
-        obs, _, terminated, truncated, info = env.step(controller.act(obs))
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
         collided |= bool(info["collided"])
         lams.append(float(info["lam"]))
         if terminated or truncated:
             break
-    path = np.asarray(info["path"] if "path" in info else base.path, dtype=np.float64)
+    path = np.asarray(base.path, dtype=np.float64)
     length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
     min_safe = float(info["min_safe"])
     return Episode(
-        controller=controller.name,
+        policy=policy.name,
         seed=int(seed),
         reached=bool(info["reached"]),
         collided=collided,
@@ -296,26 +308,26 @@ def run_episode(env: gym.Env, controller: Controller, seed: int) -> Episode:
     )
 
 
-def evaluate_controllers(
-    controllers: Sequence[Controller],
+def evaluate_policies(
+    policies: Sequence[Policy],
     env_kwargs: Mapping[str, Any],
     seeds: Sequence[int],
     progress: bool = False,
 ) -> list[Episode]:
-    """Every controller on every seed (the same scenarios for all), controller by controller."""
+    """Every policy on every seed (the same scenarios for all), policy by policy."""
     seeds = check_seeds(seeds)
-    names = [c.name for c in controllers]
+    names = [c.name for c in policies]
     if not names:
-        raise ValueError("controllers must hold at least one controller, got none")
+        raise ValueError("policies must hold at least one policy, got none")
     if len(set(names)) != len(names):
-        raise ValueError(f"controller names must be distinct, got {names}")
+        raise ValueError(f"policy names must be distinct, got {names}")
     episodes: list[Episode] = []
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=len(controllers) * len(seeds), desc="evaluate", unit="episode", leave=False)
-    for c in controllers:
+        bar = tqdm(total=len(policies) * len(seeds), desc="evaluate", unit="episode", leave=False)
+    for c in policies:
         env = make_eval_env(c, env_kwargs)
         try:
             for s in seeds:
@@ -336,23 +348,23 @@ def _common_reached(episodes: Sequence[Episode], names: Sequence[str]) -> set[in
     by: dict[int, set[str]] = {}
     for e in episodes:
         if e.reached:
-            by.setdefault(e.seed, set()).add(e.controller)
+            by.setdefault(e.seed, set()).add(e.policy)
     return {s for s, got in by.items() if set(names) <= got}
 
 
 def summarise(episodes: Sequence[Episode], *, n_boot: int = 2000, seed: int = 0) -> list[dict[str, Any]]:
-    """One row per controller (in order of appearance): rates with Wilson intervals, means with
+    """One row per policy (in order of appearance): rates with Wilson intervals, means with
     bootstrap intervals; ``None`` where no episode qualifies (e.g. mean F when none reached)."""
     if not episodes:
         raise ValueError("episodes must hold at least one Episode, got none")
-    names = list(dict.fromkeys(e.controller for e in episodes))
+    names = list(dict.fromkeys(e.policy for e in episodes))
     common = _common_reached(episodes, names)
     rows = []
     for name in names:
-        eps = [e for e in episodes if e.controller == name]
+        eps = [e for e in episodes if e.policy == name]
         n = len(eps)
         reached = [e for e in eps if e.reached]
-        row: dict[str, Any] = {"controller": name, "episodes": n}
+        row: dict[str, Any] = {"policy": name, "episodes": n}
         for key, count in (
             ("success", sum(e.reached for e in eps)),
             ("collision", sum(e.collided for e in eps)),
@@ -381,12 +393,12 @@ def paired_difference(
 ) -> dict[str, Any]:
     """Mean of ``F(a) - F(b)`` over the seeds on which both reached the goal (negative: ``a`` is
     better), with a bootstrap 95 % interval, and how many seeds each won."""
-    fa = {e.seed: e.fitness for e in episodes if e.controller == a and e.reached}
-    fb = {e.seed: e.fitness for e in episodes if e.controller == b and e.reached}
-    names = {e.controller for e in episodes}
+    fa = {e.seed: e.fitness for e in episodes if e.policy == a and e.reached}
+    fb = {e.seed: e.fitness for e in episodes if e.policy == b and e.reached}
+    names = {e.policy for e in episodes}
     for n in (a, b):
         if n not in names:
-            raise ValueError(f"controller {n!r} is not among the episodes' {sorted(names)}")
+            raise ValueError(f"policy {n!r} is not among the episodes' {sorted(names)}")
     both = sorted(set(fa) & set(fb))
     out: dict[str, Any] = {"a": a, "b": b, "seeds": len(both), "a_better": 0, "b_better": 0}
     if not both:
@@ -421,7 +433,7 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
         else label
         for key, label, _ in _COLUMNS
     ]
-    head = "| controller | episodes | " + " | ".join(labels) + " |"
+    head = "| policy | episodes | " + " | ".join(labels) + " |"
     sep = "| --- | ---: | " + " | ".join("---:" for _ in _COLUMNS) + " |"
     lines = [head, sep]
     for r in rows:
@@ -434,11 +446,12 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
                 cells.append(fmt.format(v))
             else:
                 cells.append(f"{fmt.format(v)} [{fmt.format(r[key + '_lo'])}, {fmt.format(r[key + '_hi'])}]")
-        lines.append(f"| {r['controller']} | {r['episodes']} | " + " | ".join(cells) + " |")
+        lines.append(f"| {r['policy']} | {r['episodes']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def _csv_text(rows: Sequence[Mapping[str, Any]]) -> str:
+def csv_text(rows: Sequence[Mapping[str, Any]]) -> str:
+    """Rows of mappings as CSV text: the union of their keys; ``None`` as an empty cell, infinities spelt out."""
     buf = io.StringIO()
     keys = list(dict.fromkeys(k for r in rows for k in r))
     w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
@@ -470,7 +483,7 @@ def write_table(
     md = write_text_atomic(
         out / f"{stem}.md", (preamble + "\n\n" if preamble else "") + format_table(rows) + "\n"
     )
-    csv_path = write_text_atomic(out / f"{stem}.csv", _csv_text(rows))
+    csv_path = write_text_atomic(out / f"{stem}.csv", csv_text(rows))
     return md, csv_path
 
 
@@ -478,12 +491,12 @@ def write_episodes(episodes: Sequence[Episode], path: str | Path) -> Path:
     """Every episode's scalars as CSV (``fitness`` is ``inf`` when the goal was not reached)."""
     from vo_gym.core.io import write_text_atomic
 
-    return write_text_atomic(path, _csv_text([e.row() for e in episodes]))
+    return write_text_atomic(path, csv_text([e.row() for e in episodes]))
 
 
 def plot_paths(episodes: Sequence[Episode], seeds: Sequence[int], path: str | Path, *, dpi: int = 80) -> Path:
-    """The paths of every controller on the scenarios of ``seeds`` (one panel per seed), written
-    atomically. Each panel lists every controller's F (or how it failed) in its colour; moving
+    """The paths of every policy on the scenarios of ``seeds`` (one panel per seed), written
+    atomically. Each panel lists every policy's F (or how it failed) in its colour; moving
     obstacles are drawn where they start, with an arrow of 5 s of their motion."""
     from vo_gym.sim.plotting import draw_scenario, require_matplotlib, save_figure
 
@@ -493,13 +506,13 @@ def plot_paths(episodes: Sequence[Episode], seeds: Sequence[int], path: str | Pa
     if missing:
         raise ValueError(f"plot seeds {missing} are not among the evaluated seeds")
     plt = require_matplotlib()
-    names = list(dict.fromkeys(e.controller for e in episodes))
+    names = list(dict.fromkeys(e.policy for e in episodes))
     fig, axes = plt.subplots(1, len(seeds), figsize=(3.3 * len(seeds), 3.8), squeeze=False)
     colours = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"]
     styles = ["-", "--", "-.", ":", "-", "--"]
     handles = {}
     for ax, seed in zip(axes[0], seeds):
-        eps = {e.controller: e for e in episodes if e.seed == seed}
+        eps = {e.policy: e for e in episodes if e.seed == seed}
         sc = next(iter(eps.values())).scenario
         draw_scenario(ax, sc, None, safety=False)
         if sc.velocities is not None and np.any(sc.velocities):
@@ -580,13 +593,16 @@ def best_static_lambda(
     budget: int | None = None,
     aggregate: str = "mean",
     tuner_seed: int = 0,
+    collisions: str = "fail",
 ) -> tuple[float, Any]:
     """The robust static λ of the tuning harness for the env's robot over the scenarios of ``seeds``.
 
     An :class:`vo_gym.agents.objective.Objective` over those scenarios (the core planner, exact geometry;
     moving obstacles are taken where they start) tuned by ``method`` (``grid``: the paper's Algorithm 2,
     101 points of [0, 1]; or ``ga``, ``tpe``, ``gp``, ``cma``); failures count as the harness' penalty,
-    so the λ that reaches the goal most often, then with the lowest mean F, wins. Returns ``(λ, TuneResult)``.
+    so the λ that reaches the goal most often, then with the lowest mean F, wins. With
+    ``collisions="fail"`` (the default) a path that runs through an obstacle is a failure, as a contact
+    is in the env; ``"allow"`` is the paper's collision-blind objective. Returns ``(λ, TuneResult)``.
     Keep the seeds below :data:`HELD_OUT_SEED0` (they are training scenarios).
     """
     from vo_gym.agents.base import get_tuner
@@ -599,7 +615,7 @@ def best_static_lambda(
             f"static-lambda seeds must be below the held-out seeds ({HELD_OUT_SEED0}), got {bad[:5]}"
         )
     scenarios, robot = training_scenarios(env_kwargs, seeds)
-    objective = Objective(tuple(scenarios), robot, aggregate=aggregate)
+    objective = Objective(tuple(scenarios), robot, aggregate=aggregate, collisions=collisions)
     tuner = get_tuner(method, seed=tuner_seed) if method != "grid" else get_tuner("grid")
     result = tuner.tune(objective, budget)
     return result.lam, result
@@ -618,12 +634,10 @@ def env_grid_lambda(
     search of Algorithm 2 with the adaptive policy's own training objective, so that both are
     judged by the same rule. A return is ``-F`` when the goal is reached and
     ``-(partial F + unreached_penalty)`` otherwise, ``collision_penalty`` more on a contact
-    (:class:`vo_gym.agents.rl.CollisionPenalty`). Returns ``(λ, rows)``, a row per grid point
+    (:class:`vo_gym.sim.wrappers.CollisionPenalty`). Returns ``(λ, rows)``, a row per grid point
     (``lam, mean_return, success, collision``); ties go to the smallest λ.
     """
-    from vo_gym.agents.rl import CollisionPenalty
-
-    from vo_gym.sim.wrappers import FitnessReward
+    from vo_gym.sim.wrappers import CollisionPenalty, FitnessReward
 
     seeds = check_seeds(seeds, "static-lambda seeds")
     bad = [s for s in seeds if s >= HELD_OUT_SEED0]
@@ -636,7 +650,7 @@ def env_grid_lambda(
         raise ValueError(f"grid must be finite λ values >= 0, got {grid!r}")
     rows = []
     for lam in values:
-        c = FixedLambda(name=f"lam={lam:g}", lam=float(lam))
+        c = StaticLambdaPolicy(name=f"lam={lam:g}", lam=float(lam))
         env = CollisionPenalty(
             FitnessReward(make_eval_env(c, env_kwargs), unreached_penalty=unreached_penalty),
             collision_penalty,

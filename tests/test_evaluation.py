@@ -1,4 +1,4 @@
-"""The evaluation of lambda controllers (vo_gym.agents.evaluation) and ``vo-gym evaluate``."""
+"""The evaluation of lambda policies (vo_gym.agents.evaluation, vo_gym.agents.run_evaluation) and ``vo-gym evaluate``."""
 
 import csv
 import json
@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from vo_gym.agents.evaluation import (
     HELD_OUT_SEED0,
-    ClassicAPF,
+    ClassicAPFPolicy,
     Episode,
-    FixedLambda,
-    PolicyController,
+    LearnedPolicy,
+    StaticLambdaPolicy,
     env_grid_lambda,
-    evaluate_controllers,
+    evaluate_policies,
     format_table,
     paired_difference,
     plot_paths,
@@ -26,10 +26,10 @@ from vo_gym.agents.evaluation import (
 from vo_gym.app.cli import main
 
 
-def ep(controller, seed, reached, collided=False, fitness=None, min_safe=0.1, length=1.2, lam=0.5):
+def ep(policy, seed, reached, collided=False, fitness=None, min_safe=0.1, length=1.2, lam=0.5):
     f = fitness if fitness is not None else (math.inf if not reached else 1.0)
     return Episode(
-        controller=controller,
+        policy=policy,
         seed=seed,
         reached=reached,
         collided=collided,
@@ -61,7 +61,7 @@ def handmade():
 
 
 def test_summarise_computes_the_table_from_the_episodes(handmade):
-    rows = {r["controller"]: r for r in summarise(handmade)}
+    rows = {r["policy"]: r for r in summarise(handmade)}
     a, b = rows["A"], rows["B"]
     assert a["episodes"] == b["episodes"] == 4
     assert a["success"] == 0.75 and b["success"] == 0.5
@@ -100,7 +100,7 @@ def test_write_table_and_episodes_round_trip(handmade, tmp_path):
     assert text.startswith("pre") and "| A | 4 | 75% [" in text and "| B | 4 | 50% [" in text
     with open(csv_path) as fh:
         back = list(csv.DictReader(fh))
-    assert [r["controller"] for r in back] == ["A", "B"]
+    assert [r["policy"] for r in back] == ["A", "B"]
     assert float(back[0]["fitness"]) == pytest.approx(2.0)
     assert float(back[1]["timeout"]) == 0.25
     ep_csv = write_episodes(handmade, tmp_path / "eps.csv")
@@ -123,12 +123,12 @@ class ConstantPolicy:
 def test_a_policy_holding_lambda_constant_matches_the_fixed_lambda():
     env_kwargs = {"scenario": "random", "n_obstacles": 6}
     seeds = [HELD_OUT_SEED0, HELD_OUT_SEED0 + 1, HELD_OUT_SEED0 + 2]
-    fixed = FixedLambda(name="fixed", lam=0.5)
-    policy = PolicyController(
+    fixed = StaticLambdaPolicy(name="fixed", lam=0.5)
+    policy = LearnedPolicy(
         name="policy", wrappers=("rescale_action",), model=ConstantPolicy(0.0)
     )  # lam 0.5
-    eps = evaluate_controllers([fixed, policy], env_kwargs, seeds)
-    assert [e.controller for e in eps] == ["fixed"] * 3 + ["policy"] * 3
+    eps = evaluate_policies([fixed, policy], env_kwargs, seeds)
+    assert [e.policy for e in eps] == ["fixed"] * 3 + ["policy"] * 3
     for a, b in zip(eps[:3], eps[3:]):
         assert a.seed == b.seed and a.reached == b.reached and a.collided == b.collided
         np.testing.assert_allclose(a.path, b.path, atol=1e-9)
@@ -141,24 +141,24 @@ def test_a_policy_holding_lambda_constant_matches_the_fixed_lambda():
     assert rows[0]["success"] == rows[1]["success"]
 
 
-def test_plain_apf_controller_runs_without_the_virtual_obstacle():
+def test_plain_apf_policy_runs_without_the_virtual_obstacle():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        apf = ClassicAPF(name="apf")
-    eps = evaluate_controllers([apf], {"scenario": "random"}, [HELD_OUT_SEED0])
+        apf = ClassicAPFPolicy(name="apf")
+    eps = evaluate_policies([apf], {"scenario": "random"}, [HELD_OUT_SEED0])
     assert eps[0].steps > 0 and eps[0].path.shape[1] == 2
 
 
-def test_evaluate_controllers_refuses_bad_seeds_and_duplicate_names():
-    c = FixedLambda(name="x", lam=0.3)
+def test_evaluate_policies_refuses_bad_seeds_and_duplicate_names():
+    c = StaticLambdaPolicy(name="x", lam=0.3)
     with pytest.raises(ValueError, match="seeds"):
-        evaluate_controllers([c], {}, [])
+        evaluate_policies([c], {}, [])
     with pytest.raises(ValueError, match="seeds"):
-        evaluate_controllers([c], {}, [-1])
+        evaluate_policies([c], {}, [-1])
     with pytest.raises(ValueError, match="distinct"):
-        evaluate_controllers([c, FixedLambda(name="x", lam=0.4)], {}, [1])
+        evaluate_policies([c, StaticLambdaPolicy(name="x", lam=0.4)], {}, [1])
     with pytest.raises(ValueError, match="lam"):
-        FixedLambda(name="bad", lam=float("nan"))
+        StaticLambdaPolicy(name="bad", lam=float("nan"))
 
 
 def test_env_grid_lambda_picks_the_best_mean_return():
@@ -170,8 +170,8 @@ def test_env_grid_lambda_picks_the_best_mean_return():
 
 
 def test_plot_paths_writes_a_small_figure(tmp_path):
-    eps = evaluate_controllers(
-        [FixedLambda(name="a", lam=0.2), FixedLambda(name="b", lam=0.8)],
+    eps = evaluate_policies(
+        [StaticLambdaPolicy(name="a", lam=0.2), StaticLambdaPolicy(name="b", lam=0.8)],
         {"scenario": "moving"},
         [HELD_OUT_SEED0, HELD_OUT_SEED0 + 1],
     )
@@ -221,7 +221,7 @@ def test_vo_gym_evaluate_writes_the_table_and_the_figure(tiny_adaptive_run, tmp_
     assert "adaptive (PPO)" in out and "default λ = 0.48" in out and "plain APF" in out
     with open(tmp_path / "e.csv") as fh:
         rows = list(csv.DictReader(fh))
-    names = [r["controller"] for r in rows]
+    names = [r["policy"] for r in rows]
     assert (
         names[0] == "adaptive (PPO)"
         and any("harness" in n for n in names)
@@ -233,7 +233,7 @@ def test_vo_gym_evaluate_writes_the_table_and_the_figure(tiny_adaptive_run, tmp_
         eps = list(csv.DictReader(fh))
     assert len(eps) == 3 * len(rows)
     for r in rows:
-        mine = [e for e in eps if e["controller"] == r["controller"]]
+        mine = [e for e in eps if e["policy"] == r["policy"]]
         assert float(r["success"]) == pytest.approx(np.mean([e["reached"] == "True" for e in mine]))
         assert sorted({int(e["seed"]) for e in mine}) == [HELD_OUT_SEED0 + i for i in range(3)]
     assert (tmp_path / "e_paths.png").is_file() and (tmp_path / "e.md").is_file()
@@ -261,3 +261,45 @@ def test_vo_gym_evaluate_needs_a_run(tmp_path, capsys):
     assert "--run" in capsys.readouterr().err
     assert main(["evaluate", "--run", str(tmp_path)]) == 2
     assert "config.yml" in capsys.readouterr().err
+
+
+def test_the_harness_static_lambda_counts_a_path_through_an_obstacle_as_a_failure():
+    from vo_gym.agents.evaluation import best_static_lambda
+
+    kwargs = {"scenario": "random", "n_obstacles": 10}
+    lam_fail, res_fail = best_static_lambda(kwargs, range(12), collisions="fail")
+    lam_allow, res_allow = best_static_lambda(kwargs, range(12), collisions="allow")
+    assert res_fail.objective.collisions == "fail" and res_allow.objective.collisions == "allow"
+    # the collision-aware choice collides no more often than the paper's collision-blind one
+    assert res_fail.best.collision <= res_allow.best.collision
+    # and it is the best score of its own rule over the whole grid
+    assert res_fail.best.score == min(e.score for e in res_fail.history)
+    with pytest.raises(ValueError, match="collisions"):
+        best_static_lambda(kwargs, range(2), collisions="maybe")
+
+
+def test_vo_gym_evaluate_reports_a_malformed_run_config_in_one_line(tiny_adaptive_run, tmp_path, capsys):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(tiny_adaptive_run, run)
+    (run / "config.yml").write_text("algo: ppo\nenv_id: [vo_gym\n")
+    assert main(["evaluate", "--run", str(run), "--out", str(tmp_path / "ev")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "config.yml" in err and "malformed YAML" in err
+
+
+def test_the_learned_policy_from_safetensors_acts_as_the_pickled_model(tiny_adaptive_run):
+    from vo_gym.agents.policy_io import load_run
+
+    safe = LearnedPolicy.from_run(tiny_adaptive_run, name="safe")
+    model, cfg = load_run(tiny_adaptive_run / "model.zip", trust_pickle=True)
+    pickled = LearnedPolicy(name="pickled", env_kwargs=dict(cfg["env_kwargs"]), wrappers=tuple(cfg["wrappers"]), model=model)
+    seeds = [HELD_OUT_SEED0, HELD_OUT_SEED0 + 1]
+    eps = evaluate_policies([safe, pickled], dict(cfg["env_kwargs"]), seeds)
+    for a, b in zip(eps[:2], eps[2:]):
+        assert a.seed == b.seed and a.fitness == b.fitness
+        np.testing.assert_array_equal(a.lams, b.lams)
+    # an env whose observations the policy was not trained on is refused by name
+    with pytest.raises(ValueError, match="observations of shape"):
+        evaluate_policies([safe], {**cfg["env_kwargs"], "lidar_beams": 30}, seeds[:1])

@@ -1,4 +1,5 @@
-"""Training with stable-baselines3 (vo_gym.agents.rl, ``vo-gym train``) and the amortised tuner (vo_gym.agents.amortised)."""
+"""Training with stable-baselines3 (vo_gym.agents.training, ``vo-gym train``), run configurations,
+loading policies without pickles, and the amortised tuner (vo_gym.agents.amortised)."""
 
 import json
 import warnings
@@ -9,22 +10,14 @@ import numpy as np
 import pytest
 import yaml
 from vo_gym.agents.amortised import AmortisedTuner, evaluate_amortised, held_out_configs, summarise_regret
-from vo_gym.agents.rl import (
-    DEFAULTS,
-    CollisionPenalty,
-    ResidualLambda,
-    apply_overrides,
-    latest_checkpoint,
-    load_config,
-    load_run,
-    make_vec,
-    train,
-    validate_config,
-)
+from vo_gym.agents.policy_io import PickleRefused, export_policy, load_run
+from vo_gym.agents.run_config import DEFAULTS, apply_overrides, config_names, load_config, validate_config
+from vo_gym.agents.training import latest_checkpoint, make_vec, train
 
 import vo_gym  # noqa: F401  (registers the envs)
 from vo_gym.app.cli import main
 from vo_gym.core.config import RobotConfig
+from vo_gym.sim.wrappers import CollisionPenalty, ResidualLambda
 
 
 def tiny_ppo(**changes):
@@ -64,7 +57,10 @@ def test_training_runs_end_to_end_and_saves_a_loadable_model(tmp_path):
     assert ev["timesteps"].tolist() == [128, 256] and ev["results"].shape == (2, 4)
     assert ev["successes"].all()  # paper-a3: every lambda reaches the goal
     assert list((tmp_path / "tb").iterdir())
-    # the model loads and acts
+    # the policy loads from policy.safetensors (no pickle) and acts as the trained one
+    assert (tmp_path / "policy.safetensors").is_file() and (tmp_path / "model.zip").is_file()
+    assert (tmp_path / "checkpoints" / "policy_256_steps.safetensors").is_file()
+    assert (tmp_path / "eval" / "best_policy.safetensors").is_file()
     model, cfg2 = load_run(tmp_path)
     assert cfg2 == saved and model.num_timesteps == 256
     env = gym.make("vo_gym/LambdaTuning-v0")
@@ -74,14 +70,27 @@ def test_training_runs_end_to_end_and_saves_a_loadable_model(tmp_path):
     np.testing.assert_array_equal(
         model.predict(obs, deterministic=True)[0], res.model.predict(obs, deterministic=True)[0]
     )
+    # the same weights as the pickled model, tensor for tensor
+    trusted, _ = load_run(tmp_path / "model.zip", trust_pickle=True)
+    mine, theirs = model.policy.state_dict(), trusted.policy.state_dict()
+    assert set(mine) == set(theirs)
+    for k in mine:
+        assert np.array_equal(mine[k].numpy(), theirs[k].numpy()), k
+    latest, _ = load_run(tmp_path, "latest")
+    best, _ = load_run(tmp_path, "best")
+    assert latest.num_timesteps == 256 and best.num_timesteps in (128, 256)
 
 
 def test_resuming_continues_the_step_count(tmp_path):
     train(tiny_ppo(), tmp_path, command="first")
-    res = train(tiny_ppo(total_timesteps=512), tmp_path, command="second")
+    # resuming unpickles the checkpoint: refused unless the caller trusts the run
+    with pytest.raises(PickleRefused, match="trust-pickle"):
+        train(tiny_ppo(total_timesteps=512), tmp_path, command="refused")
+    res = train(tiny_ppo(total_timesteps=512), tmp_path, command="second", trust_pickle=True)
     assert res.resumed_from is not None and res.resumed_from.name == "model_256_steps.zip"
     assert res.num_timesteps == 512 and res.session_steps == 256
     assert (tmp_path / "command.txt").read_text().splitlines() == ["first", "second"]
+    assert load_run(tmp_path)[0].num_timesteps == 512
     sessions = json.loads((tmp_path / "summary.json").read_text())
     assert [s["started_at_step"] for s in sessions] == [0, 256]
     assert [s["num_timesteps"] for s in sessions] == [256, 512]
@@ -89,11 +98,11 @@ def test_resuming_continues_the_step_count(tmp_path):
     ev = np.load(tmp_path / "eval" / "evaluations.npz")
     assert ev["timesteps"].tolist() == [128, 256, 384, 512]
     # a budget already reached trains no further
-    again = train(tiny_ppo(total_timesteps=512), tmp_path, command="third")
+    again = train(tiny_ppo(total_timesteps=512), tmp_path, command="third", trust_pickle=True)
     assert again.num_timesteps == 512 and again.session_steps == 0
     # another algorithm cannot resume this run
     with pytest.raises(ValueError, match="algo"):
-        train(tiny_ppo(algo="a2c", hyperparams={"n_steps": 64}), tmp_path)
+        train(tiny_ppo(algo="a2c", hyperparams={"n_steps": 64}), tmp_path, trust_pickle=True)
 
 
 def test_an_incomplete_checkpoint_is_skipped(tmp_path):
@@ -110,7 +119,7 @@ def test_off_policy_resume_restores_the_replay_buffer(tmp_path):
     first = train(cfg, tmp_path)
     assert first.model.replay_buffer.size() == 120
     assert (tmp_path / "checkpoints" / "model_replay_buffer_120_steps.pkl").is_file()
-    res = train({**cfg, "total_timesteps": 180}, tmp_path)
+    res = train({**cfg, "total_timesteps": 180}, tmp_path, trust_pickle=True)
     assert res.num_timesteps == 180 and res.model.replay_buffer.size() == 180
 
 
@@ -174,8 +183,9 @@ def test_vo_gym_train_cli_and_its_command_line(tmp_path, capsys):
         (["--algo", "xyz"], "algo must be one of"),
         (["--set", "hyperparams.gamma"], "key=value"),
         (["--set", "nonsense=3"], "unknown key 'nonsense'"),
-        (["--config", "no/such/file.yml"], "no file"),
-        (["--env", "vo_gym/Nope-v0"], "no file"),
+        (["--config", "no/such/file.yml"], "no such file"),
+        (["--env", "vo_gym/Nope-v0"], "not one of the configurations shipped"),
+        (["--config", "Nope"], "LambdaTuning-v0"),
         (["--seed", "-1"], "seed must be a whole number"),
         (["--n-envs", "0"], "n_envs must be a whole number >= 1"),
         (["--set", "hyperparams.not_a_param=1"], "not_a_param"),
@@ -257,7 +267,7 @@ def test_the_amortised_tuner_predicts_a_batch_in_one_pass_as_the_env_would(tmp_p
     lam = tuner.predict(robots)
     assert lam.shape == (3,) and np.all((0 <= lam) & (lam <= 1))
     # the same lambda the policy applies through the env and its wrappers
-    from vo_gym.agents.rl import make_env
+    from vo_gym.agents.training import make_env
 
     env = make_env("vo_gym/LambdaTuning-v0", cfg["env_kwargs"], cfg["wrappers"])
     for r, expected in zip(robots, lam):
@@ -311,23 +321,165 @@ def _quiet():
         yield
 
 
-def test_hyperparams_files_load():
-    for name in (
-        "LambdaTuning-v0",
-        "VirtualObstacle-v0",
-        "VirtualObstacle-v0-moving",
-        "VirtualObstacle-v0-default-reward",
-    ):
+def test_the_shipped_configurations_are_package_data_and_load_by_name():
+    import importlib.resources
+
+    names = ["LambdaTuning-v0", "VirtualObstacle-v0", "VirtualObstacle-v0-default-reward", "VirtualObstacle-v0-moving"]
+    assert [n for n in config_names() if n in names] == names
+    for name in names:
         cfg = load_config(name)
         assert cfg["env_id"] in ("vo_gym/LambdaTuning-v0", "vo_gym/VirtualObstacle-v0")
-        assert (Path(__file__).resolve().parent.parent / "scripts" / "hyperparams" / f"{name}.yml").is_file()
+        assert (importlib.resources.files("vo_gym.agents") / "hyperparams" / f"{name}.yml").is_file()
     assert load_config("VirtualObstacle-v0-moving")["env_kwargs"]["scenario"] == "moving"
+    # an env id selects its file; a path loads any file, with or without the .yml suffix
+    assert load_config("vo_gym/VirtualObstacle-v0") == load_config("VirtualObstacle-v0")
+
+
+def test_a_config_file_by_path_and_malformed_ones_name_the_file(tmp_path):
+    f = tmp_path / "mine.yaml"
+    f.write_text("algo: a2c\nenv_id: vo_gym/LambdaTuning-v0\n")
+    cfg = load_config(f)
+    assert cfg["algo"] == "a2c" and cfg["n_envs"] == DEFAULTS["n_envs"]
+    g = tmp_path / "no_suffix"
+    g.write_text("env_id: vo_gym/LambdaTuning-v0\n")
+    assert load_config(g)["env_id"] == "vo_gym/LambdaTuning-v0"
+    bad = tmp_path / "bad.yml"
+    bad.write_text("algo: [ppo\nenv_id: x\n")
+    with pytest.raises(ValueError, match=r"bad\.yml.*malformed YAML.*line \d+") as err:
+        load_config(bad)
+    assert "\n" not in str(err.value)
+    bad.write_text("- a list\n")
+    with pytest.raises(ValueError, match="must be a mapping"):
+        load_config(bad)
+    (tmp_path / "dir.yml").mkdir()
+    with pytest.raises(ValueError, match="is a directory"):
+        load_config(tmp_path / "dir.yml")
+
+
+def test_vo_gym_train_reports_a_malformed_config_in_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.yml"
+    bad.write_text("algo: {ppo\n")
+    assert main(["train", "--config", str(bad), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bad.yml" in err and "malformed YAML" in err
+
+
+@pytest.mark.parametrize(
+    "missing, extra_name",
+    [("yaml", "pyyaml"), ("stable_baselines3", "stable-baselines3")],
+)
+def test_train_and_evaluate_without_the_rl_extra_say_so_in_one_line(tmp_path, capsys, monkeypatch, missing, extra_name):
+    import importlib
+
+    real = importlib.import_module
+
+    def fake(name, *args, **kwargs):
+        if name == missing or name.startswith(missing + "."):
+            raise ImportError(f"No module named {name!r}")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(importlib, "import_module", fake)
+    assert main(["train", "--timesteps", "64", "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and extra_name in err and "vo-gym[rl]" in err
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yml").write_text("algo: ppo\nenv_id: vo_gym/LambdaTuning-v0\n")
+    (run / "policy.safetensors").write_bytes(b"")
+    assert main(["evaluate", "--run", str(run), "--out", str(tmp_path / "ev")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "vo-gym[rl]" in err
 
 
 def test_no_resume_starts_afresh_and_keeps_the_old_run_aside(tmp_path):
     train(tiny_ppo(), tmp_path)
     res = train(tiny_ppo(total_timesteps=128), tmp_path, resume=False)
+    assert load_run(tmp_path)[0].num_timesteps == 128
     assert res.resumed_from is None and res.num_timesteps == 128
     assert latest_checkpoint(tmp_path).name == "model_128_steps.zip"
     kept = [p for p in tmp_path.iterdir() if p.name.startswith("checkpoints.replaced-")]
     assert len(kept) == 1 and (kept[0] / "model_256_steps.zip").is_file()
+
+
+def _crafted_model_zip(path: Path, marker: Path) -> None:
+    """An SB3-style model zip whose ``data`` entry unpickles into a call that creates ``marker``."""
+    import base64
+    import pickle
+    import zipfile
+
+    class Exploit:
+        def __reduce__(self):
+            return (Path.touch, (marker,))
+
+    payload = base64.b64encode(pickle.dumps(Exploit())).decode()
+    data = {"policy_class": {":type:": "<class 'type'>", ":serialized:": payload}}
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("data", json.dumps(data))
+        zf.writestr("_stable_baselines3_version", "2.3.0")
+
+
+def test_a_crafted_model_zip_is_not_unpickled_by_evaluate(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yml").write_text("algo: ppo\nenv_id: vo_gym/LambdaTuning-v0\n")
+    marker = tmp_path / "pwned"
+    _crafted_model_zip(run / "model.zip", marker)
+    # the crafted zip is real: SB3's loader, reached only with trust_pickle, runs its code
+    with pytest.raises(Exception):  # noqa: B017  (SB3 fails after unpickling; the file is made by then)
+        load_run(run, trust_pickle=True)
+    assert marker.exists()
+    marker.unlink()
+    # vo-gym evaluate refuses it in one line and creates nothing
+    assert main(["evaluate", "--run", str(run), "--out", str(tmp_path / "ev")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--trust-pickle" in err and "model.zip" in err
+    assert not marker.exists() and not (tmp_path / "ev").exists()
+    with pytest.raises(PickleRefused):
+        AmortisedTuner.from_run(run)
+    with pytest.raises(PickleRefused):
+        load_run(run / "model.zip")
+    assert not marker.exists()
+
+
+def test_a_run_with_a_policy_file_never_reads_its_model_zip(tmp_path, capsys):
+    run = tmp_path / "run"
+    train(amortised_cfg(64), run)
+    marker = tmp_path / "pwned"
+    _crafted_model_zip(run / "model.zip", marker)
+    rc = main(
+        ["evaluate", "--run", str(run), "--configs", "3", "--static-configs", "0", "--resolution", "0.05",
+         "--out", str(tmp_path / "ev")]
+    )
+    assert rc == 0 and not marker.exists()
+
+
+def test_export_policy_writes_the_safe_file_of_an_old_run(tmp_path):
+    run = tmp_path / "run"
+    res = train(tiny_ppo(eval_freq=0, checkpoint_freq=0), run)
+    (run / "policy.safetensors").unlink()
+    with pytest.raises(PickleRefused):
+        load_run(run)
+    with pytest.raises(PickleRefused):
+        export_policy(run)
+    export_policy(run, trust_pickle=True)
+    model, _ = load_run(run)
+    obs = np.linspace(0, 1, 13, dtype=np.float32)
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], res.model.predict(obs, deterministic=True)[0])
+
+
+def test_a_damaged_or_mismatched_policy_file_is_one_line(tmp_path):
+    run = tmp_path / "run"
+    train(tiny_ppo(eval_freq=0, checkpoint_freq=0), run)
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    from vo_gym.agents.policy_io import load_policy
+
+    with pytest.raises(ValueError, match="does not fit"):
+        load_policy(run / "policy.safetensors", {**cfg, "hyperparams": {"policy_kwargs": {"net_arch": [8]}}})
+    with pytest.raises(ValueError, match="holds a 'ppo' policy"):
+        load_policy(run / "policy.safetensors", {**cfg, "algo": "a2c", "hyperparams": {}})
+    (run / "policy.safetensors").write_bytes(b"not a safetensors file")
+    with pytest.raises(ValueError, match="not a readable safetensors file"):
+        load_run(run)
+    (run / "config.yml").write_text("algo: ppo\n  env_id: : x\n")
+    with pytest.raises(ValueError, match=r"config\.yml.*malformed YAML"):
+        load_run(run)

@@ -1,4 +1,4 @@
-"""Wrappers for ``vo_gym/VirtualObstacle-v0``.
+"""Wrappers for ``vo_gym/VirtualObstacle-v0`` (every wrapper of vo-gym lives in this module).
 
 - :class:`FitnessReward`: the reward becomes minus the increment of the paper's fitness of the path,
   so that an episode's return is minus ``F`` of its path (equations 3.5 to 3.8).
@@ -6,6 +6,14 @@
   most continuous-action agents expect); ``a`` becomes ``lam = (a + 1) / 2``. It is gymnasium's
   ``RescaleAction(env, -1, 1)`` under a name: λ keeps its meaning, only the agent's scale changes.
   As in the env, actions outside the range are clipped (after rescaling) and NaN raises.
+- :class:`CollisionPenalty`: an extra cost on a step with a contact (on top of :class:`FitnessReward`).
+- :class:`ResidualLambda`: actions in ``[-1, 1]`` for ``lam = clip(base + scale * a, 0, 1)``, λ chosen
+  around a static ``base``.
+- :class:`SuccessInfo`: ``info["is_success"]`` from ``info["reached"]`` on an episode's last step (read
+  by stable-baselines3's ``EvalCallback`` and ``Monitor``).
+
+The training configurations name them (``fitness_reward``, ``rescale_action``, ``collision_penalty``,
+``residual_lambda``); the name registry is :data:`vo_gym.agents.run_config.WRAPPERS`.
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ from gymnasium.wrappers import RescaleAction
 
 from vo_gym.core.config import check_real
 
-__all__ = ["FitnessReward", "RescaleLambda"]
+__all__ = ["FitnessReward", "RescaleLambda", "CollisionPenalty", "ResidualLambda", "SuccessInfo"]
 
 
 class FitnessReward(gym.Wrapper):
@@ -85,3 +93,59 @@ class RescaleLambda(RescaleAction):
         super().__init__(env, np.float32(-1.0), np.float32(1.0))
         # recorded for gymnasium's wrapper specs: this wrapper takes no argument
         self._saved_kwargs = {}
+
+
+class CollisionPenalty(gym.Wrapper):
+    """Subtracts ``penalty`` from the reward of a step with a contact (``info["collided"]``).
+
+    On top of :class:`FitnessReward`, whose unreached penalty is the same for a collision as for a
+    local minimum, it makes a collision worse than getting stuck: the paper's F charges a collision
+    only through ``d``, and an episode that ends on contact has a short path (a small partial F), so
+    without it hitting an obstacle can pay better than oscillating in a local minimum.
+    """
+
+    def __init__(self, env: gym.Env, penalty: float = 100.0) -> None:
+        super().__init__(env)
+        self.penalty = check_real("penalty", penalty, nonnegative=True)
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if info.get("collided", False):
+            reward = float(reward) - self.penalty
+        return obs, reward, terminated, truncated, info
+
+
+class ResidualLambda(gym.ActionWrapper):
+    """Actions ``a`` in [-1, 1] for ``lam = clip(base + scale * a, 0, 1)``: λ chosen around ``base``.
+
+    An agent whose mean action starts at 0 (stable-baselines3 initialises its action layer that way)
+    then starts from the static λ ``base`` (e.g. the best static λ) and learns when to depart from it,
+    instead of starting from λ = 0.5 with noise over the whole range.
+    """
+
+    def __init__(self, env: gym.Env, base: float = 0.2, scale: float = 0.5) -> None:
+        super().__init__(env)
+        space = env.action_space
+        if not isinstance(space, gym.spaces.Box) or space.shape != (1,):
+            raise ValueError(f"ResidualLambda expects a Box action space of shape (1,), got {space!r}")
+        self.base = check_real("base", base, nonnegative=True)
+        self.scale = check_real("scale", scale, positive=True)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+    def action(self, action: Any) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (1,) or not np.isfinite(a[0]):
+            raise ValueError(f"action must be one finite number in [-1, 1], got {action!r}")
+        lam = min(max(self.base + self.scale * min(max(float(a[0]), -1.0), 1.0), 0.0), 1.0)
+        return np.array([lam], dtype=np.float32)
+
+
+class SuccessInfo(gym.Wrapper):
+    """Sets ``info["is_success"]`` from ``info["reached"]`` on an episode's last step
+    (stable-baselines3's ``EvalCallback`` and ``Monitor`` read that key)."""
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if (terminated or truncated) and "reached" in info:
+            info["is_success"] = bool(info["reached"])
+        return obs, reward, terminated, truncated, info
