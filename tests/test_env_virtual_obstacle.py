@@ -121,7 +121,7 @@ def test_exact_sensing_traces_the_planner_path_on_paper_a3(lam, kernel):
     _, _, infos, terminated, truncated = run_episode(env)
     res = rollout("paper-a3", RobotConfig(), lam)
     ref = res.path(0)
-    path = infos[-1]["path"]
+    path = np.asarray(infos[-1]["path"])
     assert not any(i["collided"] for i in infos)
     assert path.shape == ref.shape
     np.testing.assert_allclose(path, ref, rtol=0, atol=1e-9)
@@ -176,7 +176,7 @@ def test_lidar_on_paper_a3_follows_the_planner_closely():
         env = VirtualObstacleEnv("paper-a3", lam=lam)
         _, _, infos, terminated, _ = run_episode(env)
         assert terminated and infos[-1]["reached"] and not any(i["collided"] for i in infos)
-        path = infos[-1]["path"]
+        path = np.asarray(infos[-1]["path"])
         ref = rollout("paper-a3", RobotConfig(), lam).path(0)
         n = min(len(path), len(ref))
         assert np.abs(path[:n] - ref[:n]).max() < 0.05
@@ -427,7 +427,7 @@ def test_stuck_terminates():
     env = VirtualObstacleEnv(sc, sensing="exact", lam=0.5)
     _, _, infos, terminated, truncated = run_episode(env)
     assert terminated and infos[-1]["stuck"] and len(infos) == 2
-    assert infos[-1]["path"].shape == (1, 2)
+    assert np.asarray(infos[-1]["path"]).shape == (1, 2)
     assert rollout(sc, RobotConfig(), 0.5).stuck[0]
 
 
@@ -559,6 +559,7 @@ def test_start_overlapping_an_obstacle_is_refused():
         (dict(sensing="exact", lidar_beams=0, lidar_range=-1.0), "lidar_range"),
         (dict(dt=0.0), "dt"),
         (dict(substeps=0), "substeps"),
+        (dict(scenario="random", scenario_options={"wall_clearance": 3.0}), "wall_clearance"),
         (dict(loop_speed=0.0), "loop_speed"),
         (dict(loops=[1]), "loops"),
         (dict(progress_weight=float("nan")), "progress_weight"),
@@ -706,3 +707,231 @@ def test_classic_apf_without_the_virtual_obstacle_equals_the_planner():
     np.testing.assert_allclose(info["path"], ref.path(0), atol=1e-9)
     with pytest.raises(ValueError, match="virtual_obstacle"):
         gym.make("vo_gym/VirtualObstacle-v0", virtual_obstacle="no")
+
+
+# -- bounded work, one-line errors, resets -----------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "kwargs, cap",
+    [
+        (dict(step=1e-300), "VirtualObstacleEnv.MAX_BUDGET"),
+        (dict(scenario="random", step=1e-300), "VirtualObstacleEnv.MAX_BUDGET"),
+        (dict(max_steps=10**7), "VirtualObstacleEnv.MAX_BUDGET"),
+        (dict(substeps=1e9), "VirtualObstacleEnv.MAX_SUBSTEPS"),
+        (dict(lidar_beams=1e7), "VirtualObstacleEnv.MAX_LIDAR_BEAMS"),
+        (dict(scenario="random", n_obstacles=10**9), "VirtualObstacleEnv.MAX_OBSTACLES"),
+        (dict(render_size=10**6), "VirtualObstacleEnv.MAX_RENDER_SIZE"),
+        (dict(dt=1e-300), "VirtualObstacleEnv.MIN_DT"),
+    ],
+)
+def test_requests_beyond_a_cap_are_refused_at_construction_in_one_line(kwargs, cap):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # step < radius warnings are not the point here
+        with pytest.raises(ValueError) as exc:
+            gym.make(ENV_ID, **kwargs)
+    msg = str(exc.value)
+    assert cap in msg and "to go " in msg and "\n" not in msg
+    assert list(kwargs)[-1] in msg
+
+
+def test_the_budget_cap_names_the_smallest_step():
+    """paper-a3's start-goal distance is 2.5 m: budget 10 * 2.5 / step <= 1e6 needs step >= 2.5e-5 m."""
+    with pytest.raises(ValueError, match=r"the step must be >= 2\.5e-05 m for a start-goal distance of 2\.5 m"):
+        VirtualObstacleEnv("paper-a3", step=2e-5)
+    env = VirtualObstacleEnv("paper-a3", step=2.5e-5)  # exactly at the cap
+    env.reset(seed=0)
+    assert env.budget == VirtualObstacleEnv.MAX_BUDGET
+
+
+def test_caps_can_be_raised(monkeypatch):
+    monkeypatch.setattr(VirtualObstacleEnv, "MAX_SUBSTEPS", 5000)
+    assert VirtualObstacleEnv(substeps=5000).substeps == 5000
+    with pytest.raises(ValueError, match="MAX_SUBSTEPS"):
+        VirtualObstacleEnv(substeps=5001)
+
+
+def test_the_budget_is_checked_for_a_scenario_passed_at_reset():
+    big = Scenario(name="far", start=np.array([0.0, 0.0]), goal=np.array([1e5, 0.0]), centers=np.zeros((0, 2)),
+                   radii=np.zeros(0))
+    env = VirtualObstacleEnv("paper-a3", sensing="exact")
+    with pytest.raises(ValueError, match="scenario 'far'.*MAX_BUDGET"):
+        env.reset(seed=0, options={"scenario": big})
+
+
+def test_step_none_with_the_action_as_lam_says_what_was_expected():
+    env = VirtualObstacleEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must be an array of shape \(1,\) holding lam in \[0, 1\], got None"):
+        env.step(None)
+
+
+def test_step_after_a_failed_reset_needs_a_reset():
+    from gymnasium.error import ResetNeeded as GymResetNeeded
+
+    from vo_gym.sim.envs.virtual_obstacle import ResetNeeded
+
+    bad = Scenario(name="blocked", start=np.array([0.0, 0.0]), goal=np.array([3.0, 0.0]),
+                   centers=np.array([[0.1, 0.0]]), radii=np.array([0.05]))
+    env = VirtualObstacleEnv("paper-a3", lam=0.5)
+    env.reset(seed=0)
+    env.step(None)
+    with pytest.raises(ValueError, match="overlaps"):
+        env.reset(seed=0, options={"scenario": bad})
+    with pytest.raises(ResetNeeded, match="the last reset\\(\\) raised an error: call reset\\(\\) first") as exc:
+        env.step(None)
+    assert isinstance(exc.value, GymResetNeeded) and isinstance(exc.value, RuntimeError)
+    env.reset(seed=0)  # a good reset makes it usable again
+    env.step(None)
+
+
+def test_unknown_scenario_lists_every_valid_name():
+    with pytest.raises(ValueError) as exc:
+        VirtualObstacleEnv("nope")
+    assert str(exc.value) == (
+        "scenario must be one of ['paper-a1', 'paper-a2', 'paper-a3', 'random', 'moving'], a .toml/.json "
+        "scenario file or a Scenario, got 'nope'"
+    )
+
+
+def test_defaults_are_the_paper_robot():
+    from vo_gym.core.paper import DEFAULT_ROBOT
+
+    env = VirtualObstacleEnv()
+    assert env.robot == DEFAULT_ROBOT
+    cfg = VirtualObstacleEnv.default_config()
+    assert (cfg["diameter"], cfg["step"], cfg["margin"]) == (0.3, 0.1, 0.113)
+
+
+def test_virtual_obstacle_position_is_the_cores():
+    """At the start of paper-a3 with exact sensing: rho_vo = (rho_g + min rho) / 2 behind the robot."""
+    from vo_gym.core.forces import obstacle_geometry
+
+    env = VirtualObstacleEnv("paper-a3", sensing="exact", lam=0.5)
+    env.reset(seed=0)
+    sc = env.scenario
+    rho, _ = obstacle_geometry(sc.start, sc.centers, sc.radii)
+    dg = sc.goal - sc.start
+    rho_g = np.hypot(*dg)
+    expected = sc.start - 0.5 * (rho_g + rho.min()) * dg / rho_g
+    np.testing.assert_allclose(env.virtual_obstacle(), expected, rtol=0, atol=1e-12)
+
+
+def test_step_is_made_of_named_pieces_and_the_reward_is_the_sum_of_its_terms():
+    env = VirtualObstacleEnv("random", lam=0.3, terminate_on_collision=False)
+    env.reset(seed=4)
+    for _ in range(60):
+        _, reward, terminated, truncated, info = env.step(None)
+        assert reward == sum(info["reward_terms"].values())
+        assert set(info["reward_terms"]) == {"progress", "reach", "collision"}
+        if terminated or truncated:
+            break
+    for name in ("_simulate", "_rewards", "_is_terminated", "_is_truncated", "_info", "_observation"):
+        assert callable(getattr(env, name))
+
+
+def test_info_entries_keep_one_type_and_the_path_is_a_tuple_of_points():
+    env = VirtualObstacleEnv("moving", terminate_on_collision=False)
+    types = None
+    rng = np.random.default_rng(0)
+    for ep in range(3):
+        _, info = env.reset(seed=ep)
+        while True:
+            t = {k: type(v) for k, v in info.items() if k != "path"}
+            t.update({("reward_terms", k): type(v) for k, v in info["reward_terms"].items()})
+            types = types or t
+            assert t == types
+            _, _, terminated, truncated, info = env.step(rng.uniform(0, 1, 1).astype(np.float32))
+            if terminated or truncated:
+                break
+        assert isinstance(info["path"], tuple) and all(isinstance(p, tuple) and len(p) == 2 for p in info["path"])
+        np.testing.assert_array_equal(np.asarray(info["path"]), env.path)
+    assert types["reached"] is bool and types["steps"] is int and types["safe"] is float
+    assert types[("reward_terms", "progress")] is float
+
+
+# -- random scenarios fit every documented robot ---------------------------------------------------
+
+
+@pytest.mark.parametrize("kind", ["random", "moving"])
+def test_random_and_moving_scenarios_fit_robots_up_to_a_metre(kind):
+    failures = []
+    for diameter in np.round(np.arange(0.2, 1.01, 0.1), 2):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            env = VirtualObstacleEnv(kind, diameter=float(diameter), step=float(diameter) / 2)
+        R = env.robot.radius
+        for seed in range(150):
+            try:
+                env.reset(seed=seed)
+            except ValueError as exc:
+                failures.append((diameter, seed, str(exc)))
+                continue
+            sc = env.scenario
+            lo, hi = np.array(sc.bounds[:2]) + R, np.array(sc.bounds[2:]) - R
+            assert np.all(sc.start >= lo) and np.all(sc.start <= hi)
+            assert np.all(sc.goal >= lo) and np.all(sc.goal <= hi)
+    assert failures == []
+
+
+def test_the_default_robot_keeps_its_random_scenarios():
+    """wall_clearance 0.25 m for robots up to 0.5 m across: the same draws as before it existed."""
+    from vo_gym.core.generators import random_scenario
+
+    env = VirtualObstacleEnv("random")
+    env.reset(seed=7)
+    ref = random_scenario(np.random.default_rng(7), 10, clearance=0.5)  # what the env drew so far
+    np.testing.assert_array_equal(env.scenario.start, ref.start)
+    np.testing.assert_array_equal(env.scenario.centers, ref.centers)
+
+
+def test_generator_wall_clearance():
+    from vo_gym.core.generators import random_scenario
+
+    for seed in range(50):
+        sc = random_scenario(np.random.default_rng(seed), 5, wall_clearance=1.0)
+        assert np.all(np.abs(sc.start) <= 2.0) and np.all(np.abs(sc.goal) <= 2.0)
+    with pytest.raises(ValueError, match="wall_clearance must be below the arena's half width 3.0"):
+        random_scenario(np.random.default_rng(0), wall_clearance=3.0)
+    with pytest.raises(ValueError, match="could not draw a start and a goal"):
+        random_scenario(np.random.default_rng(0), min_distance=7.7, max_tries=50)
+
+
+# -- no passing through walls or obstacles --------------------------------------------------------------
+
+
+def _run_fixed(env, seed):
+    env.reset(seed=seed)
+    infos = []
+    while True:
+        _, _, terminated, truncated, info = env.step(None)
+        infos.append(info)
+        if terminated or truncated:
+            return env.unwrapped.path, infos
+
+
+def test_the_robot_pushed_into_a_wall_stays_in_the_arena():
+    """Seed 61: the goal lies near the top wall; the robot used to sink through it and 'reach' the goal."""
+    env = VirtualObstacleEnv("random", diameter=0.3, step=0.15, lam=0.5, terminate_on_collision=False)
+    path, infos = _run_fixed(env, 61)
+    assert path[:, 1].max() <= 3.0 - 0.15
+    assert any(i["collided"] for i in infos) and not infos[-1]["reached"]
+
+
+@pytest.mark.parametrize("kind", ["random", "moving"])
+def test_step_equal_to_the_radius_never_leaves_the_arena_nor_enters_an_obstacle(kind):
+    for seed in range(25):
+        lam = [0.0, 0.1, 0.5][seed % 3]
+        env = VirtualObstacleEnv(kind, diameter=0.3, step=0.15, lam=lam, terminate_on_collision=False,
+                                 sensing="exact", max_steps=300)
+        env.reset(seed=seed)
+        R = env.robot.radius
+        lo, hi = np.array(env.scenario.bounds[:2]) + R, np.array(env.scenario.bounds[2:]) - R
+        while True:
+            _, _, terminated, truncated, _ = env.step(None)
+            q = np.array(env.world.position)
+            assert np.all(q >= lo) and np.all(q <= hi), (seed, q)
+            centres = env.world.centers
+            assert np.all(np.hypot(*(q - centres).T) >= env.scenario.radii), seed
+            if terminated or truncated:
+                break

@@ -179,23 +179,48 @@ def test_play_bad_arguments(argv, match, capsys, tmp_path, monkeypatch):
     assert not (tmp_path / "x.gif").exists()
 
 
-def test_play_window_mode_headless(capsys):
-    assert (
-        main(
-            [
-                "play",
-                "--scenario",
-                "paper-a1",
-                "--lam",
-                "0.5",
-                "--size",
-                "100",
-                "--max-steps",
-                "3",
-                "--fps",
-                "1000",
-            ]
-        )
-        == 0
-    )
-    assert "paper-a1" in capsys.readouterr().out
+def test_play_without_out_and_without_a_display_fails(capsys, monkeypatch):
+    """Headless (SDL's dummy driver) and no --out: nothing could be shown, so it fails non-zero."""
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    assert main(["play", "--scenario", "paper-a1", "--max-steps", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "SDL_VIDEODRIVER=dummy" in err and "--out FILE.gif" in err and len(err.strip().splitlines()) == 1
+
+
+def test_play_without_display_variables_on_linux_fails(capsys, monkeypatch):
+    from vo_gym.app.commands import play
+
+    monkeypatch.setenv("SDL_VIDEODRIVER", "x11")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(play.sys, "platform", "linux")
+    assert play.why_no_display() == "neither DISPLAY nor WAYLAND_DISPLAY is set"
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert play.why_no_display() is None
+
+
+def test_play_window_mode_runs_the_episode_when_a_display_is_there(capsys, monkeypatch):
+    from vo_gym.app.commands import play
+
+    monkeypatch.setattr(play, "why_no_display", lambda: None)  # SDL's dummy driver stands in for the window
+    argv = ["play", "--scenario", "paper-a1", "--lam", "0.5", "--size", "100", "--max-steps", "3", "--fps", "1000"]
+    assert main(argv) == 0
+    assert "paper-a1, lam=0.5: did not reach the goal after 3 steps" in capsys.readouterr().out
+
+
+def test_play_unknown_scenario_lists_every_valid_name(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["play", "--scenario", "nope", "--out", "x.gif"]) == 2
+    err = capsys.readouterr().err
+    for name in ("paper-a1", "paper-a2", "paper-a3", "random", "moving", ".toml/.json"):
+        assert name in err
+    assert "'nope'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_play_missing_render_extra_is_one_line(capsys, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio", None)  # None in sys.modules: importing it raises ImportError
+    monkeypatch.setitem(sys.modules, "imageio.v2", None)
+    assert main(["play", "--max-steps", "2", "--out", str(tmp_path / "x.gif")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "pip install 'vo-gym[render]'" in err and "imageio" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "x.gif").exists()

@@ -27,6 +27,7 @@ def random_scenario(
     radius_range: tuple[float, float] = (0.1, 0.4),
     arena: float = 3.0,
     clearance: float = 0.5,
+    wall_clearance: float = 0.25,
     min_distance: float | None = None,
     max_speed: float = 0.0,
     n_moving: int = 0,
@@ -36,7 +37,8 @@ def random_scenario(
     """A scenario of ``n_obstacles`` circles in the square ``[-arena, arena]^2`` (metres).
 
     Start and goal are drawn at least ``min_distance`` apart (default: the arena's half width) and
-    every obstacle keeps ``clearance`` metres of free space around both. ``n_moving`` of the
+    at least ``wall_clearance`` metres from the walls (so a robot of radius up to ``wall_clearance``
+    fits at both; ``< arena``), and every obstacle keeps ``clearance`` metres of free space around both. ``n_moving`` of the
     obstacles get a random velocity of speed up to ``max_speed`` (metres per second); the arena
     is stored as the scenario's ``bounds`` so that the pymunk world can bounce them off its walls.
     """
@@ -48,19 +50,31 @@ def random_scenario(
         raise ValueError(f"radius_range must be (low, high) with low <= high, got {radius_range!r}")
     a = check_real("arena", arena, positive=True)
     clear = check_real("clearance", clearance, nonnegative=True)
+    wall = check_real("wall_clearance", wall_clearance, nonnegative=True)
+    if wall >= a:
+        raise ValueError(f"wall_clearance must be below the arena's half width {a}, got {wall_clearance!r}")
+    inner = a - wall  # start and goal in [-inner, inner]^2
     dmin = a if min_distance is None else check_real("min_distance", min_distance, positive=True)
-    if dmin >= 2 * np.sqrt(2) * a:
-        raise ValueError(f"min_distance must be below the arena's diagonal {2 * np.sqrt(2) * a}, got {dmin}")
+    if dmin >= 2 * np.sqrt(2) * inner:
+        raise ValueError(
+            f"min_distance must be below the diagonal {2 * np.sqrt(2) * inner} of the square that start "
+            f"and goal are drawn from (the arena less wall_clearance), got {dmin}"
+        )
     nm = int(check_real("n_moving", n_moving, nonnegative=True, integer=True))
     if nm > n:
         raise ValueError(f"n_moving must be <= n_obstacles ({n}), got {nm}")
     speed = check_real("max_speed", max_speed, nonnegative=True)
-    inner = a - 0.25  # keep start and goal off the walls
-    while True:
+    max_tries = int(check_real("max_tries", max_tries, positive=True, integer=True))
+    for _ in range(max_tries):
         start = rng.uniform(-inner, inner, 2)
         goal = rng.uniform(-inner, inner, 2)
         if np.hypot(*(goal - start)) >= dmin:
             break
+    else:
+        raise ValueError(
+            f"could not draw a start and a goal {dmin} m apart in [-{inner}, {inner}]^2 in {max_tries} "
+            "tries: a smaller min_distance or wall_clearance, or a larger arena"
+        )
     centers = np.zeros((n, 2))
     radii = np.zeros(n)
     k = 0

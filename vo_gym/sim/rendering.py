@@ -134,12 +134,9 @@ class Renderer:
     """
 
     def __init__(self, width: int = 600, height: int = 600, human: bool = False) -> None:
-        try:
-            import pygame
-        except ImportError as exc:  # pragma: no cover - depends on the install
-            raise ImportError(
-                "rendering needs pygame: pip install 'vo-gym[render]' (or pip install pygame)"
-            ) from exc
+        from vo_gym.core.extras import require
+
+        pygame = require("pygame", "render", "rendering")
         self.pygame = pygame
         self.width = int(width)
         self.height = int(height)

@@ -175,6 +175,9 @@ class World:
     The robot starts at the scenario's start; ``time`` is 0.
     """
 
+    #: metres between the robot and what it touched after a contact is resolved (see :meth:`_resolve`)
+    CLEARANCE = 1e-9
+
     def __init__(
         self,
         scenario: Scenario,
@@ -251,6 +254,7 @@ class World:
         self._touch = False
         # per-episode constants of the no-tunnelling check
         self._reach = (self.radius + self.radii).tolist()  # centre distances below which they overlap
+        self._radii_list = self.radii.tolist()
         prune = self.radius + self.motion.speeds * self.dt  # + the robot's move: out of reach beyond
         self._prune = prune.tolist()
         self._prune_max = float(prune.max()) if prune.size else 0.0
@@ -329,15 +333,17 @@ class World:
         for _ in range(self.substeps):
             space.step(h)
         contact = self._touch or self._swept_contact(px, py, tx, ty, rho, new_centers)
+        if new_centers is not None:
+            self._set_centers(new_centers)
         if contact:
             p = self.body.position
-            self.px, self.py = float(p.x), float(p.y)
+            x, y = self._resolve(float(p.x), float(p.y), tx - px, ty - py)
+            self.body.position = (x, y)
+            self.px, self.py = x, y
         else:
             self.body.position = (tx, ty)
             self.px, self.py = tx, ty
         self.time = t1
-        if new_centers is not None:
-            self._set_centers(new_centers)
         return bool(contact)
 
     def _swept_contact(
@@ -380,6 +386,47 @@ class World:
             if qx * qx + qy * qy < reach[i] * reach[i]:
                 return True
         return False
+
+    def _resolve(self, x: float, y: float, mx: float, my: float) -> tuple[float, float]:
+        """The end of a step with a contact: pymunk's position ``(x, y)``, put back inside the arena and
+        out of the obstacles (at their new positions).
+
+        pymunk resolves a contact over several sub-steps, and a robot the field keeps pushing into a
+        wall or an obstacle sinks in a little more at every control step until its centre crosses the
+        wall or the obstacle (and pymunk pushes it out on the far side). So every overlap left at the
+        end of a step is removed in closed form: the robot is moved radially out of each obstacle it
+        overlaps (to ``r + R_r`` plus ``CLEARANCE``; against its move ``(mx, my)`` if it stands on the
+        centre), then clamped into the arena shrunk by ``R_r`` (the walls win where an obstacle presses
+        the robot against one). With ``step <= R_r`` the robot's centre therefore never reaches an
+        obstacle's interior nor leaves the arena.
+        """
+        eps = self.CLEARANCE
+        radii = self._radii_list
+        box = self._box
+        for _ in range(4):
+            moved = False
+            for ox, oy, r in zip(self.cx, self.cy, radii):
+                dx, dy = x - ox, y - oy
+                reach = r + self.radius
+                d2 = dx * dx + dy * dy
+                if d2 >= reach * reach:
+                    continue
+                dist = math.sqrt(d2)
+                if dist > 0.0:
+                    ux, uy = dx / dist, dy / dist
+                else:
+                    norm = math.hypot(mx, my)
+                    ux, uy = (-mx / norm, -my / norm) if norm > 0 else (1.0, 0.0)
+                x, y = ox + (reach + eps) * ux, oy + (reach + eps) * uy
+                moved = True
+            if box is not None:
+                cx = min(max(x, box[0] + eps), box[2] - eps)
+                cy = min(max(y, box[1] + eps), box[3] - eps)
+                moved = moved and (cx != x or cy != y)
+                x, y = cx, cy
+            if not moved:
+                break
+        return x, y
 
     def touching(self) -> bool:
         """Whether the robot overlaps an obstacle or a wall now (pymunk shape query)."""

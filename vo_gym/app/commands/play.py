@@ -7,10 +7,19 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from vo_gym.core.extras import require
+from vo_gym.core.paper import DEFAULT_ROBOT
+from vo_gym.core.scenarios import scenario_names
+
+#: the scenarios --scenario accepts besides a file (the env's generated ones included)
+SCENARIOS = [*scenario_names(), "random", "moving"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,15 +34,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--scenario",
         default="paper-a3",
-        help="paper-a1, paper-a2, paper-a3, random, moving, or a .toml/.json file (default paper-a3)",
+        help=f"{', '.join(SCENARIOS)}, or a .toml/.json file (default paper-a3)",
     )
     p.add_argument("--lam", type=float, default=0.48, help="the robot size factor (>= 0; default 0.48)")
     p.add_argument("--out", help="FILE.gif or FILE.mp4 (default: show in a window)")
     p.add_argument("--seed", type=int, default=0, help="seed of the episode (random scenarios; default 0)")
     p.add_argument("--sensing", choices=("lidar", "exact"), default="lidar", help="default lidar")
-    p.add_argument("--diameter", type=float, default=0.3, help="robot diameter, metres (default 0.3)")
-    p.add_argument("--step", type=float, default=0.1, help="step size, metres (default 0.1)")
-    p.add_argument("--margin", type=float, default=0.113, help="safety margin, metres (default 0.113)")
+    r = DEFAULT_ROBOT
+    p.add_argument("--diameter", type=float, default=r.diameter, help=f"robot diameter, metres (default {r.diameter})")
+    p.add_argument("--step", type=float, default=r.step, help=f"step size, metres (default {r.step})")
+    p.add_argument("--margin", type=float, default=r.margin, help=f"safety margin, metres (default {r.margin})")
     p.add_argument("--fps", type=int, default=10, help="frames per second of the recording (default 10)")
     p.add_argument("--size", type=int, default=600, help="frame size in pixels (default 600)")
     p.add_argument("--max-steps", type=int, help="step budget (default: the planner's)")
@@ -50,6 +60,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out must end in .gif or .mp4, got {str(out)!r}")
     if args.fps < 1:
         raise ValueError(f"--fps must be >= 1, got {args.fps}")
+    require("pygame", "render", "vo-gym play")
+    if out is not None:
+        require("imageio", "render", "recording a GIF or MP4")
     kwargs: dict[str, Any] = dict(
         scenario=args.scenario,
         lam=args.lam,
@@ -62,7 +75,11 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.max_steps is not None:
         kwargs["max_steps"] = args.max_steps
-    env = gym.make("vo_gym/VirtualObstacle-v0", **kwargs)
+    env = gym.make("vo_gym/VirtualObstacle-v0", **kwargs)  # checks the arguments
+    no_display = None if out is not None else why_no_display()
+    if no_display is not None:
+        env.close()
+        raise ValueError(f"cannot show the episode in a window ({no_display}): pass --out FILE.gif or --out FILE.mp4")
     try:
         frames, info = play_episode(env, seed=args.seed, record=out is not None)
     finally:
@@ -86,6 +103,17 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def why_no_display() -> str | None:
+    """Why pygame cannot open a window here (SDL's dummy or offscreen video driver; on Linux, no X11 or
+    Wayland display), or None if it can."""
+    driver = os.environ.get("SDL_VIDEODRIVER", "")
+    if driver.lower() in ("dummy", "offscreen"):
+        return f"SDL_VIDEODRIVER={driver}"
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return "neither DISPLAY nor WAYLAND_DISPLAY is set"
+    return None
+
+
 def play_episode(
     env: Any, seed: int | None = 0, record: bool = True
 ) -> tuple[list[np.ndarray], dict[str, Any]]:
@@ -103,10 +131,7 @@ def play_episode(
 
 def write_video(frames: list[np.ndarray], path: Path, fps: int) -> None:
     """Write ``frames`` (uint8 H x W x 3) to a GIF (imageio) or an MP4 (imageio-ffmpeg)."""
-    try:
-        import imageio.v2 as imageio
-    except ImportError as exc:  # pragma: no cover - depends on the install
-        raise ValueError("recording needs imageio: pip install 'vo-gym[render]'") from exc
+    imageio = require("imageio.v2", "render", "recording a GIF or MP4", package="imageio")
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".gif":
         imageio.mimsave(path, frames, duration=1000.0 / fps, loop=0)

@@ -5,22 +5,38 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded as _GymResetNeeded
 
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
 from vo_gym.core.fitness import FitnessTracker
+from vo_gym.core.forces import virtual_obstacle_distance, virtual_obstacle_position
 from vo_gym.core.generators import moving_scenario, random_scenario
-from vo_gym.core.scenarios import Scenario, get_scenario
+from vo_gym.core.paper import DEFAULT_ROBOT
+from vo_gym.core.scenarios import Scenario, get_scenario, scenario_names
 from vo_gym.sim.sensing import Lidar, LidarReading, exact_directions, exact_geometry
 from vo_gym.sim.world import Controller, World
 
-__all__ = ["VirtualObstacleEnv"]
+__all__ = ["VirtualObstacleEnv", "ResetNeeded", "scenario_choices"]
 
 _GENERATED = ("random", "moving")
+
+
+class ResetNeeded(_GymResetNeeded, RuntimeError):
+    """``step`` was called when there is no episode to continue: call ``reset()`` first.
+
+    A subclass of gymnasium's :class:`gymnasium.error.ResetNeeded` and of ``RuntimeError``.
+    """
+
+
+def scenario_choices() -> list[str]:
+    """The scenario names the env accepts (besides a ``.toml``/``.json`` file or a Scenario)."""
+    return [*scenario_names(), *_GENERATED]
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
@@ -91,13 +107,16 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Episode End
 
     Terminated when the robot reaches the goal (``info["reached"]``), touches an obstacle or a wall
-    (``info["collided"]``; unless ``terminate_on_collision=False``, in which case pymunk resolves the
-    contact and the episode goes on), or the force is exactly zero (``info["stuck"]``, a local
+    (``info["collided"]``; unless ``terminate_on_collision=False``, in which case the contact is
+    resolved, see :meth:`vo_gym.sim.world.World.move_to`, and the episode goes on), or the force is exactly zero (``info["stuck"]``, a local
     minimum of the field: the robot cannot move). Truncated when the steps (every move but the final
     one onto the goal) reach the planner's budget (``PlannerConfig.budget``: ten times the start-goal
     distance over ``step`` by default; ``max_steps`` sets it) without the goal in reach, or after ``max_episode_steps``
     calls of ``step`` if that is given (``gym.make(..., max_episode_steps=n)`` adds gymnasium's
     ``TimeLimit`` instead, which ends the episode without ``info["path"]``).
+
+    A ``step`` after the episode ended, before the first reset or after a reset that raised raises
+    :class:`ResetNeeded`.
 
     ## Info
 
@@ -107,8 +126,12 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
     ``min_safe``, the fitness terms of the path so far ``alphapath``, ``d`` and
     ``partial_fitness = w1 alphapath + w2 d`` (finite), ``fitness`` (the paper's F: ``+inf`` until the
     goal is reached, as in the paper), ``lam``, ``steps`` (constant steps so far), ``distance_to_goal``,
-    ``time`` (seconds) and ``reward_terms``. On the last step of an episode the env ends itself,
-    also ``path``: the robot's positions from the start, shape ``(n, 2)``.
+    ``time`` (seconds) and ``reward_terms`` (a dict of the reward's terms, which sum to the reward).
+    On the last step of an episode the env ends itself, also ``path``: the robot's positions from the
+    start, a tuple of ``(x, y)`` pairs (``np.asarray`` makes it ``(n, 2)``; a tuple and not an array
+    so that Gymnasium's vector envs can stack the infos of episodes of different lengths). The path
+    so far is always ``env.unwrapped.path``. Every entry has the same type at every step (bools,
+    ints, floats, the dict of floats), as Gymnasium's and SB3's vector envs need.
 
     For moving obstacles ``safe`` uses the obstacles' positions at the time of each point.
 
@@ -120,7 +143,8 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     - ``scenario``: ``"paper-a1"``, ``"paper-a2"``, ``"paper-a3"`` (default), ``"random"``, ``"moving"``,
       a scenario file or a :class:`~vo_gym.core.scenarios.Scenario`.
-    - ``diameter``, ``step``, ``margin``: the robot (metres; :class:`~vo_gym.core.config.RobotConfig`).
+    - ``diameter``, ``step``, ``margin``: the robot (metres; :class:`~vo_gym.core.config.RobotConfig`;
+      default the paper's first robot, :data:`vo_gym.core.paper.DEFAULT_ROBOT`).
     - ``sensing``: ``"lidar"`` (default) or ``"exact"``; ``lidar_beams`` (90), ``lidar_range``
       (metres; default ``2 rho0`` = 4 m, beyond which no obstacle can change the virtual obstacle).
     - ``lam``: None (the action is λ) or a fixed λ >= 0.
@@ -139,7 +163,13 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
       planner's ``lam=None``); λ then plays no part and the action is ignored (``info["lam"]`` is 1).
 
     Every argument is checked (``loops`` against each episode's scenario, at reset); a bad one
-    raises ``ValueError`` naming it.
+    raises ``ValueError`` naming it. Work is bounded: ``substeps`` <= ``MAX_SUBSTEPS`` (1000),
+    ``lidar_beams`` <= ``MAX_LIDAR_BEAMS`` (3600), ``n_obstacles`` <= ``MAX_OBSTACLES`` (1000),
+    ``render_size`` <= ``MAX_RENDER_SIZE`` (4096 pixels), ``dt`` >= ``MIN_DT`` (1e-6 s), and the
+    episode's step budget <= ``MAX_BUDGET`` (10^6 control steps; with the default budget of ten times
+    the start-goal distance over the step, a step of at least 1e-5 of that distance). A request beyond
+    a cap raises ``ValueError`` before anything is allocated; to go beyond, raise the class attribute
+    (``VirtualObstacleEnv.MAX_BUDGET = ...``).
 
     ## Version History
 
@@ -148,13 +178,21 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
+    #: caps on the work one env may be asked for (see "Arguments"); raise them to go beyond
+    MAX_BUDGET = 1_000_000
+    MAX_SUBSTEPS = 1000
+    MAX_LIDAR_BEAMS = 3600
+    MAX_OBSTACLES = 1000
+    MAX_RENDER_SIZE = 4096
+    MIN_DT = 1e-6
+
     def __init__(
         self,
         scenario: str | Scenario = "paper-a3",
         *,
-        diameter: float = 0.3,
-        step: float = 0.1,
-        margin: float = 0.113,
+        diameter: float = DEFAULT_ROBOT.diameter,
+        step: float = DEFAULT_ROBOT.step,
+        margin: float = DEFAULT_ROBOT.margin,
         sensing: str = "lidar",
         lam: float | None = None,
         render_mode: str | None = None,
@@ -206,15 +244,20 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         if max_steps is not None:
             self.planner = self.planner.replace(max_steps=max_steps)
         self.n_obstacles = int(check_real("n_obstacles", n_obstacles, nonnegative=True, integer=True))
+        self._cap("n_obstacles", n_obstacles, self.MAX_OBSTACLES, "MAX_OBSTACLES")
         if scenario_options is not None and not isinstance(scenario_options, Mapping):
             raise ValueError(
                 f"scenario_options must be a dict of random_scenario arguments, got {scenario_options!r}"
             )
         opts = dict(scenario_options or {})
         opts.setdefault("clearance", max(0.5, self.robot.radius + self.robot.step))
+        # start and goal at least the robot's radius from the walls (0.25 m, the generator's default,
+        # for robots up to 0.5 m across), so that every robot fits at the start
+        opts.setdefault("wall_clearance", max(0.25, self.robot.radius))
         self.scenario_options = opts
         self.scenario_spec = self._check_scenario_spec(scenario, "scenario")
         lb = check_real("lidar_beams", lidar_beams, nonnegative=True, integer=True)
+        self._cap("lidar_beams", lidar_beams, self.MAX_LIDAR_BEAMS, "MAX_LIDAR_BEAMS")
         if lb == 0 and sensing == "lidar":
             raise ValueError("lidar_beams must be >= 4 with sensing='lidar', got 0")
         rho0 = (self.field or FieldConfig()).rho0
@@ -223,7 +266,13 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.lidar is None:
             check_real("lidar_range", lr, positive=True)
         self.dt = check_real("dt", dt, positive=True)
+        if self.dt < self.MIN_DT:
+            raise ValueError(
+                f"dt must be >= {self.MIN_DT} s (VirtualObstacleEnv.MIN_DT), got {dt!r}; lower "
+                "VirtualObstacleEnv.MIN_DT to go below it"
+            )
         self.substeps = int(check_real("substeps", substeps, positive=True, integer=True))
+        self._cap("substeps", substeps, self.MAX_SUBSTEPS, "MAX_SUBSTEPS")
         if loops is not None and not isinstance(loops, Mapping):
             raise ValueError(f"loops must be a dict {{obstacle index: [[x, y], ...]}}, got {loops!r}")
         self.loops = dict(loops) if loops else None
@@ -241,6 +290,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_size = int(check_real("render_size", render_size, positive=True, integer=True))
         if self.render_size < 64:
             raise ValueError(f"render_size must be >= 64 pixels, got {render_size!r}")
+        self._cap("render_size", render_size, self.MAX_RENDER_SIZE, "MAX_RENDER_SIZE")
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
 
         self.action_space = spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
@@ -257,7 +307,13 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         self.scenario: Scenario | None = None
         self._renderer = None
         self._done = True
+        self._why_done = "reset() was never called"
         self._path: list[tuple[float, float]] = []
+        if isinstance(self.scenario_spec, Scenario):
+            self._check_budget(self.scenario_spec)
+        else:  # a generated scenario: its start-goal distance is at most the arena's diagonal
+            a = float(self.scenario_options.get("arena", 3.0))
+            self._check_budget(None, distance=2.0 * math.sqrt(2.0) * a)
 
     # -- configuration helpers ---------------------------------------------------------------------
     @classmethod
@@ -267,6 +323,34 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
 
         sig = inspect.signature(cls.__init__)
         return {k: p.default for k, p in sig.parameters.items() if k != "self"}
+
+    def _cap(self, name: str, value: Any, cap: float, attr: str) -> None:
+        """Refuse ``value`` above ``cap`` (the class attribute ``attr``), before anything is allocated."""
+        if float(value) > cap:
+            raise ValueError(
+                f"{name} must be <= {cap:g} (VirtualObstacleEnv.{attr}), got {value!r}; to go beyond, "
+                f"raise VirtualObstacleEnv.{attr}"
+            )
+
+    def _check_budget(self, sc: Scenario | None, distance: float | None = None) -> int:
+        """The step budget of an episode on ``sc``; refused above ``MAX_BUDGET``."""
+        dist = sc.distance if sc is not None else distance
+        step = self.robot.step
+        budget = self.planner.budget(dist, step)
+        if budget > self.MAX_BUDGET:
+            where = f"scenario {sc.name!r}" if sc is not None else f"{self.scenario_spec!r} scenarios"
+            need = self.planner.budget_factor * dist / self.MAX_BUDGET
+            how = (
+                f"max_steps must be <= {self.MAX_BUDGET:g}"
+                if self.planner.max_steps is not None
+                else f"the step must be >= {need:.3g} m for a start-goal distance of {dist:.4g} m"
+            )
+            raise ValueError(
+                f"step={step!r} m with max_steps={self.planner.max_steps!r} gives a budget of {budget:.3g} "
+                f"control steps on {where}, above the cap of {self.MAX_BUDGET:g} "
+                f"(VirtualObstacleEnv.MAX_BUDGET): {how}; to go beyond, raise VirtualObstacleEnv.MAX_BUDGET"
+            )
+        return budget
 
     def _check_scenario_spec(self, spec: Any, where: str) -> str | Scenario:
         if isinstance(spec, str) and spec in _GENERATED:
@@ -278,10 +362,19 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
             except ValueError as exc:
                 raise ValueError(f"scenario_options / n_obstacles: {exc}") from None
             return spec
-        try:
+        if isinstance(spec, Scenario):
+            return spec
+        if isinstance(spec, (str, Path)) and Path(spec).suffix.lower() in (".toml", ".json"):
+            try:
+                return get_scenario(spec)
+            except ValueError as exc:
+                raise ValueError(f"{where}: {exc}") from None
+        if isinstance(spec, str) and spec in scenario_names():
             return get_scenario(spec)
-        except ValueError as exc:
-            raise ValueError(f"{where}: {exc}; or one of {list(_GENERATED)}") from None
+        raise ValueError(
+            f"{where} must be one of {scenario_choices()}, a .toml/.json scenario file or a Scenario, "
+            f"got {spec!r}"
+        )
 
     def _make_scenario(self, spec: str | Scenario) -> Scenario:
         if isinstance(spec, Scenario):
@@ -291,6 +384,9 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # -- gymnasium API -----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        # until this reset succeeds there is no episode to step (not even the previous one)
+        self._done = True
+        self._why_done = "the last reset() raised an error"
         super().reset(seed=seed)
         spec = self.scenario_spec
         if options:
@@ -328,7 +424,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         self.field_config = fc
         self.controller = Controller(fc, self.planner.rho_floor, self.kernel, virtual_obstacle=self.use_virtual_obstacle)
         self.fitness_tracker = FitnessTracker(robot, self.fitness_config)
-        self.budget = self.planner.budget(sc.distance, robot.step)
+        self.budget = self._check_budget(sc)
         if self.lidar is not None:
             self.lidar.set_walls(sc.bounds)
         self._radii = sc.radii.tolist()
@@ -357,73 +453,84 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def step(self, action):
         if self._done:
-            raise RuntimeError("the episode has ended (or reset() was never called): call reset() first")
-        lam = self.lam
-        if lam is None:
-            lam = self._action_lam(action)
+            raise ResetNeeded(f"{self._why_done}: call reset() first")
+        lam = self.lam if self.lam is not None else self._action_lam(action)
+        rho_g_before = self._rho_g
+        contact = self._simulate(lam)
+        rewards = self._rewards(rho_g_before, contact)
+        terminated = self._is_terminated(contact)
+        truncated = not terminated and self._is_truncated()
+        self._end(terminated, truncated)
+        obs, info = self._observation(), self._info(contact, rewards)
+        if self._done:
+            info["path"] = tuple(self._path)
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(sum(rewards.values())), terminated, truncated, info
+
+    # -- the pieces of a step ----------------------------------------------------------------------
+    def _simulate(self, lam: float) -> bool:
+        """One control step at ``lam``: the controller's direction, the world's move, the sensing.
+
+        On the step where the goal is within ``step``, the target is the goal itself. Returns
+        whether the robot touched an obstacle or a wall; sets ``stuck`` on an exact zero of the force
+        (then the robot does not move).
+        """
         world = self.world
         px, py = world.px, world.py
-        gx, gy = self._gx, self._gy
-        dgx = gx - px
-        dgy = gy - py
+        dgx, dgy = self._gx - px, self._gy - py
         rho_g = math.sqrt(dgx * dgx + dgy * dgy)
         step_len = self.robot.step
         final = rho_g <= step_len
-        stuck = False
-        if final:
-            tx, ty = gx, gy
-        else:
-            dx, dy, stuck = self.controller.direction(
-                dgx, dgy, rho_g, self._c_rho, self._c_ux, self._c_uy, lam
-            )
-            tx = px + step_len * dx
-            ty = py + step_len * dy
         self.last_lam = lam
         self.env_steps += 1
-        if stuck:
-            # an exact zero of the force: the robot cannot move (the planner ends the path here)
-            self.stuck = True
-            contact = False
-            nx, ny = px, py
+        if final:
+            tx, ty = self._gx, self._gy
         else:
-            contact = world.move_to(tx, ty, self._rho)
-            nx, ny = world.px, world.py
-            if not final or contact:  # the planner's count: every move but the one onto the goal
-                self.steps += 1
-            self._path.append((nx, ny))
-            self._sense(nx, ny)
-            self.fitness_tracker.add((nx, ny), self._safe)
-            mx, my = nx - px, ny - py
-            if mx != 0.0 or my != 0.0:
-                self.heading = math.atan2(my, mx)
-        reached = final and not contact
-        self.reached = reached
-        ngx, ngy = gx - nx, gy - ny
-        rho_g_new = math.sqrt(ngx * ngx + ngy * ngy)
-        self._rho_g = rho_g_new
-        progress = self.progress_weight * (rho_g - rho_g_new) / step_len
-        terms = {
-            "progress": progress,
-            "reach": self.reach_bonus if reached else 0.0,
-            "collision": -self.collision_penalty if contact else 0.0,
+            dx, dy, stuck = self.controller.direction(dgx, dgy, rho_g, self._c_rho, self._c_ux, self._c_uy, lam)
+            if stuck:  # an exact zero of the force: the robot cannot move (the planner ends the path here)
+                self.stuck = True
+                self.reached = False
+                return False
+            tx, ty = px + step_len * dx, py + step_len * dy
+        contact = world.move_to(tx, ty, self._rho)
+        nx, ny = world.px, world.py
+        if not final or contact:  # the planner's count: every move but the one onto the goal
+            self.steps += 1
+        self._path.append((nx, ny))
+        self._sense(nx, ny)
+        self.fitness_tracker.add((nx, ny), self._safe)
+        mx, my = nx - px, ny - py
+        if mx != 0.0 or my != 0.0:
+            self.heading = math.atan2(my, mx)
+        self.reached = final and not contact
+        ngx, ngy = self._gx - nx, self._gy - ny
+        self._rho_g = math.sqrt(ngx * ngx + ngy * ngy)
+        return contact
+
+    def _rewards(self, rho_g_before: float, contact: bool) -> dict[str, float]:
+        """The reward's terms (they sum to the reward): progress towards the goal in steps, the bonus
+        for reaching it, the penalty for a contact."""
+        return {
+            "progress": float(self.progress_weight * (rho_g_before - self._rho_g) / self.robot.step),
+            "reach": float(self.reach_bonus) if self.reached else 0.0,
+            "collision": -float(self.collision_penalty) if contact else 0.0,
         }
-        reward = progress + terms["reach"] + terms["collision"]
-        terminated = reached or stuck or (contact and self.terminate_on_collision)
-        truncated = False
-        if not terminated:
-            # out of budget, unless the goal is in reach for the final move (one attempt)
-            if self.steps >= self.budget and (rho_g_new > step_len or self.steps > self.budget):
-                truncated = True
-            elif self.max_episode_steps is not None and self.env_steps >= self.max_episode_steps:
-                truncated = True
-        self._done = terminated or truncated
-        obs = self._observation()
-        info = self._info(contact, terms)
-        if self._done:
-            info["path"] = np.array(self._path, dtype=np.float64)
-        if self.render_mode == "human":
-            self.render()
-        return obs, float(reward), bool(terminated), bool(truncated), info
+
+    def _is_terminated(self, contact: bool) -> bool:
+        """The goal reached, a local minimum of the field, or a contact (if contacts end episodes)."""
+        return bool(self.reached or self.stuck or (contact and self.terminate_on_collision))
+
+    def _is_truncated(self) -> bool:
+        """Out of budget (unless the goal is in reach for the final move: one attempt), or out of calls."""
+        if self.steps >= self.budget and (self._rho_g > self.robot.step or self.steps > self.budget):
+            return True
+        return self.max_episode_steps is not None and self.env_steps >= self.max_episode_steps
+
+    def _end(self, terminated: bool, truncated: bool) -> None:
+        if terminated or truncated:
+            self._done = True
+            self._why_done = "the episode has ended"
 
     # -- internals ---------------------------------------------------------------------------------
     def _action_lam(self, action: Any) -> float:
@@ -431,12 +538,17 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
             v = float(action[0])
             if v == v and -math.inf < v < math.inf:
                 return 0.0 if v < 0.0 else 1.0 if v > 1.0 else v
+        expected = "an array of shape (1,) holding lam in [0, 1]"
+        if action is None:
+            raise ValueError(
+                f"action must be {expected}, got None (only an env made with a fixed lam=... ignores the action)"
+            )
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"action must be an array of shape (1,) holding lam, got {action!r}") from exc
+            raise ValueError(f"action must be {expected}, got {action!r}") from exc
         if a.size != 1:
-            raise ValueError(f"action must be an array of shape (1,) holding lam, got shape {a.shape}")
+            raise ValueError(f"action must be {expected}, got shape {a.shape}")
         v = float(a.reshape(-1)[0])
         if not math.isfinite(v):
             raise ValueError(f"action (lam) must be finite, got {v!r}")
@@ -480,21 +592,23 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         alphapath = ft.alphapath
         d = ft.d
         partial = self.fitness_config.w1 * alphapath + self.fitness_config.w2 * d
+        # one type per entry at every step (Gymnasium's vector envs stack infos into arrays typed by
+        # the first value they see)
         return {
-            "reached": self.reached,
-            "collided": contact,
-            "stuck": self.stuck,
-            "contacts": self.world.contacts,
-            "safe": self._safe,
-            "min_safe": ft.min_safe,
-            "alphapath": alphapath,
-            "d": d,
-            "partial_fitness": partial,
-            "fitness": partial if self.reached else math.inf,
-            "lam": self.last_lam,
-            "steps": self.steps,
-            "distance_to_goal": self._rho_g,
-            "time": self.world.time,
+            "reached": bool(self.reached),
+            "collided": bool(contact),
+            "stuck": bool(self.stuck),
+            "contacts": int(self.world.contacts),
+            "safe": float(self._safe),
+            "min_safe": float(ft.min_safe),
+            "alphapath": float(alphapath),
+            "d": float(d),
+            "partial_fitness": float(partial),
+            "fitness": float(partial) if self.reached else math.inf,
+            "lam": float(self.last_lam),
+            "steps": int(self.steps),
+            "distance_to_goal": float(self._rho_g),
+            "time": float(self.world.time),
             "reward_terms": terms,
         }
 
@@ -512,15 +626,15 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         """Where the virtual obstacle stands now (docs/model.md), from the sensed distances; None if at infinity."""
         if self.world is None or not self.use_virtual_obstacle:
             return None
-        px, py = self.world.position
-        dgx, dgy = self._gx - px, self._gy - py
-        rho_g = math.hypot(dgx, dgy)
+        q = np.array(self.world.position)
+        goal = np.array((self._gx, self._gy))
+        rho_g = float(np.hypot(*(goal - q)))
         if rho_g == 0 or not self._c_rho:
             return None
-        rho_vo = 0.5 * (rho_g + min(self._c_rho))
-        if not math.isfinite(rho_vo):
+        rho_vo = virtual_obstacle_distance(rho_g, min(self._c_rho))
+        if not np.isfinite(rho_vo):
             return None
-        return np.array((px - rho_vo * dgx / rho_g, py - rho_vo * dgy / rho_g))
+        return virtual_obstacle_position(q, goal, rho_vo)
 
     # -- rendering ---------------------------------------------------------------------------------
     def render(self):
