@@ -1,0 +1,130 @@
+"""What a wheel and an sdist of vo-gym hold: only ``vo_gym`` at top level, ``agents/`` inside it as
+``vo_gym.agents``, and the package data (``py.typed``, the training configurations).
+
+The builds run on a copy of the sources in a temporary directory, so that they never write into the
+checkout (``build/``, ``*.egg-info``) while other processes use it.
+"""
+
+from __future__ import annotations
+
+import configparser
+import shutil
+import subprocess
+import sys
+import tarfile
+import zipfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SOURCES = ("pyproject.toml", "README.md", "vo_gym", "agents")
+
+
+def _copy_sources(dest: Path) -> Path:
+    dest.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info")
+    for name in SOURCES:
+        src = REPO / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=ignore)
+        else:
+            shutil.copy2(src, dest / name)
+    return dest
+
+
+def _pip_wheel(source: Path, out: Path) -> Path:
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(out), str(source)],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    (wheel,) = out.glob("vo_gym-*.whl")
+    return wheel
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> dict[str, Path]:
+    """A wheel from the sources, an sdist from the sources, and a wheel built from that sdist."""
+    root = tmp_path_factory.mktemp("packaging")
+    src = _copy_sources(root / "src")
+    wheel = _pip_wheel(src, root / "wheel")
+    sdist_dir = root / "sdist"
+    sdist_dir.mkdir()
+    subprocess.run(
+        [sys.executable, "-c", f"from setuptools import build_meta; build_meta.build_sdist({str(sdist_dir)!r})"],
+        cwd=src,
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    (sdist,) = sdist_dir.glob("vo_gym-*.tar.gz")
+    unpacked = root / "unpacked"
+    with tarfile.open(sdist) as tar:
+        tar.extractall(unpacked, filter="data") if sys.version_info >= (3, 12) else tar.extractall(unpacked)
+    (sdist_root,) = unpacked.iterdir()
+    wheel_from_sdist = _pip_wheel(sdist_root, root / "wheel-from-sdist")
+    return {"wheel": wheel, "sdist": sdist, "wheel_from_sdist": wheel_from_sdist}
+
+
+def _names(wheel: Path) -> list[str]:
+    with zipfile.ZipFile(wheel) as z:
+        return z.namelist()
+
+
+def _project_version() -> str:
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    return tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["version"]
+
+
+def _expected_package_data() -> set[str]:
+    """Files other than Python sources that must ship: py.typed, and every training configuration."""
+    data = {"vo_gym/py.typed"}
+    data |= {f"vo_gym/agents/{p.relative_to(REPO / 'agents').as_posix()}" for p in (REPO / "agents").rglob("*.yml")}
+    return data
+
+
+@pytest.mark.parametrize("which", ["wheel", "wheel_from_sdist"])
+def test_wheel_holds_only_vo_gym_at_top_level(built, which):
+    names = _names(built[which])
+    top = {n.split("/", 1)[0] for n in names}
+    assert top == {"vo_gym", f"vo_gym-{_project_version()}.dist-info"}
+    with zipfile.ZipFile(built[which]) as z:
+        dist_info = f"vo_gym-{_project_version()}.dist-info"
+        assert z.read(f"{dist_info}/top_level.txt").decode().split() == ["vo_gym"]
+        entry_points = configparser.ConfigParser()
+        entry_points.read_string(z.read(f"{dist_info}/entry_points.txt").decode())
+        assert entry_points["console_scripts"]["vo-gym"].strip() == "vo_gym.app.cli:main"
+
+
+@pytest.mark.parametrize("which", ["wheel", "wheel_from_sdist"])
+def test_agents_folder_installs_as_vo_gym_agents(built, which):
+    names = set(_names(built[which]))
+    sources = {p.relative_to(REPO / "agents").as_posix() for p in (REPO / "agents").rglob("*.py")}
+    assert "__init__.py" in sources
+    assert {f"vo_gym/agents/{s}" for s in sources} <= names
+    assert not any(n.startswith("agents/") for n in names)
+
+
+@pytest.mark.parametrize("which", ["wheel", "wheel_from_sdist"])
+def test_wheel_ships_every_module_and_the_package_data(built, which):
+    names = set(_names(built[which]))
+    modules = {p.relative_to(REPO).as_posix() for p in (REPO / "vo_gym").rglob("*.py")}
+    assert modules <= names, f"missing from the wheel: {sorted(modules - names)}"
+    data = _expected_package_data()
+    assert data <= names, f"package data missing from the wheel: {sorted(data - names)}"
+    assert not any(n.startswith(("tests/", "scripts/", "docs/")) for n in names)
+
+
+def test_sdist_holds_the_sources_the_wheel_is_built_from(built):
+    with tarfile.open(built["sdist"]) as tar:
+        members = {m.name.split("/", 1)[1] for m in tar.getmembers() if "/" in m.name}
+    assert {"pyproject.toml", "README.md", "agents/__init__.py", "vo_gym/__init__.py", "vo_gym/py.typed"} <= members
+    configs = {f"agents/{p.relative_to(REPO / 'agents').as_posix()}" for p in (REPO / "agents").rglob("*.yml")}
+    assert configs <= members, f"training configurations missing from the sdist: {sorted(configs - members)}"
