@@ -33,10 +33,11 @@ Consequences:
 Walls. The arena's walls (if it has bounds) end the beams and appear in the scan, but they are not
 obstacles of the potential field (docs/model.md's obstacles are circles): they never give a ``rho``.
 
-Speed. A scan is the env's hot path. It runs on Python floats: per obstacle only the sectors
-within its angular half-width of its centre direction are computed, and the work is a few dozen
-arithmetic operations per obstacle, where numpy's per-call overhead would cost ten times as much
-for arrays of ten obstacles. The walls, a fixed cost per beam, use numpy.
+Speed. A scan is the envs' hot path. :meth:`Lidar.scan_batch` is the one kernel, in numpy, for a
+batch of robots (each among its own obstacles): the single env calls it with a batch of one
+(:meth:`Lidar.sense`), the native vector env with all its robots. Per obstacle only the sectors
+within its angular half-width of its centre direction are computed, all of them (over every robot
+and obstacle) in one flat array, and the sectors' minima are taken with one ``np.minimum.at``.
 
 Lengths are in metres, angles in radians.
 """
@@ -51,7 +52,15 @@ import numpy as np
 
 from vo_gym.core.config import check_real
 
-__all__ = ["Lidar", "LidarReading", "exact_geometry", "exact_directions", "pymunk_scan"]
+__all__ = [
+    "Lidar",
+    "LidarReading",
+    "exact_geometry",
+    "exact_directions",
+    "exact_geometry_batch",
+    "exact_directions_batch",
+    "pymunk_scan",
+]
 
 _BIG = 1e12  # "no wall in this sector": a range far beyond any max_range, never inf nor NaN
 
@@ -86,6 +95,29 @@ def exact_directions(
         ux.append(a * inv)
         uy.append(b * inv)
     return ux, uy
+
+
+def exact_geometry_batch(
+    px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray, radii: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`exact_geometry` of ``m`` robots at ``(px, py)`` (shape ``(m,)``) among their obstacles.
+
+    ``cx, cy, radii`` have shape ``(m, n)`` (each robot its own obstacles); the results too, with
+    the same floating-point operations as :func:`exact_geometry`.
+    """
+    ex = px[:, None] - cx
+    ey = py[:, None] - cy
+    dist = np.sqrt(ex * ex + ey * ey)
+    return ex, ey, dist, dist - radii
+
+
+def exact_directions_batch(
+    ex: np.ndarray, ey: np.ndarray, dist: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`exact_directions` on arrays (any shape): ``e * (1 / |e|)``, zero where ``|e| = 0``."""
+    with np.errstate(divide="ignore"):
+        inv = np.where(dist > 0, 1.0 / dist, 0.0)
+    return ex * inv, ey * inv
 
 
 class LidarReading:
@@ -169,17 +201,20 @@ class Lidar:
         b = self._bounds
         if b is None:
             return list(self._empty)
-        xmin, ymin, xmax, ymax = b
-        d = np.array(
-            (
-                (max(xmax - px, 0.0),),
-                (max(px - xmin, 0.0),),
-                (max(ymax - py, 0.0),),
-                (max(py - ymin, 0.0),),
-                (1.0,),
-            )
-        )
-        return np.minimum.reduce(self._inv_wall * d, axis=0).tolist()
+        return self.wall_ranges_batch(np.array([px]), np.array([py]), np.array([b]))[0].tolist()
+
+    def wall_ranges_batch(self, px: np.ndarray, py: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+        """:meth:`wall_ranges` of ``m`` robots at ``(px, py)`` (shape ``(m,)``), each in its arena.
+
+        ``bounds`` has shape ``(m, 4)`` (rows ``xmin, ymin, xmax, ymax``; ``-inf, -inf, inf, inf``
+        for a robot without walls). Returns the ranges, shape ``(m, n_beams)``, in ``[0, max_range]``.
+        """
+        d = np.stack((bounds[:, 2] - px, px - bounds[:, 0], bounds[:, 3] - py, py - bounds[:, 1]), axis=1)
+        np.maximum(d, 0.0, out=d)
+        # a wall at perpendicular distance d ahead is d / (the sector's largest component along it)
+        # away; the fifth row of _inv_wall, times 1, clips the ranges to max_range
+        out = self._inv_wall[None, :4] * d[:, :, None]
+        return np.minimum(out.min(axis=1), self._inv_wall[4])
 
     # -- the scan ----------------------------------------------------------------------------------
     def scan(
@@ -189,14 +224,14 @@ class Lidar:
         dist: Sequence[float],
         rho: Sequence[float],
         radii: Sequence[float],
-        walls: list[float] | None = None,
+        walls: Sequence[float] | None = None,
     ) -> LidarReading:
         """Scan, given the obstacles' true geometry from :func:`exact_geometry`.
 
         The simulator knows the geometry; the reading is what the beams would measure of it.
-        ``walls`` are the beams' wall ranges (:meth:`wall_ranges`, a list this call may modify), or none.
+        ``walls`` are the beams' wall ranges (:meth:`wall_ranges`), or none.
         """
-        return self._scan(ex, ey, dist, rho, radii, walls)[0]
+        return self.sense(ex, ey, dist, rho, radii, walls)[0]
 
     def sense(
         self,
@@ -205,128 +240,127 @@ class Lidar:
         dist: Sequence[float],
         rho: Sequence[float],
         radii: Sequence[float],
-        walls: list[float] | None = None,
+        walls: Sequence[float] | None = None,
     ) -> tuple[LidarReading, list[float], list[float], list[float]]:
-        """Scan, then return ``(reading, rho, ux, uy)`` of the seen obstacles (the controller's input)."""
-        return self._scan(ex, ey, dist, rho, radii, walls)
+        """Scan, then return ``(reading, rho, ux, uy)`` of the seen obstacles (the controller's input).
 
-    def _scan(
-        self,
-        ex: Sequence[float],
-        ey: Sequence[float],
-        dist: Sequence[float],
-        rho: Sequence[float],
-        radii: Sequence[float],
-        walls: list[float] | None,
-    ) -> tuple[LidarReading, list[float], list[float], list[float]]:
-        n_beams = self.n_beams
-        max_range = self.max_range
-        scan = list(self._empty) if walls is None else walls
-        n = len(rho)
-        ob_range = [math.inf] * n
-        ob_beam = [-1] * n
-        width, half, per_rad = self.width, self._half, self._per_rad
-        atan2, asin, sin, cos, sqrt = math.atan2, math.asin, math.sin, math.cos, math.sqrt
-        floor, ceil = math.floor, math.ceil
-        central = []
-        for i in range(n):
-            rh = rho[i]
-            if rh >= max_range:
-                continue
-            phi = atan2(-ey[i], -ex[i])  # the centre's direction from the robot
-            kc = round(phi * per_rad)
-            if rh <= 0.0:  # the sensor is inside the obstacle: every beam reads 0, nothing else is seen
-                ob_range = [math.inf] * n
-                ob_beam = [-1] * n
-                ob_range[i] = 0.0
-                ob_beam[i] = kc % n_beams
-                return self._reading([0.0] * n_beams, ob_range, ob_beam)
-            d = dist[i]
-            r = radii[i]
-            kcn = kc % n_beams
-            if rh < scan[kcn]:
-                scan[kcn] = rh
-            central.append((i, kc, rh, phi, d, r))
-            if r <= 0.0:
-                continue
-            a = asin(r / d) + half  # the sectors closer than this to phi meet the circle
-            r2 = r * r
-            for k in range(ceil((phi - a) * per_rad), floor((phi + a) * per_rad) + 1):
-                if k == kc:
-                    continue
-                de = abs(k * width - phi) - half  # from phi to the sector's nearest edge
-                if de <= 0.0:
-                    v = rh
-                else:
-                    sd = d * sin(de)
-                    h = r2 - sd * sd
-                    if h < 0.0:
-                        continue
-                    v = d * cos(de) - sqrt(h)
-                kk = k % n_beams
-                if v < scan[kk]:
-                    scan[kk] = v
-        for i, kc, rh, phi, d, r in central:
-            kcn = kc % n_beams
-            if rh <= scan[kcn]:
-                ob_range[i] = rh
-                ob_beam[i] = kcn
-            elif r > 0.0:
-                self._hidden(i, kc, phi, d, r, scan, ob_range, ob_beam)
-        return self._reading(scan, ob_range, ob_beam)
-
-    def _reading(
-        self, scan: list[float], ob_range: list[float], ob_beam: list[int]
-    ) -> tuple[LidarReading, list[float], list[float], list[float]]:
+        One robot: :meth:`scan_batch` with a batch of one.
+        """
+        row = lambda v: np.array(v, dtype=np.float64).reshape(1, -1)  # noqa: E731
+        ranges, ob_range, ob_beam = self.scan_batch(
+            row(ex), row(ey), row(dist), row(rho), row(radii), None if walls is None else row(walls)
+        )
+        obr = ob_range[0].tolist()
+        obb = ob_beam[0].tolist()
         srho, ux, uy = [], [], []
         cos, sin = self._cos, self._sin
-        for v, k in zip(ob_range, ob_beam):
+        for v, k in zip(obr, obb):
             if k >= 0:
                 srho.append(v)
                 ux.append(-cos[k])
                 uy.append(-sin[k])
-        return LidarReading(np.array(scan), ob_range, ob_beam), srho, ux, uy
+        return LidarReading(ranges[0], obr, obb), srho, ux, uy
 
-    def _hidden(
+    def directions(self, ob_beam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Unit vectors from the sensed obstacles towards the robot: minus their beams' axes (0 if unseen)."""
+        seen = ob_beam >= 0
+        k = np.where(seen, ob_beam, 0)
+        return np.where(seen, -self.cos[k], 0.0), np.where(seen, -self.sin[k], 0.0)
+
+    def scan_batch(
         self,
-        i: int,
-        kc: int,
-        phi: float,
-        d: float,
-        r: float,
-        scan: list[float],
-        ob_range: list[float],
-        ob_beam: list[int],
-    ) -> None:
-        """Obstacle ``i`` is hidden in its central sector: its smallest return where it comes first.
+        ex: np.ndarray,
+        ey: np.ndarray,
+        dist: np.ndarray,
+        rho: np.ndarray,
+        radii: np.ndarray,
+        walls: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The scan of ``m`` robots at once: the one kernel of the laser model (the module's docstring).
 
-        Its returns grow with the distance from the central sector on either side, so the first
-        sector where it comes first, on each side, is that side's smallest.
+        Args:
+            ex, ey, dist, rho: the true geometry of :func:`exact_geometry_batch`, shape ``(m, n)``
+                (robot major); an obstacle slot with ``rho = inf`` is absent (padding).
+            radii: the obstacles' radii, shape ``(m, n)``.
+            walls: the beams' wall ranges (:meth:`wall_ranges_batch`), shape ``(m, n_beams)``, or None.
+
+        Returns ``(ranges, obstacle_range, obstacle_beam)``: the first echo of each beam ``(m,
+        n_beams)``, the sensed ``rho_i`` of each obstacle ``(m, n)`` (``inf`` if unseen) and the beam
+        that measured it (``-1`` if unseen). Only the sectors that each obstacle meets are computed,
+        as one flat array over all robots and obstacles.
         """
-        width, half, n_beams = self.width, self._half, self.n_beams
-        r2 = r * r
-        best, best_k = math.inf, -1
-        for sign in (1, -1):
-            k = kc + sign
-            while True:
-                de = abs(k * width - phi) - half
-                if de <= 0.0:
-                    v = d - r
-                else:
-                    sd = d * math.sin(de)
-                    h = r2 - sd * sd
-                    if h < 0.0 or de > 0.5 * math.pi:
-                        break
-                    v = d * math.cos(de) - math.sqrt(h)
-                kk = k % n_beams
-                if v <= scan[kk]:
-                    if v < best:
-                        best, best_k = v, kk
-                    break
-                k += sign
-        if best_k >= 0:
-            ob_range[i] = best
-            ob_beam[i] = best_k
+        n_beams, max_range = self.n_beams, self.max_range
+        m, n = rho.shape
+        if walls is None:
+            scan = np.full((m, n_beams), max_range)
+        else:
+            scan = np.array(walls, dtype=np.float64).reshape(m, n_beams)
+        ob_range = np.full((m, n), math.inf)
+        ob_beam = np.full((m, n), -1, dtype=np.intp)
+        if n == 0:
+            return scan, ob_range, ob_beam
+        rf = rho.reshape(-1)
+        near = rf < max_range
+        sel = np.flatnonzero(near & (rf > 0.0))  # the (robot, obstacle) pairs in range, outside
+        flat_scan = scan.reshape(-1)
+        if sel.size:
+            rh = rf[sel]
+            d = dist.reshape(-1)[sel]
+            r = radii.reshape(-1)[sel]
+            phi = np.arctan2(-ey.reshape(-1)[sel], -ex.reshape(-1)[sel])  # the centres' directions
+            t = phi * self._per_rad
+            kc = np.rint(t).astype(np.intp)  # the central sector
+            # the sectors closer than asin(r / d) + w / 2 to phi meet the circle
+            a = np.arcsin(r / d)
+            a += self._half
+            a *= self._per_rad
+            k0 = np.ceil(t - a).astype(np.intp)
+            count = np.floor(t + a).astype(np.intp) - k0 + 1
+            start = np.cumsum(count) - count
+            p = np.repeat(np.arange(sel.size), count)  # one row per (robot, obstacle, sector)
+            k = np.arange(p.size) - (start - k0)[p]
+            de = np.abs(k * self.width - phi[p]) - self._half  # from phi to the sector's nearest edge
+            dp, rp = d[p], r[p]
+            sd = dp * np.sin(de)
+            h = rp * rp - sd * sd
+            v = dp * np.cos(de) - np.sqrt(np.maximum(h, 0.0))
+            v[h < 0.0] = math.inf  # the sector's nearest ray misses the circle
+            at = de <= 0.0  # the sectors that hold phi see the nearest point, at rho
+            v[at] = rh[p[at]]
+            kk = k % n_beams
+            row = (sel // n) * n_beams
+            idx = row[p] + kk
+            np.minimum.at(flat_scan, idx, v)
+            # an obstacle is seen where it is the first echo: at its centre direction if unhidden,
+            # else at its smallest return among the sectors where it comes first
+            kcn = kc % n_beams
+            central = rh <= flat_scan[row + kcn]
+            pr = np.where(central, rh, math.inf)
+            pb = np.where(central, kcn, -1)
+            if not central.all():
+                first = v <= flat_scan[idx]
+                first &= ~central[p]
+                vm = np.where(first, v, math.inf)
+                best = np.minimum.reduceat(vm, start)
+                pos = np.where(first & (vm == best[p]), np.arange(p.size), -1)
+                last = np.maximum.reduceat(pos, start)  # ties: the last, on the +1 side
+                ok = (last >= 0) & ~central
+                pr[ok] = best[ok]
+                pb[ok] = kk[last[ok]]
+            ob_range.reshape(-1)[sel] = pr
+            ob_beam.reshape(-1)[sel] = pb
+        inside = (near & (rf <= 0.0)).reshape(m, n)
+        if inside.any():
+            # a sensor inside an obstacle: every beam reads 0 and only that obstacle (the first) is seen
+            rows = np.flatnonzero(inside.any(axis=1))
+            i0 = np.argmax(inside[rows], axis=1)
+            phi0 = np.arctan2(-ey[rows, i0], -ex[rows, i0])
+            scan[rows] = 0.0
+            ob_range[rows] = math.inf
+            ob_beam[rows] = -1
+            ob_range[rows, i0] = 0.0
+            ob_beam[rows, i0] = np.rint(phi0 * self._per_rad).astype(np.intp) % n_beams
+        return scan, ob_range, ob_beam
 
 
 def pymunk_scan(

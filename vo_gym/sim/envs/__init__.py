@@ -1,7 +1,9 @@
 """Gymnasium environments, registered under the ``vo_gym/`` namespace when ``vo_gym`` is imported.
 
 - ``vo_gym/VirtualObstacle-v0``: :class:`vo_gym.sim.envs.virtual_obstacle.VirtualObstacleEnv`, a disc robot
-  in a pymunk world steered by the APF + virtual obstacle controller; the action is lam.
+  in a pymunk world steered by the APF + virtual obstacle controller; the action is lam. Its native
+  vector env, :class:`vo_gym.sim.envs.vector.VirtualObstacleVectorEnv`, is the ``vector_entry_point``:
+  ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", **kwargs)``.
 - ``vo_gym/LambdaTuning-v0``: :class:`vo_gym.sim.envs.lambda_tuning.LambdaTuningEnv`, one-step episodes:
   the action is lam, the reward minus the paper's fitness of the whole path.
 """
@@ -19,6 +21,7 @@ def register_envs() -> None:
         register(
             id="vo_gym/VirtualObstacle-v0",
             entry_point="vo_gym.sim.envs.virtual_obstacle:VirtualObstacleEnv",
+            vector_entry_point="vo_gym.sim.envs.vector:VirtualObstacleVectorEnv",
         )
     if "vo_gym/LambdaTuning-v0" not in registry:
         register(

@@ -1,0 +1,610 @@
+"""The native vector env of ``vo_gym/VirtualObstacle-v0``: N robots stepped as numpy arrays.
+
+``gym.make_vec("vo_gym/VirtualObstacle-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)``
+returns a :class:`VirtualObstacleVectorEnv`. It behaves as N :class:`VirtualObstacleEnv` made with the same
+``kwargs`` and seeded ``seed + i``, in a ``gymnasium.vector.SyncVectorEnv``: the same batched spaces,
+observations, rewards, terminations, truncations, infos (with Gymnasium's ``_key`` masks) and
+autoreset (Gymnasium's default next-step mode, ``metadata["autoreset_mode"]``; ``autoreset_mode=
+"SameStep"`` is also accepted, with ``final_obs`` and ``final_info`` as Gymnasium's sync env gives them).
+The tests compare the two, step by step, with exact and lidar sensing, static and moving obstacles,
+collisions, reaching and truncation.
+
+How it stays equal to the pymunk env. The single env's world is a pymunk space, but as long as
+nothing touches, its robot moves exactly onto the controller's target and its obstacles follow the
+closed-form motion of :class:`vo_gym.sim.world.ObstacleMotion`. This env computes the same with
+arrays: the obstacles' bounces, the controller (:func:`vo_gym.core.forces.direction_xy`, the core's
+array kernel), the sensing (:func:`vo_gym.sim.sensing.exact_geometry_batch` and
+:meth:`vo_gym.sim.sensing.Lidar.scan_batch`, the kernel the single env runs with a batch of one) and
+the fitness terms (:func:`vo_gym.core.fitness.turn_term`, :func:`~vo_gym.core.fitness.window_term`,
+:func:`~vo_gym.core.fitness.closest_term`). A move that may touch (the swept distance between the
+robot's move and an obstacle's, or the target against the arena's walls, within ``CONTACT_TOLERANCE``
+of contact) is handed to a pymunk :class:`vo_gym.sim.world.World` rebuilt in the same state, which
+resolves it exactly as the single env does. Contacts end episodes here, so this happens at most once
+per episode; ``terminate_on_collision=False`` (pymunk resolving contact after contact over an
+episode) is refused, as are waypoint ``loops`` and rendering: use
+``gym.make_vec(..., vectorization_mode="sync")`` for those.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from vo_gym.core.config import FieldConfig, check_real
+from vo_gym.core.fitness import closest_term, turn_term, window_term
+from vo_gym.core.forces import direction_xy, lambda_weights
+from vo_gym.core.scenarios import Scenario
+from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
+from vo_gym.sim.sensing import exact_directions_batch, exact_geometry_batch
+from vo_gym.sim.world import ObstacleMotion, World
+
+__all__ = ["VirtualObstacleVectorEnv"]
+
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+_INFO_FLOATS = ("safe", "min_safe", "alphapath", "d", "partial_fitness", "fitness", "lam", "distance_to_goal", "time")
+
+
+class VirtualObstacleVectorEnv(VectorEnv):
+    """``num_envs`` VirtualObstacle envs stepped together as arrays (see the module's docstring).
+
+    Args:
+        num_envs: the number of robots (>= 1).
+        autoreset_mode: ``"NextStep"`` (default, Gymnasium's) or ``"SameStep"``.
+        **kwargs: the keyword arguments of :class:`vo_gym.sim.envs.virtual_obstacle.VirtualObstacleEnv`,
+            checked by it.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    #: metres: a move that comes this close to touching is handed to pymunk (see the module's docstring)
+    CONTACT_TOLERANCE = 1e-7
+
+    def __init__(self, num_envs: int = 1, *, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, **kwargs: Any):
+        n_envs = check_real("num_envs", num_envs, positive=True, integer=True)
+        try:
+            mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        except ValueError:
+            mode = None
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode must be 'NextStep' or 'SameStep', got {autoreset_mode!r}")
+        if kwargs.get("terminate_on_collision", True) is False:
+            raise ValueError(
+                "terminate_on_collision=False is not supported by the native vector env (pymunk resolves "
+                "every contact): use gym.make_vec(..., vectorization_mode='sync')"
+            )
+        if kwargs.get("render_mode") is not None:
+            raise ValueError(
+                f"render_mode={kwargs['render_mode']!r} is not supported by the native vector env: use "
+                "gym.make_vec(..., vectorization_mode='sync')"
+            )
+        if kwargs.get("loops"):
+            raise ValueError(
+                "loops (waypoint loops of moving obstacles) are not supported by the native vector env: use "
+                "gym.make_vec(..., vectorization_mode='sync')"
+            )
+        self.kwargs = dict(kwargs)
+        self.env = env = VirtualObstacleEnv(**kwargs)  # checks every argument; the configuration
+        self.num_envs = int(n_envs)
+        self.autoreset_mode = mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
+        self.render_mode = None
+        self.single_observation_space = env.observation_space
+        self.single_action_space = env.action_space
+        self.observation_space = batch_space(env.observation_space, self.num_envs)
+        self.action_space = batch_space(env.action_space, self.num_envs)
+        self.lidar = env.lidar
+        self._n_beams = env.lidar.n_beams if env.lidar is not None else 0
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._scenarios: list[Scenario | None] = [None] * self.num_envs
+        self._fields: list[FieldConfig | None] = [None] * self.num_envs
+        self._slots = -1
+        self._started = False
+        self._alloc(max(env.n_obstacles, 0) if isinstance(env.scenario_spec, str) else env.scenario_spec.n_obstacles)
+
+    # -- state -------------------------------------------------------------------------------------
+    def _alloc(self, n: int) -> None:
+        """(Re)allocate the per-obstacle arrays for ``n`` slots per robot, keeping the robots' state."""
+        N = self.num_envs
+        if self._slots < 0:
+            z = lambda: np.zeros(N)  # noqa: E731
+            self.px, self.py, self.gx, self.gy = z(), z(), z(), z()
+            self.time, self.heading, self.last_lam, self.rho_g, self.safe = z(), z(), z(), z(), z()
+            self.alphapath, self.d_band, self.min_safe = z(), z(), np.full(N, math.inf)
+            self.lastx, self.lasty, self.dirx, self.diry = z(), z(), z(), z()
+            self.has_dir = np.zeros(N, dtype=bool)
+            self.steps = np.zeros(N, dtype=np.int64)
+            self.env_steps = np.zeros(N, dtype=np.int64)
+            self.budget = np.zeros(N, dtype=np.int64)
+            self.contacts = np.zeros(N, dtype=np.int64)
+            self.reached = np.zeros(N, dtype=bool)
+            self.stuck = np.zeros(N, dtype=bool)
+            self.done = np.zeros(N, dtype=bool)
+            self.bounds = np.tile(np.array([-math.inf, -math.inf, math.inf, math.inf]), (N, 1))
+            self.ranges = np.full((N, self._n_beams), self.lidar.max_range if self.lidar else 0.0)
+            self._paths: list[list[tuple[float, float]]] = [[] for _ in range(N)]
+            self._n_moving = np.zeros(N, dtype=np.int64)
+        old = self._slots
+        if n <= old:
+            return
+        keep = max(old, 0)
+
+        def grow(name: str, fill: float, dtype=np.float64) -> None:
+            a = np.full((N, n), fill, dtype=dtype)
+            if keep:
+                a[:, :keep] = getattr(self, name)
+            setattr(self, name, a)
+
+        for name in ("c0x", "c0y", "vx", "vy", "cx", "cy", "radii", "lox", "loy", "spx", "spy"):
+            grow(name, 0.0)
+        grow("pad", math.inf)  # 0 in the slots of real obstacles, inf in the empty ones
+        grow("line", False, bool)  # moving in a straight line
+        grow("fold", False, bool)  # ... and bouncing off the arena's walls
+        for name in ("c_rho", "rho"):
+            grow(name, math.inf)
+        for name in ("c_ux", "c_uy"):
+            grow(name, 0.0)
+        self._slots = n
+
+    # -- gymnasium API -----------------------------------------------------------------------------
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset every robot (seeds ``seed + i``, or a list of seeds, or None); ``options`` as the single env's."""
+        N = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * N
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(N)]
+        elif isinstance(seed, Sequence) and not isinstance(seed, str) and len(seed) == N:
+            seeds = list(seed)
+        else:
+            raise ValueError(f"seed must be None, an int or a list of {N} seeds, got {seed!r}")
+        spec = self._spec(options)
+        ids = np.arange(N)
+        infos = self._reset_ids(ids, seeds, spec)
+        self._started = True
+        return self._observations(), infos
+
+    def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        N = self.num_envs
+        env = self.env
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            resetting = self.done.copy()
+        else:
+            resetting = np.zeros(N, dtype=bool)
+        active = ~resetting
+        lam = self._lam(actions, active)
+        px, py = self.px.copy(), self.py.copy()
+        dgx, dgy = self.gx - px, self.gy - py
+        rho_g0 = np.sqrt(dgx * dgx + dgy * dgy)
+        step_len = env.robot.step
+        final = rho_g0 <= step_len
+        self.last_lam = np.where(active, lam, self.last_lam)
+        self.env_steps += active
+        # the controller (for the robots that are not on their final move)
+        dx, dy, stuck = self._direction(dgx, dgy, rho_g0, lam)
+        stuck &= active & ~final
+        tx = np.where(final, self.gx, px + step_len * dx)
+        ty = np.where(final, self.gy, py + step_len * dy)
+        moving = active & ~stuck
+        self.stuck |= stuck
+        # the world: obstacles at t + dt, the move, contacts (handed to pymunk)
+        t1 = self.time + env.dt
+        if self._n_moving.any():
+            nx_c, ny_c = self._centers(t1)
+        else:
+            nx_c, ny_c = self.cx, self.cy
+        maybe = self._maybe_contact(px, py, tx, ty, nx_c, ny_c) & moving
+        contact = np.zeros(N, dtype=bool)
+        nx, ny = tx.copy(), ty.copy()
+        for i in np.flatnonzero(maybe).tolist():
+            contact[i], nx[i], ny[i], self.contacts[i] = self._pymunk_move(i, float(tx[i]), float(ty[i]))
+        self.px = np.where(moving, nx, px)
+        self.py = np.where(moving, ny, py)
+        self.time = np.where(moving, t1, self.time)
+        if self._n_moving.any():
+            mv = moving[:, None]
+            self.cx = np.where(mv, nx_c, self.cx)
+            self.cy = np.where(mv, ny_c, self.cy)
+        self.steps += moving & (~final | contact)
+        ids = np.flatnonzero(moving)
+        self._sense(ids)
+        self._add_points(ids)
+        for i, x, y in zip(ids.tolist(), self.px[ids].tolist(), self.py[ids].tolist()):
+            self._paths[i].append((x, y))
+        mx, my = self.px - px, self.py - py
+        turned = moving & ((mx != 0.0) | (my != 0.0))
+        self.heading = np.where(turned, np.arctan2(my, mx), self.heading)
+        self.reached = np.where(active & ~stuck, final & ~contact, self.reached & ~active)
+        ngx, ngy = self.gx - self.px, self.gy - self.py
+        self.rho_g = np.where(moving, np.sqrt(ngx * ngx + ngy * ngy), self.rho_g)
+        # rewards, ends
+        progress = env.progress_weight * (rho_g0 - self.rho_g) / step_len
+        reach = np.where(self.reached, float(env.reach_bonus), 0.0)
+        collision = np.where(contact, -float(env.collision_penalty), 0.0)
+        rewards = progress + reach + collision
+        terminated = active & (self.reached | self.stuck | contact)
+        over = (self.steps >= self.budget) & ((self.rho_g > step_len) | (self.steps > self.budget))
+        if env.max_episode_steps is not None:
+            over |= self.env_steps >= env.max_episode_steps
+        truncated = active & ~terminated & over
+        ended = terminated | truncated
+        self.done = np.where(active, ended, self.done)
+        terms = {"progress": progress, "reach": reach, "collision": collision}
+        infos = self._infos(contact, terms, active, ended)
+        obs = self._observations()
+        rewards = np.where(active, rewards, 0.0)
+        if resetting.any():  # next-step autoreset: these robots start a new episode, their action ignored
+            rinfo = self._reset_ids(np.flatnonzero(resetting), None, self.env.scenario_spec)
+            obs = self._observations()
+            _merge(infos, rinfo, resetting)
+        elif self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
+            done_ids = np.flatnonzero(ended)
+            final_obs = np.full(N, None, dtype=object)
+            for i in done_ids.tolist():
+                final_obs[i] = obs[i].copy()
+            final_info = _select(infos, ended)
+            rinfo = self._reset_ids(done_ids, None, self.env.scenario_spec)
+            obs = self._observations()
+            _merge(infos, rinfo, ended)
+            infos["final_obs"], infos["_final_obs"] = final_obs, ended.copy()
+            infos["final_info"], infos["_final_info"] = final_info, ended.copy()
+        return obs, rewards, terminated, truncated, infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self.env.close()
+
+    # -- reset -------------------------------------------------------------------------------------
+    def _spec(self, options: Mapping[str, Any] | None) -> str | Scenario:
+        spec = self.env.scenario_spec
+        if options:
+            if not isinstance(options, Mapping):
+                raise ValueError(f"options must be a dict, got {options!r}")
+            unknown = sorted(set(options) - {"scenario"})
+            if unknown:
+                raise ValueError(f"reset options: unknown key(s) {unknown}; expected 'scenario'")
+            if "scenario" in options:
+                spec = self.env._check_scenario_spec(options["scenario"], "options['scenario']")
+        return spec
+
+    def _reset_ids(self, ids: np.ndarray, seeds: list[int | None] | None, spec: str | Scenario) -> dict[str, Any]:
+        env = self.env
+        robot = env.robot
+        R = robot.radius
+        scs = []
+        for j, i in enumerate(ids.tolist()):
+            if seeds is not None and (seeds[j] is not None or self._rngs[i] is None):
+                self._rngs[i], _ = seeding.np_random(seeds[j])
+            elif self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random()
+            env._np_random = self._rngs[i]
+            sc = env._make_scenario(spec)
+            _check_start(sc, R)
+            scs.append(sc)
+        self._alloc(max(sc.n_obstacles for sc in scs) if scs else 0)
+        n = self._slots
+        for i, sc in zip(ids.tolist(), scs):
+            k = sc.n_obstacles
+            self._scenarios[i] = sc
+            self._fields[i] = env.field or sc.field_config
+            c = sc.centers
+            self.c0x[i, :k], self.c0y[i, :k] = c[:, 0], c[:, 1]
+            self.c0x[i, k:] = self.c0y[i, k:] = 0.0
+            self.cx[i], self.cy[i] = self.c0x[i], self.c0y[i]
+            self.radii[i, :k], self.radii[i, k:] = sc.radii, 0.0
+            self.pad[i, :k], self.pad[i, k:] = 0.0, math.inf
+            v = sc.velocities
+            self.vx[i, :k], self.vy[i, :k] = v[:, 0], v[:, 1]
+            self.vx[i, k:] = self.vy[i, k:] = 0.0
+            line = np.zeros(n, dtype=bool)
+            line[:k] = np.hypot(v[:, 0], v[:, 1]) > 0
+            self.line[i] = line
+            self._n_moving[i] = int(line.sum())
+            self.fold[i] = False
+            if sc.bounds is not None:
+                self.bounds[i] = sc.bounds
+                if line.any():
+                    ObstacleMotion(sc.centers, sc.radii, sc.velocities, sc.bounds)  # checks they fit
+                    xmin, ymin, xmax, ymax = sc.bounds
+                    r = self.radii[i]
+                    self.lox[i], self.loy[i] = xmin + r, ymin + r
+                    self.spx[i], self.spy[i] = (xmax - r) - self.lox[i], (ymax - r) - self.loy[i]
+                    self.fold[i] = line
+            else:
+                self.bounds[i] = (-math.inf, -math.inf, math.inf, math.inf)
+            self.budget[i] = env._check_budget(sc) if hasattr(env, "_check_budget") else env.planner.budget(
+                sc.distance, robot.step
+            )
+            self.px[i], self.py[i] = float(sc.start[0]), float(sc.start[1])
+            self.gx[i], self.gy[i] = float(sc.goal[0]), float(sc.goal[1])
+            self._paths[i] = [(float(sc.start[0]), float(sc.start[1]))]
+        self.time[ids] = 0.0
+        self.steps[ids] = 0
+        self.env_steps[ids] = 0
+        self.contacts[ids] = 0
+        self.reached[ids] = False
+        self.stuck[ids] = False
+        self.done[ids] = False
+        self.last_lam[ids] = 0.0 if env.lam is None else env.lam
+        self.alphapath[ids] = 0.0
+        self.d_band[ids] = 0.0
+        self.min_safe[ids] = math.inf
+        self.has_dir[ids] = False
+        self._sense(ids)
+        self.lastx[ids], self.lasty[ids] = self.px[ids], self.py[ids]
+        self._window(ids)
+        dgx, dgy = self.gx[ids] - self.px[ids], self.gy[ids] - self.py[ids]
+        self.heading[ids] = np.arctan2(dgy, dgx)
+        self.rho_g[ids] = np.sqrt(dgx * dgx + dgy * dgy)
+        mask = np.zeros(self.num_envs, dtype=bool)
+        mask[ids] = True
+        zero = np.zeros(self.num_envs)
+        return self._infos(
+            np.zeros(self.num_envs, dtype=bool),
+            {"progress": zero, "reach": zero.copy(), "collision": zero.copy()},
+            mask,
+            np.zeros(self.num_envs, dtype=bool),
+        )
+
+    # -- the pieces of a step ----------------------------------------------------------------------
+    def _lam(self, actions: Any, active: np.ndarray) -> np.ndarray:
+        env = self.env
+        if env.lam is not None:
+            return np.full(self.num_envs, float(env.lam))
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"actions must be an array of shape ({self.num_envs}, 1) holding lam, got {actions!r}") from exc
+        if a.size != self.num_envs:
+            raise ValueError(f"actions must be an array of shape ({self.num_envs}, 1) holding lam, got shape {a.shape}")
+        a = a.reshape(-1)
+        bad = active & ~np.isfinite(a)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"actions (lam) must be finite, got {a[i]!r} for env {i}")
+        return np.clip(np.where(active, a, 0.0), 0.0, 1.0)
+
+    def _direction(self, dgx, dgy, rho_g, lam):
+        """The controller (:func:`vo_gym.core.forces.direction_xy`) for every robot; ``rho_g = 0`` is harmless."""
+        env = self.env
+        if env.use_virtual_obstacle:
+            c_field, c_vo = lambda_weights(lam)
+        else:
+            c_field, c_vo = np.ones(self.num_envs), np.zeros(self.num_envs)
+        safe_rho_g = np.where(rho_g > 0, rho_g, 1.0)
+        fields = set(self._fields)
+        if len(fields) == 1:
+            return direction_xy(
+                dgx, dgy, safe_rho_g, self.c_rho.T.copy(), self.c_ux.T.copy(), self.c_uy.T.copy(),
+                c_field, c_vo, self._fields[0], env.planner.rho_floor,
+            )
+        dx, dy, stuck = np.zeros(self.num_envs), np.zeros(self.num_envs), np.zeros(self.num_envs, dtype=bool)
+        for fc in fields:
+            m = np.array([f == fc for f in self._fields])
+            rx, ry, rs = direction_xy(
+                dgx[m], dgy[m], safe_rho_g[m], self.c_rho[m].T.copy(), self.c_ux[m].T.copy(),
+                self.c_uy[m].T.copy(), c_field[m], c_vo[m], fc, env.planner.rho_floor,
+            )
+            dx[m], dy[m], stuck[m] = rx, ry, rs
+        return dx, dy, stuck
+
+    def _centers(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The obstacles' centres at times ``t`` (:meth:`vo_gym.sim.world.ObstacleMotion.positions`)."""
+        out = []
+        for c0, v, lo, span in ((self.c0x, self.vx, self.lox, self.spx), (self.c0y, self.vy, self.loy, self.spy)):
+            p = c0 + v * t[:, None]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                u = np.mod(p - lo, 2.0 * span)
+                folded = lo + np.where(u <= span, u, 2.0 * span - u)
+            folded = np.where(span > 0, folded, lo)
+            out.append(np.where(self.fold, folded, np.where(self.line, p, c0)))
+        return out[0], out[1]
+
+    def _maybe_contact(self, px, py, tx, ty, ncx, ncy) -> np.ndarray:
+        """Robots whose move may touch an obstacle or a wall (conservatively, by ``CONTACT_TOLERANCE``)."""
+        R = self.env.robot.radius
+        tol = self.CONTACT_TOLERANCE
+        b = self.bounds
+        out = (tx < b[:, 0] + R + tol) | (tx > b[:, 2] - R - tol) | (ty < b[:, 1] + R + tol) | (ty > b[:, 3] - R - tol)
+        if self._slots:
+            ex, ey = px[:, None] - self.cx, py[:, None] - self.cy
+            wx = (tx - px)[:, None] - (ncx - self.cx)
+            wy = (ty - py)[:, None] - (ncy - self.cy)
+            ww = wx * wx + wy * wy
+            with np.errstate(invalid="ignore", divide="ignore"):
+                s = np.clip(-(ex * wx + ey * wy) / ww, 0.0, 1.0)
+            s = np.where(ww > 0, s, 0.0)
+            qx, qy = ex + s * wx, ey + s * wy
+            reach = self.radii + (R + tol) + self.pad
+            out |= (qx * qx + qy * qy < reach * reach).any(axis=1)
+        return out
+
+    def _pymunk_move(self, i: int, tx: float, ty: float) -> tuple[bool, float, float, int]:
+        """The move of robot ``i`` in a pymunk world rebuilt in its state: ``(contact, x, y, contacts)``."""
+        env = self.env
+        world = World(self._scenarios[i], env.robot, dt=env.dt, substeps=env.substeps, loop_speed=env.loop_speed)
+        world.time = float(self.time[i])
+        world.px, world.py = float(self.px[i]), float(self.py[i])
+        world.body.position = (world.px, world.py)
+        k = self._scenarios[i].n_obstacles
+        world._set_centers(np.stack((self.cx[i, :k], self.cy[i, :k]), axis=1))
+        contact = world.move_to(tx, ty, self.rho[i, :k].tolist())
+        return bool(contact), world.px, world.py, int(world.contacts)
+
+    def _sense(self, ids: np.ndarray) -> None:
+        """Geometry, ``safe`` and the sensors' readings (the controller's input) at the robots' positions."""
+        if ids.size == 0:
+            return
+        env = self.env
+        all_ = ids.size == self.num_envs
+        sl = slice(None) if all_ else ids
+        px, py = self.px[sl], self.py[sl]
+        radii = self.radii[sl]
+        ex, ey, dist, rho = exact_geometry_batch(px, py, self.cx[sl], self.cy[sl], radii)
+        rho += self.pad[sl]
+        self.rho[sl] = rho
+        off = env.robot.radius + env.robot.margin
+        self.safe[sl] = (rho.min(axis=1) if self._slots else np.full(ids.size, math.inf)) - off
+        lidar = self.lidar
+        if lidar is not None:
+            walls = lidar.wall_ranges_batch(px, py, self.bounds[sl])
+            ranges, ob_range, ob_beam = lidar.scan_batch(ex, ey, dist, rho, radii, walls)
+            self.ranges[sl] = ranges
+        if env.sensing == "exact":
+            ux, uy = exact_directions_batch(ex, ey, dist)
+            self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = rho, ux, uy
+        else:
+            ux, uy = lidar.directions(ob_beam)
+            self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = ob_range, ux, uy
+
+    def _window(self, ids: np.ndarray) -> None:
+        """The new points' share of the fitness term ``d`` and the closest approach so far."""
+        cfg = self.env.fitness_config
+        safe = self.safe[ids]
+        finite = np.isfinite(safe)
+        band = cfg.band_for(self.env.robot)
+        self.d_band[ids] += np.where(finite, window_term(np.where(finite, safe, 0.0), band, cfg.w, cfg.S), 0.0)
+        self.min_safe[ids] = np.minimum(self.min_safe[ids], safe)
+
+    def _add_points(self, ids: np.ndarray) -> None:
+        """The fitness of the paths grown by the robots' new positions (as :class:`FitnessTracker.add`)."""
+        if ids.size == 0:
+            return
+        x, y = self.px[ids], self.py[ids]
+        sx, sy = x - self.lastx[ids], y - self.lasty[ids]
+        hd = self.has_dir[ids]
+        turn = turn_term(self.dirx[ids], self.diry[ids], sx, sy)
+        self.alphapath[ids] += np.where(hd, turn, 0.0)
+        self.dirx[ids], self.diry[ids] = sx, sy
+        self.has_dir[ids] = True
+        self.lastx[ids], self.lasty[ids] = x, y
+        self._window(ids)
+
+    def _observations(self) -> np.ndarray:
+        env = self.env
+        n = self._n_beams
+        obs = np.empty((self.num_envs, n + 4), dtype=np.float32)
+        if n:
+            np.divide(self.ranges, self.lidar.max_range, out=obs[:, :n], casting="unsafe")
+        rho_g = self.rho_g
+        obs[:, n] = np.minimum(rho_g, env.max_goal_distance)
+        x = np.arctan2(self.gy - self.py, self.gx - self.px) - self.heading
+        # math.remainder(x, 2 pi) for |x| < 2 pi, exactly (the subtractions are exact)
+        x = np.where(x > _PI, x - _TWO_PI, np.where(x < -_PI, x + _TWO_PI, x))
+        obs[:, n + 1] = np.where(rho_g > 0, x, 0.0)
+        obs[:, n + 2] = self.heading
+        obs[:, n + 3] = self.last_lam
+        return obs
+
+    def _infos(self, contact, terms, mask, ended) -> dict[str, Any]:
+        """The single env's info entries as arrays, each with its mask ``_key`` (``mask``)."""
+        cfg = self.env.fitness_config
+        band = cfg.band_for(self.env.robot)
+        d = self.d_band + closest_term(self.min_safe, band, cfg.w, cfg.S)
+        partial = cfg.w1 * self.alphapath + cfg.w2 * d
+        values = {
+            "reached": self.reached.copy(),
+            "collided": np.asarray(contact, dtype=bool).copy(),
+            "stuck": self.stuck.copy(),
+            "contacts": self.contacts.copy(),
+            "safe": self.safe.copy(),
+            "min_safe": self.min_safe.copy(),
+            "alphapath": self.alphapath.copy(),
+            "d": d,
+            "partial_fitness": partial,
+            "fitness": np.where(self.reached, partial, math.inf),
+            "lam": self.last_lam.copy(),
+            "steps": self.steps.copy(),
+            "distance_to_goal": self.rho_g.copy(),
+            "time": self.time.copy(),
+        }
+        infos: dict[str, Any] = {}
+        for key, v in values.items():
+            infos[key] = np.where(mask, v, np.zeros((), dtype=v.dtype))
+            infos["_" + key] = mask.copy()
+        rt: dict[str, Any] = {}
+        for key, v in terms.items():
+            rt[key] = np.where(mask, v, 0.0)
+            rt["_" + key] = mask.copy()
+        infos["reward_terms"], infos["_reward_terms"] = rt, mask.copy()
+        if ended.any():
+            path = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(ended).tolist():
+                path[i] = tuple(self._paths[i])
+            infos["path"], infos["_path"] = path, ended.copy()
+        return infos
+
+    @property
+    def scenarios(self) -> list[Scenario | None]:
+        """The scenario of each robot's episode."""
+        return list(self._scenarios)
+
+    def paths(self) -> list[np.ndarray]:
+        """Each robot's positions so far in its episode, arrays of shape ``(n, 2)`` (metres)."""
+        return [np.array(p, dtype=np.float64).reshape(-1, 2) for p in self._paths]
+
+
+def _check_start(sc: Scenario, R: float) -> None:
+    """The single env's checks of a scenario's start (the same errors)."""
+    rho_start = np.hypot(*(sc.start - sc.centers).T) - sc.radii if sc.n_obstacles else np.zeros(0)
+    if sc.n_obstacles and rho_start.min() < R:
+        i = int(np.argmin(rho_start))
+        raise ValueError(
+            f"scenario {sc.name!r}: the robot (radius {R} m) at the start {sc.start.tolist()} overlaps "
+            f"obstacle {i} (center {sc.centers[i].tolist()}, radius {sc.radii[i]}): expected at least "
+            f"{R} m of free space around the start"
+        )
+    if sc.bounds is not None:
+        xmin, ymin, xmax, ymax = sc.bounds
+        x, y = sc.start
+        if not (xmin + R <= x <= xmax - R and ymin + R <= y <= ymax - R):
+            raise ValueError(
+                f"scenario {sc.name!r}: the robot (radius {R} m) at the start {sc.start.tolist()} does "
+                f"not fit inside the bounds {sc.bounds}"
+            )
+
+
+def _merge(infos: dict[str, Any], new: dict[str, Any], mask: np.ndarray) -> None:
+    """Put ``new``'s entries of the robots in ``mask`` into ``infos`` (both dicts of masked arrays)."""
+    for key, v in new.items():
+        if key.startswith("_"):
+            continue
+        if isinstance(v, dict):
+            _merge(infos.setdefault(key, {}), v, mask)
+            infos["_" + key] = infos.get("_" + key, np.zeros_like(mask)) | mask
+            continue
+        m = mask & new["_" + key]
+        if key in infos:
+            infos[key] = np.where(m, v, infos[key]) if v.dtype != object else _obj_where(m, v, infos[key])
+            infos["_" + key] = infos["_" + key] | m
+        else:
+            infos[key] = np.where(m, v, np.zeros((), dtype=v.dtype)) if v.dtype != object else _obj_where(m, v, None)
+            infos["_" + key] = m.copy()
+
+
+def _obj_where(m: np.ndarray, v: np.ndarray, old: np.ndarray | None) -> np.ndarray:
+    out = np.full(m.shape[0], None, dtype=object) if old is None else old.copy()
+    out[m] = v[m]
+    return out
+
+
+def _select(infos: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """The entries of the robots in ``mask`` (the others zero, their masks False), as Gymnasium's final_info."""
+    out: dict[str, Any] = {}
+    for key, v in infos.items():
+        if key.startswith("_"):
+            continue
+        if isinstance(v, dict):
+            out[key], out["_" + key] = _select(v, mask), infos["_" + key] & mask
+            continue
+        m = infos["_" + key] & mask
+        out[key] = _obj_where(m, v, None) if v.dtype == object else np.where(m, v, np.zeros((), dtype=v.dtype))
+        out["_" + key] = m
+    return out
