@@ -120,6 +120,55 @@ def test_walls_are_contacts():
     assert w.wall_contacts >= 1 and w.contacts >= 1
 
 
+def test_a_robot_pushed_into_a_wall_ends_every_step_inside_the_arena():
+    """Driven 0.15 m a step into the wall x = 1 (R = 0.15): pymunk alone lets the centre sink in and
+    cross; the resolution puts it back at x = 1 - R (less 1e-9 m) after every contact."""
+    robot = RobotConfig(diameter=0.3, step=0.15, margin=0.0)
+    sc = _scenario([], [], start=(0.5, 0.0), goal=(0.6, 0.0), bounds=(-1.0, -1.0, 1.0, 1.0))
+    w = World(sc, robot)
+    xs = []
+    for _ in range(20):
+        hit = w.move_to(w.px + 0.15, w.py + 0.01)
+        xs.append(w.px)
+        assert w.px <= 1.0 - 0.15 and w.py <= 1.0 - 0.15
+    assert hit and xs[-1] == pytest.approx(0.85 - 1e-9, abs=1e-12)
+    assert w.py == pytest.approx(0.2, abs=1e-9)  # it slides along the wall
+
+
+def test_a_robot_pushed_into_an_obstacle_is_put_back_on_its_surface():
+    """Straight at a circle of radius 0.1 at (0.3, 0): the contact leaves the robot at distance
+    r + R (plus 1e-9 m) on the near side, on the line of the move."""
+    robot = RobotConfig(diameter=0.3, step=0.15, margin=0.0)
+    sc = _scenario([[0.3, 0.0]], [0.1], start=(0.0, 0.0), goal=(3.0, 0.0))
+    w = World(sc, robot)
+    for _ in range(10):
+        assert w.move_to(w.px + 0.15, w.py) is True
+        assert w.px == pytest.approx(0.3 - 0.25 - 1e-9, abs=1e-12) and w.py == 0.0
+
+
+def test_a_point_obstacle_is_never_crossed_by_repeated_pushes():
+    """Pushed 0.15 m a step (= R) at a point just off its line: the robot ends no step over the point;
+    it slides round it (below, the side its centre is on), not through it."""
+    robot = RobotConfig(diameter=0.3, step=0.15, margin=0.0)
+    sc = _scenario([[0.5, 0.02]], [0.0], start=(0.0, 0.0), goal=(3.0, 0.0))
+    w = World(sc, robot)
+    for _ in range(30):
+        w.move_to(w.px + 0.15, w.py)
+        assert math.hypot(w.px - 0.5, w.py - 0.02) >= 0.15
+        assert w.py < 0.02  # never on the point's far side
+    assert w.px > 0.5
+
+
+def test_resolution_against_an_obstacle_pressing_on_a_wall_keeps_the_wall():
+    """Squeezed between a moving obstacle and a wall the robot may overlap the obstacle, never the wall."""
+    sc = _scenario([[0.0, 0.0]], [0.3], velocities=[[2.0, 0.0]], start=(0.7, 0.0), goal=(0.7, 0.5),
+                   bounds=(-1.0, -1.0, 1.0, 1.0))
+    w = World(sc, ROBOT_CFG)
+    for _ in range(4):
+        w.move_to(w.px, w.py)
+        assert -0.85 <= w.px <= 0.85 and -0.85 <= w.py <= 0.85
+
+
 def test_moving_obstacle_hits_a_robot_at_rest():
     sc = _scenario([[1.0, 0.0]], [0.2], velocities=[[-1.0, 0.0]], goal=(0.0, 3.0))
     w = World(sc, ROBOT_CFG, dt=0.1, substeps=2)
