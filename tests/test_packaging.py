@@ -128,3 +128,24 @@ def test_sdist_holds_the_sources_the_wheel_is_built_from(built):
     assert {"pyproject.toml", "README.md", "agents/__init__.py", "vo_gym/__init__.py", "vo_gym/py.typed"} <= members
     configs = {f"agents/{p.relative_to(REPO / 'agents').as_posix()}" for p in (REPO / "agents").rglob("*.yml")}
     assert configs <= members, f"training configurations missing from the sdist: {sorted(configs - members)}"
+
+
+def test_checkout_imports_the_agents_folder_as_vo_gym_agents():
+    import vo_gym.agents
+
+    if Path(vo_gym.__file__).resolve().parent != REPO / "vo_gym":
+        pytest.skip("vo_gym is not imported from this checkout")
+    assert Path(vo_gym.agents.__file__).resolve() == REPO / "agents" / "__init__.py"
+
+
+def test_installed_vo_gym_provides_no_top_level_agents(tmp_path):
+    """Outside the checkout (so that it is not on sys.path), ``agents`` is not vo-gym's folder."""
+    code = (
+        "import importlib.util, vo_gym.agents\n"
+        "spec = importlib.util.find_spec('agents')\n"
+        "print(vo_gym.agents.__name__, spec.origin if spec else None)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True, timeout=120)
+    name, origin = out.stdout.split()
+    assert name == "vo_gym.agents"
+    assert origin == "None" or not Path(origin).resolve().is_relative_to(REPO)
