@@ -209,12 +209,14 @@ class Lidar:
         ``bounds`` has shape ``(m, 4)`` (rows ``xmin, ymin, xmax, ymax``; ``-inf, -inf, inf, inf``
         for a robot without walls). Returns the ranges, shape ``(m, n_beams)``, in ``[0, max_range]``.
         """
-        d = np.stack((bounds[:, 2] - px, px - bounds[:, 0], bounds[:, 3] - py, py - bounds[:, 1]), axis=1)
-        np.maximum(d, 0.0, out=d)
         # a wall at perpendicular distance d ahead is d / (the sector's largest component along it)
-        # away; the fifth row of _inv_wall, times 1, clips the ranges to max_range
-        out = self._inv_wall[None, :4] * d[:, :, None]
-        return np.minimum(out.min(axis=1), self._inv_wall[4])
+        # away; the fifth row of _inv_wall clips the ranges to max_range
+        inv = self._inv_wall
+        out = np.tile(inv[4], (px.shape[0], 1))
+        for j, d in enumerate((bounds[:, 2] - px, px - bounds[:, 0], bounds[:, 3] - py, py - bounds[:, 1])):
+            np.maximum(d, 0.0, out=d)
+            np.minimum(out, d[:, None] * inv[j], out=out)
+        return out
 
     # -- the scan ----------------------------------------------------------------------------------
     def scan(
@@ -318,16 +320,17 @@ class Lidar:
             count = np.floor(t + a).astype(np.intp) - k0 + 1
             start = np.cumsum(count) - count
             p = np.repeat(np.arange(sel.size), count)  # one row per (robot, obstacle, sector)
-            k = np.arange(p.size) - (start - k0)[p]
-            de = np.abs(k * self.width - phi[p]) - self._half  # from phi to the sector's nearest edge
+            off = np.arange(p.size) - start[p]  # the sector's offset from the pair's first
+            diff = (k0[p] + off) * self.width - phi[p]  # from phi to the sector's axis
+            de = np.abs(diff) - self._half  # ... and to its nearest edge
             dp, rp = d[p], r[p]
             sd = dp * np.sin(de)
             h = rp * rp - sd * sd
             v = dp * np.cos(de) - np.sqrt(np.maximum(h, 0.0))
-            v[h < 0.0] = math.inf  # the sector's nearest ray misses the circle
-            at = de <= 0.0  # the sectors that hold phi see the nearest point, at rho
-            v[at] = rh[p[at]]
-            kk = k % n_beams
+            v = np.where(h < 0.0, math.inf, v)  # the sector's nearest ray misses the circle
+            v = np.where(de <= 0.0, rh[p], v)  # the sectors that hold phi see the nearest point, at rho
+            kk = (k0 % n_beams)[p] + off
+            kk -= n_beams * (kk >= n_beams)
             row = (sel // n) * n_beams
             idx = row[p] + kk
             np.minimum.at(flat_scan, idx, v)
@@ -337,16 +340,18 @@ class Lidar:
             central = rh <= flat_scan[row + kcn]
             pr = np.where(central, rh, math.inf)
             pb = np.where(central, kcn, -1)
-            if not central.all():
-                first = v <= flat_scan[idx]
-                first &= ~central[p]
-                vm = np.where(first, v, math.inf)
-                best = np.minimum.reduceat(vm, start)
-                pos = np.where(first & (vm == best[p]), np.arange(p.size), -1)
-                last = np.maximum.reduceat(pos, start)  # ties: the last, on the +1 side
-                ok = (last >= 0) & ~central
-                pr[ok] = best[ok]
-                pb[ok] = kk[last[ok]]
+            hid = np.flatnonzero(~central)
+            if hid.size:
+                th = np.flatnonzero(~central[p])  # the rows of the hidden pairs, in order
+                vh = v[th]
+                vh[vh > flat_scan[idx[th]]] = math.inf  # where it is not the first echo
+                hstart = np.cumsum(count[hid]) - count[hid]
+                best = np.minimum.reduceat(vh, hstart)
+                pos = np.where(vh == best.repeat(count[hid]), np.arange(th.size), -1)
+                last = np.maximum.reduceat(pos, hstart)  # ties: the last, on the +1 side
+                ok = np.isfinite(best)
+                pr[hid[ok]] = best[ok]
+                pb[hid[ok]] = kk[th[last[ok]]]
             ob_range.reshape(-1)[sel] = pr
             ob_beam.reshape(-1)[sel] = pb
         inside = (near & (rf <= 0.0)).reshape(m, n)

@@ -103,7 +103,8 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self._n_beams = env.lidar.n_beams if env.lidar is not None else 0
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._scenarios: list[Scenario | None] = [None] * self.num_envs
-        self._fields: list[FieldConfig | None] = [None] * self.num_envs
+        self._fields: list[FieldConfig] = []  # the distinct field configurations in use
+        self._field_of = np.zeros(self.num_envs, dtype=np.intp)  # each robot's, an index into _fields
         self._slots = -1
         self._started = False
         self._alloc(max(env.n_obstacles, 0) if isinstance(env.scenario_spec, str) else env.scenario_spec.n_obstacles)
@@ -251,6 +252,8 @@ class VirtualObstacleVectorEnv(VectorEnv):
             for i in done_ids.tolist():
                 final_obs[i] = obs[i].copy()
             final_info = _select(infos, ended)
+            infos.pop("path", None)  # the ended episodes' paths are in final_info only
+            infos.pop("_path", None)
             rinfo = self._reset_ids(done_ids, None, self.env.scenario_spec)
             obs = self._observations()
             _merge(infos, rinfo, ended)
@@ -293,7 +296,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         for i, sc in zip(ids.tolist(), scs):
             k = sc.n_obstacles
             self._scenarios[i] = sc
-            self._fields[i] = env.field or sc.field_config
+            self._field_of[i] = self._field_index(env.field or sc.field_config)
             c = sc.centers
             self.c0x[i, :k], self.c0y[i, :k] = c[:, 0], c[:, 1]
             self.c0x[i, k:] = self.c0y[i, k:] = 0.0
@@ -379,21 +382,29 @@ class VirtualObstacleVectorEnv(VectorEnv):
         else:
             c_field, c_vo = np.ones(self.num_envs), np.zeros(self.num_envs)
         safe_rho_g = np.where(rho_g > 0, rho_g, 1.0)
-        fields = set(self._fields)
-        if len(fields) == 1:
+        rho_floor = env.planner.rho_floor
+        groups = np.unique(self._field_of)
+        if groups.size == 1:
             return direction_xy(
                 dgx, dgy, safe_rho_g, self.c_rho.T.copy(), self.c_ux.T.copy(), self.c_uy.T.copy(),
-                c_field, c_vo, self._fields[0], env.planner.rho_floor,
+                c_field, c_vo, self._fields[int(groups[0])], rho_floor,
             )
         dx, dy, stuck = np.zeros(self.num_envs), np.zeros(self.num_envs), np.zeros(self.num_envs, dtype=bool)
-        for fc in fields:
-            m = np.array([f == fc for f in self._fields])
+        for g in groups.tolist():
+            m = self._field_of == g
             rx, ry, rs = direction_xy(
                 dgx[m], dgy[m], safe_rho_g[m], self.c_rho[m].T.copy(), self.c_ux[m].T.copy(),
-                self.c_uy[m].T.copy(), c_field[m], c_vo[m], fc, env.planner.rho_floor,
+                self.c_uy[m].T.copy(), c_field[m], c_vo[m], self._fields[g], rho_floor,
             )
             dx[m], dy[m], stuck[m] = rx, ry, rs
         return dx, dy, stuck
+
+    def _field_index(self, fc: FieldConfig) -> int:
+        for k, f in enumerate(self._fields):
+            if f == fc:
+                return k
+        self._fields.append(fc)
+        return len(self._fields) - 1
 
     def _centers(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The obstacles' centres at times ``t`` (:meth:`vo_gym.sim.world.ObstacleMotion.positions`)."""

@@ -1,0 +1,290 @@
+"""The native vector env of vo_gym/VirtualObstacle-v0 against N single envs in Gymnasium's SyncVectorEnv,
+its vector wrappers, and its stable-baselines3 adapter."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+import vo_gym  # noqa: F401  (registers the envs)
+from vo_gym.core.scenarios import Scenario
+from vo_gym.sim.envs.vector import VirtualObstacleVectorEnv
+from vo_gym.sim.wrappers import FitnessReward, FitnessRewardVector, RescaleLambda, RescaleLambdaVector
+
+ID = "vo_gym/VirtualObstacle-v0"
+
+
+def _native(n, **kwargs):
+    return gym.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def _sync(n, wrappers=(), autoreset_mode=None, **kwargs):
+    vector_kwargs = {} if autoreset_mode is None else {"autoreset_mode": autoreset_mode}
+    return gym.make_vec(ID, num_envs=n, vectorization_mode="sync", wrappers=list(wrappers), vector_kwargs=vector_kwargs, **kwargs)
+
+
+def _same(a, b, where, skip=()):
+    """Equal infos/observations: the same keys, masks and dtypes; floats to 1e-6 (observations) or 1e-9."""
+    if isinstance(a, dict):
+        keys_a = set(a) - set(skip) - {"_" + k for k in skip}
+        keys_b = set(b) - set(skip) - {"_" + k for k in skip}
+        assert keys_a == keys_b, (where, keys_a ^ keys_b)
+        for k in keys_a:
+            _same(a[k], b[k], f"{where}/{k}", skip)
+        return
+    a, b = np.asarray(a), np.asarray(b)
+    if a.dtype == object:
+        assert a.shape == b.shape, where
+        for x, y in zip(a, b):
+            assert (x is None) == (y is None), where
+            if x is not None:
+                if isinstance(x, dict):
+                    _same(x, y, where, skip)
+                else:
+                    np.testing.assert_allclose(np.asarray(x, dtype=float), np.asarray(y, dtype=float), atol=1e-9, err_msg=where)
+        return
+    assert a.dtype == b.dtype, (where, a.dtype, b.dtype)
+    assert a.shape == b.shape, (where, a.shape, b.shape)
+    if a.dtype.kind == "f":
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-6 if a.dtype == np.float32 else 1e-9, err_msg=where)
+    else:
+        np.testing.assert_array_equal(a, b, err_msg=where)
+
+
+def _compare(n, steps, seed=3, native=None, sync=None, policy=None, skip=(), **kwargs):
+    """Step the native and the sync vector env side by side with the same actions; return event counts."""
+    native = native or _native(n, **kwargs)
+    sync = sync or _sync(n, **kwargs)
+    rng = np.random.default_rng(seed)
+    o1, i1 = native.reset(seed=seed)
+    o2, i2 = sync.reset(seed=seed)
+    _same(o1, o2, "reset obs")
+    _same(i1, i2, "reset info", skip)
+    counts = {"ended": 0, "collided": 0, "reached": 0, "truncated": 0, "stuck": 0, "autoreset": 0}
+    for t in range(steps):
+        a = policy(rng, n) if policy else rng.uniform(0.0, 1.0, (n, 1)).astype(np.float32)
+        r1, r2 = native.step(a), sync.step(a)
+        for k, name in enumerate(("obs", "reward", "terminated", "truncated", "info")):
+            _same(r1[k], r2[k], f"step {t} {name}", skip)
+        info = r1[4]
+        counts["ended"] += int((r1[2] | r1[3]).sum())
+        counts["truncated"] += int(r1[3].sum())
+        for key in ("collided", "reached", "stuck"):
+            counts[key] += int((info[key] & info["_" + key]).sum())
+    return counts
+
+
+# -- construction -------------------------------------------------------------------------------------
+
+
+def test_make_vec_gives_the_native_vector_env_with_batched_spaces():
+    env = _native(4, scenario="random")
+    assert isinstance(env, VectorEnv) and isinstance(env.unwrapped, VirtualObstacleVectorEnv)
+    assert env.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    single = gym.make(ID, scenario="random")
+    assert env.single_observation_space == single.observation_space
+    assert env.single_action_space == single.action_space
+    assert env.observation_space == batch_space(single.observation_space, 4)
+    assert env.action_space == batch_space(single.action_space, 4)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (4, 94) and obs.dtype == np.float32 and env.observation_space.contains(obs)
+    assert info["_reached"].all() and info["reached"].dtype == np.bool_ and info["steps"].dtype == np.int64
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"terminate_on_collision": False}, "terminate_on_collision=False is not supported"),
+        ({"render_mode": "rgb_array"}, "render_mode"),
+        ({"loops": {0: [[0.0, 0.0]]}}, "loops"),
+        ({"num_envs": 0}, "num_envs"),
+        ({"autoreset_mode": "Disabled"}, "autoreset_mode"),
+        ({"sensing": "sonar"}, "sensing"),
+        ({"lidar_beams": 2}, "lidar_beams"),
+    ],
+)
+def test_bad_arguments_are_refused_in_one_line(kwargs, match):
+    kwargs = dict(kwargs)
+    n = kwargs.pop("num_envs", 2)
+    with pytest.raises(ValueError, match=match) as exc:
+        VirtualObstacleVectorEnv(n, **kwargs)
+    assert "\n" not in str(exc.value)
+
+
+def test_bad_actions_seeds_and_options_are_refused():
+    env = _native(3, scenario="random")
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros((3, 1)))
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=[1, 2])
+    with pytest.raises(ValueError, match="unknown key"):
+        env.reset(seed=0, options={"bogus": 1})
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([[0.5], [np.nan], [0.5]]))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros((2, 1)))
+
+
+# -- equality with the single env ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("sensing", ["lidar", "exact"])
+def test_random_scenarios_equal_the_single_env(sensing):
+    counts = _compare(6, 160, scenario="random", sensing=sensing)
+    assert counts["reached"] > 0 and counts["ended"] > 6  # episodes ended and were autoreset
+
+
+@pytest.mark.parametrize("sensing", ["lidar", "exact"])
+def test_moving_obstacles_and_collisions_equal_the_single_env(sensing):
+    counts = _compare(6, 160, scenario="moving", sensing=sensing)
+    assert counts["collided"] > 0 and counts["reached"] > 0
+
+
+def test_paper_scenario_collisions_equal_the_single_env():
+    # small lam drives the robot into the paper's obstacles
+    counts = _compare(4, 120, scenario="paper-a3", policy=lambda rng, n: rng.uniform(0.0, 0.15, (n, 1)))
+    assert counts["collided"] > 0
+
+
+def test_budget_truncation_and_fixed_lam_equal_the_single_env():
+    counts = _compare(4, 60, scenario="random", max_steps=12, lam=0.4)
+    assert counts["truncated"] > 0
+
+
+def test_classic_apf_equals_the_single_env():
+    counts = _compare(2, 100, scenario="paper-a1", virtual_obstacle=False, sensing="exact", max_steps=40)
+    assert counts["ended"] > 0
+
+
+def test_wall_contacts_equal_the_single_env():
+    # the arena is a corridor: the robot goes round the obstacle and into a wall
+    sc = Scenario(
+        name="corridor",
+        start=(-2.0, 0.0),
+        goal=(2.0, 0.0),
+        centers=[(0.0, 0.05)],
+        radii=[0.3],
+        bounds=(-3.0, -0.45, 3.0, 0.6),
+    )
+    counts = _compare(3, 80, scenario=sc, policy=lambda rng, n: np.full((n, 1), 1.0, dtype=np.float32))
+    assert counts["collided"] > 0
+
+
+def test_same_step_autoreset_equals_gymnasiums():
+    counts = _compare(
+        4,
+        120,
+        native=_native(4, scenario="moving", autoreset_mode="SameStep"),
+        sync=_sync(4, autoreset_mode=AutoresetMode.SAME_STEP, scenario="moving"),
+    )
+    assert counts["ended"] > 0
+
+
+def test_reset_with_a_scenario_option_and_seed_lists():
+    native, sync = _native(3, scenario="random"), _sync(3, scenario="random")
+    o1, i1 = native.reset(seed=[5, None, 7], options={"scenario": "paper-a2"})
+    o2, i2 = sync.reset(seed=[5, None, 7], options={"scenario": "paper-a2"})
+    _same(o1, o2, "obs")
+    _same(i1, i2, "info")
+
+
+# -- vector wrappers ----------------------------------------------------------------------------------
+
+
+def test_vector_wrappers_equal_the_single_env_wrappers():
+    kw = dict(scenario="moving")
+    native = RescaleLambdaVector(FitnessRewardVector(_native(5, **kw), unreached_penalty=50.0))
+    sync = _sync(5, wrappers=[lambda e: FitnessReward(e, unreached_penalty=50.0), RescaleLambda], **kw)
+    assert native.single_action_space == sync.single_action_space
+    counts = _compare(5, 150, native=native, sync=sync, policy=lambda rng, n: rng.uniform(-1, 1, (n, 1)).astype(np.float32))
+    assert counts["ended"] > 0 and counts["collided"] > 0
+
+
+def test_fitness_reward_vector_same_step_matches_and_returns_minus_the_fitness():
+    native = FitnessRewardVector(_native(4, scenario="random", autoreset_mode="SameStep"))
+    sync = _sync(4, wrappers=[FitnessReward], autoreset_mode=AutoresetMode.SAME_STEP, scenario="random")
+    _compare(4, 120, native=native, sync=sync)
+    # a reached episode's return is minus its fitness
+    env = FitnessRewardVector(_native(2, scenario="paper-a3", lam=0.48, sensing="exact"))
+    env.reset(seed=0)
+    total = np.zeros(2)
+    for _ in range(200):
+        _, r, term, trunc, info = env.step(np.zeros((2, 1)))
+        total += r
+        if (term | trunc).all():
+            break
+    assert info["reached"].all()
+    np.testing.assert_allclose(total, -info["fitness"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(info["fitness_return"], total, rtol=0, atol=1e-12)
+
+
+def test_vector_wrappers_refuse_bad_input():
+    with pytest.raises(ValueError, match="unreached_penalty"):
+        FitnessRewardVector(_native(2), unreached_penalty=-1.0)
+    cart = gym.make_vec("CartPole-v1", num_envs=2, vectorization_mode="sync")
+    with pytest.raises(ValueError, match="RescaleLambdaVector"):
+        RescaleLambdaVector(cart)
+    wrapped = FitnessRewardVector(cart)
+    wrapped.reset(seed=0)
+    with pytest.raises(ValueError, match="partial_fitness"):
+        wrapped.step(np.zeros(2, dtype=np.int64))
+
+
+# -- the stable-baselines3 adapter -----------------------------------------------------------------------
+
+
+def test_sb3_adapter_follows_the_vecenv_api_and_trains_ppo():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecEnv
+
+    from vo_gym.sim.sb3 import native_vec_env
+
+    venv = native_vec_env(4, {"scenario": "random"}, ["fitness_reward", "rescale_action"], seed=11)
+    assert isinstance(venv, VecEnv) and venv.num_envs == 4
+    assert venv.action_space == gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    obs = venv.reset()
+    # the seeds of seed() were used: env k is the single env seeded 11 + k
+    single = gym.make(ID, scenario="random")
+    np.testing.assert_allclose(obs[2], single.reset(seed=13)[0], atol=1e-6)
+    seen_end = False
+    for _ in range(120):
+        venv.step_async(np.full((4, 1), 0.0, dtype=np.float32))
+        obs, rewards, dones, infos = venv.step_wait()
+        assert isinstance(infos, list) and len(infos) == 4 and rewards.shape == (4,)
+        for i in np.flatnonzero(dones):
+            seen_end = True
+            assert infos[i]["terminal_observation"].shape == (94,)
+            assert infos[i]["TimeLimit.truncated"] == (not (infos[i]["reached"] or infos[i]["collided"] or infos[i]["stuck"]))
+            assert infos[i]["is_success"] == infos[i]["reached"]
+            assert obs[i][-1] == 0.0  # already reset: lam of the last step is 0 after a reset
+    assert seen_end
+    assert venv.get_attr("num_envs") == [4] * 4
+    assert venv.env_is_wrapped(FitnessRewardVector) == [True] * 4
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(256)
+    assert model.num_timesteps >= 256
+    venv.close()
+
+
+def test_sb3_adapter_refuses_next_step_envs_and_unknown_wrappers():
+    pytest.importorskip("stable_baselines3")
+    from vo_gym.sim.sb3 import GymVectorToSB3, native_vec_env
+
+    with pytest.raises(ValueError, match="same-step"):
+        GymVectorToSB3(_native(2))
+    with pytest.raises(ValueError, match="no vector version"):
+        native_vec_env(2, {}, ["residual_lambda"])
+
+
+def test_infinite_safe_without_obstacles_matches():
+    sc = Scenario(name="empty", start=(0.0, 0.0), goal=(1.0, 0.5))
+    counts = _compare(2, 20, scenario=sc, sensing="exact", lidar_beams=0)
+    assert counts["reached"] == 2 * counts["ended"] // 2 and counts["reached"] > 0
+    env = _native(2, scenario=sc, sensing="exact", lidar_beams=0)
+    _, info = env.reset(seed=0)
+    assert np.all(info["safe"] == math.inf)
