@@ -149,3 +149,96 @@ class SuccessInfo(gym.Wrapper):
         if (terminated or truncated) and "reached" in info:
             info["is_success"] = bool(info["reached"])
         return obs, reward, terminated, truncated, info
+
+
+# -- vector envs ----------------------------------------------------------------------------------
+# The same wrappers for gymnasium vector envs (the native vo_gym/VirtualObstacle-v0 vector env of
+# vo_gym.sim.envs.vector, or any VectorEnv of VirtualObstacle envs): each sub-env's reward, action and
+# info are what the single-env wrapper gives it inside Gymnasium's SyncVectorEnv (the tests compare).
+
+from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper  # noqa: E402
+from gymnasium.wrappers.vector import RescaleAction as _RescaleActionVector  # noqa: E402
+
+__all__ += ["FitnessRewardVector", "RescaleLambdaVector"]
+
+
+class FitnessRewardVector(VectorWrapper):
+    """:class:`FitnessReward` for a vector env: each sub-env is paid minus the increment of its fitness.
+
+    The arithmetic is :class:`FitnessReward`'s (``previous - current``, minus ``unreached_penalty`` on
+    the last step of an unreached episode, ``info["fitness_return"]`` the return so far), on arrays.
+    It follows the env's ``metadata["autoreset_mode"]``: in next-step mode (Gymnasium's default) a
+    sub-env's reset step pays 0 and starts its return again; in same-step mode the ended episode's
+    last step is scored from ``info["final_info"]`` (where its ``fitness_return`` is also put).
+
+    Args:
+        env: a vector env of VirtualObstacle envs (infos with ``partial_fitness`` and ``reached``).
+        unreached_penalty: the penalty of an unreached episode (finite, >= 0).
+    """
+
+    def __init__(self, env: VectorEnv, unreached_penalty: float = 100.0) -> None:
+        super().__init__(env)
+        self.unreached_penalty = check_real("unreached_penalty", unreached_penalty, nonnegative=True)
+        n = self.num_envs
+        self._previous = np.zeros(n)
+        self._return = np.zeros(n)
+        self._autoreset = np.zeros(n, dtype=bool)
+
+    def reset(self, *, seed: Any = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._previous[:] = 0.0
+        self._return[:] = 0.0
+        self._autoreset[:] = False
+        info["fitness_return"] = np.zeros(self.num_envs)
+        info["_fitness_return"] = np.ones(self.num_envs, dtype=bool)
+        return obs, info
+
+    def step(self, actions: Any):
+        obs, _, terminated, truncated, info = self.env.step(actions)
+        if "partial_fitness" not in info or "reached" not in info:
+            raise ValueError(
+                "FitnessRewardVector needs info['partial_fitness'] and info['reached'] from the env: wrap "
+                "a vector env of vo_gym VirtualObstacle envs"
+            )
+        ended = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
+        current = np.array(info["partial_fitness"], dtype=np.float64)
+        reached = np.array(info["reached"], dtype=bool)
+        same_step = self.env.metadata.get("autoreset_mode") == AutoresetMode.SAME_STEP
+        if same_step and ended.any():
+            final = info["final_info"]
+            current[ended] = final["partial_fitness"][ended]
+            reached[ended] = final["reached"][ended]
+        reward = self._previous - current
+        reward -= self.unreached_penalty * (ended & ~reached)
+        if not same_step:  # next-step autoreset: these sub-envs were reset on this step
+            restart = self._autoreset
+            reward[restart] = 0.0
+            current[restart] = 0.0
+            self._return[restart] = 0.0
+            self._autoreset = ended
+        self._return += reward
+        fitness_return = self._return.copy()
+        if same_step and ended.any():
+            final = info["final_info"]
+            final["fitness_return"] = np.where(ended, fitness_return, 0.0)
+            final["_fitness_return"] = ended.copy()
+            fitness_return[ended] = 0.0
+            current[ended] = 0.0
+            self._return[ended] = 0.0
+        self._previous = current
+        info["fitness_return"] = fitness_return
+        info["_fitness_return"] = np.ones(self.num_envs, dtype=bool)
+        if not np.all(np.isfinite(reward)):  # pragma: no cover - the env's terms are finite
+            raise ValueError(f"FitnessRewardVector: non-finite reward {reward!r}")
+        return obs, reward, terminated, truncated, info
+
+
+class RescaleLambdaVector(_RescaleActionVector):
+    """:class:`RescaleLambda` for a vector env: actions in ``[-1, 1]`` for λ in ``[0, 1]``, ``lam = (a + 1) / 2``
+    (gymnasium's vector ``RescaleAction``)."""
+
+    def __init__(self, env: VectorEnv) -> None:
+        space = env.single_action_space
+        if not isinstance(space, gym.spaces.Box) or space.shape != (1,):
+            raise ValueError(f"RescaleLambdaVector expects a Box single action space of shape (1,), got {space!r}")
+        super().__init__(env, np.float32(-1.0), np.float32(1.0))
