@@ -28,6 +28,7 @@ import math
 import sys
 import time
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -40,11 +41,11 @@ from vo_gym.core.io import write_text_atomic
 
 __all__ = [
     "Trial",
+    "History",
     "TuneResult",
     "Recorder",
     "Tuner",
     "BudgetExhausted",
-    "GridTuner",
     "TUNERS",
     "get_tuner",
     "tuner_names",
@@ -78,7 +79,9 @@ class Trial:
         fitness: the paper's F, aggregated over the scenarios (``+inf`` if a scenario was not reached).
         alphapath, d: the fitness terms, aggregated like ``score``.
         min_safe: the smallest ``safe`` over the scenarios' paths, metres.
-        success: fraction of the scenarios on which the goal was reached.
+        success: fraction of the scenarios on which the path succeeded (reached the goal and, unless
+            the objective is collision-blind, without a collision).
+        collision: fraction of the scenarios on which the path overlapped an obstacle.
         time: wall-clock seconds from the start of the tuning session to this evaluation's result.
         batch: the batch (generation) it was evaluated in.
     """
@@ -93,6 +96,7 @@ class Trial:
     success: float
     time: float
     batch: int
+    collision: float = 0.0
 
     def row(self) -> dict[str, Any]:
         """A flat dictionary (parameters as columns)."""
@@ -104,6 +108,7 @@ class Trial:
             d=self.d,
             min_safe=self.min_safe,
             success=self.success,
+            collision=self.collision,
             time=self.time,
             batch=self.batch,
         )
@@ -119,7 +124,7 @@ class TuneResult:
         objective: what was tuned.
         budget: the budget it was given.
         seed: its seed (``None`` for the grid, which is deterministic).
-        history: every evaluation, in order.
+        history: every evaluation, in order (a :class:`History` or a list of :class:`Trial`).
         best_index: the position in ``history`` of the lowest score (the first on ties).
         wall_time: seconds of the tuning session.
         extra: tuner-specific information (e.g. the Optuna study name, the Pareto front).
@@ -129,7 +134,7 @@ class TuneResult:
     objective: Objective
     budget: int
     seed: int | None
-    history: list[Trial]
+    history: Sequence[Trial]
     best_index: int
     wall_time: float
     extra: dict[str, Any] = field(default_factory=dict)
@@ -151,7 +156,11 @@ class TuneResult:
         return len(self.history)
 
     def scores(self) -> np.ndarray:
-        return np.array([t.score for t in self.history])
+        return _column(self.history, "score")
+
+    def column(self, name: str) -> np.ndarray:
+        """One field (``score``, ``fitness``, ...) or one parameter (``lam``...) of every evaluation."""
+        return _column(self.history, name)
 
     def best_so_far(self) -> np.ndarray:
         """The running minimum of the score, one value per evaluation."""
@@ -165,19 +174,25 @@ class TuneResult:
     def summary(self, *, details: bool = True) -> dict[str, Any]:
         """Plain numbers of the best candidate.
 
-        Keys: ``lambda, fitness, alphapath, d, min_safe, reached`` (as ``vo-gym tune`` prints them;
-        ``fitness`` is the score, equal to the paper's F when every scenario was reached), the other
-        tuned parameters under their names, ``success_rate``, ``method, evaluations, seconds``. With
-        ``details`` and one scenario, also ``min_clearance, collided, steps, length`` of its path.
+        Keys: ``lambda, fitness, paper_fitness, alphapath, d, min_safe, reached, collided`` (as
+        ``vo-gym tune`` prints them; ``fitness`` is the score the tuner minimised, equal to the
+        paper's F, ``paper_fitness``, when every scenario succeeded; ``paper_fitness`` is ``inf``
+        when a scenario was not reached; ``collided``: the path overlapped an obstacle on some
+        scenario), the other tuned parameters under their names, ``success_rate``, ``collisions``
+        (``fail`` or ``allow``), ``method, evaluations, seconds``. With ``details`` and one scenario,
+        also ``min_clearance, steps, length`` of its path; with several, ``collision_rate`` and
+        ``length_ratio``.
         """
         b = self.best
         out: dict[str, Any] = {
             "lambda": float(b.params["lam"]),
             "fitness": float(b.score),
+            "paper_fitness": float(b.fitness),
             "alphapath": float(b.alphapath),
             "d": float(b.d),
             "min_safe": float(b.min_safe),
             "reached": bool(b.success == 1.0),
+            "collided": bool(b.collision > 0),
         }
         for k, v in b.params.items():
             if k != "lam":
@@ -186,7 +201,7 @@ class TuneResult:
             rows = self.objective.details(b.params)
             if len(rows) == 1:
                 r = rows[0]
-                for k in ("min_clearance", "collided", "steps", "length"):
+                for k in ("reached", "min_clearance", "collided", "steps", "length"):
                     out[k] = r[k]
             else:
                 out["collision_rate"] = float(np.mean([r["collided"] for r in rows]))
@@ -204,6 +219,7 @@ class TuneResult:
                     out["length_ratio"] = None
         out.update(
             success_rate=float(b.success),
+            collisions=self.objective.collisions,
             method=self.method,
             evaluations=self.n_evaluations,
             seconds=round(self.wall_time, 4),
@@ -238,6 +254,101 @@ class TuneResult:
         raise ValueError(f"history file must end in .csv or .json, got {str(p)!r}")
 
 
+class History(Sequence):
+    """The evaluations of a tuning session, stored as arrays and read as :class:`Trial` objects.
+
+    A grid of 100,001 lam values makes 100,001 evaluations: building a ``Trial`` for each as it is
+    evaluated costs more than the rollouts themselves, so the recorder appends whole batches here and
+    a ``Trial`` is made only when one is read (``history[i]``, iteration). :meth:`column` reads one
+    field for every evaluation at once.
+    """
+
+    FIELDS = ("score", "fitness", "alphapath", "d", "min_safe", "success", "collision", "time", "batch")
+
+    def __init__(self, names: Sequence[str], first: int = 0) -> None:
+        self.names = tuple(names)
+        self.first = int(first)
+        self._parts: list[dict[str, np.ndarray]] = []
+        self._cache: dict[str, np.ndarray] | None = None
+        self._n = 0
+
+    def add(self, ev: Evaluations, time: float, batch: int) -> None:
+        """Append the evaluations ``ev`` (made ``time`` seconds into the session, batch ``batch``)."""
+        n = len(ev)
+        part = {
+            "X": np.array(ev.X, dtype=np.float64),
+            "score": np.array(ev.score, dtype=np.float64),
+            "fitness": np.array(ev.fitness, dtype=np.float64),
+            "alphapath": np.array(ev.alphapath, dtype=np.float64),
+            "d": np.array(ev.d, dtype=np.float64),
+            "min_safe": np.array(ev.min_safe, dtype=np.float64),
+            "success": np.array(ev.success, dtype=np.float64),
+            "collision": np.array(ev.collision, dtype=np.float64),
+            "time": np.full(n, float(time)),
+            "batch": np.full(n, int(batch), dtype=np.int64),
+        }
+        self._parts.append(part)
+        self._n += n
+        self._cache = None
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        if self._cache is None:
+            if self._parts:
+                self._cache = {k: np.concatenate([p[k] for p in self._parts]) for k in self._parts[0]}
+            else:
+                self._cache = {k: np.zeros(0) for k in ("X", *self.FIELDS)}
+                self._cache["X"] = np.zeros((0, len(self.names)))
+        return self._cache
+
+    def column(self, name: str) -> np.ndarray:
+        """One field (``score``, ``fitness``, ...) or one parameter (``lam``...) of every evaluation."""
+        a = self._arrays()
+        if name in self.names:
+            return a["X"][:, self.names.index(name)].copy()
+        if name in self.FIELDS:
+            return a[name].copy()
+        raise ValueError(f"unknown history column {name!r}; expected one of {[*self.names, *self.FIELDS]}")
+
+    def __len__(self) -> int:
+        return self._n
+
+    def _trial(self, i: int) -> Trial:
+        a = self._arrays()
+        return Trial(
+            number=self.first + i,
+            params={n: float(v) for n, v in zip(self.names, a["X"][i])},
+            score=float(a["score"][i]),
+            fitness=float(a["fitness"][i]),
+            alphapath=float(a["alphapath"][i]),
+            d=float(a["d"][i]),
+            min_safe=float(a["min_safe"][i]),
+            success=float(a["success"][i]),
+            time=float(a["time"][i]),
+            batch=int(a["batch"][i]),
+            collision=float(a["collision"][i]),
+        )
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self._trial(k) for k in range(*i.indices(self._n))]
+        k = int(i)
+        if not -self._n <= k < self._n:
+            raise IndexError(f"history index {i} out of range for {self._n} evaluations")
+        return self._trial(k % self._n)
+
+    def __repr__(self) -> str:
+        return f"History({self._n} evaluations of {list(self.names)})"
+
+
+def _column(history: Sequence[Trial], name: str) -> np.ndarray:
+    """One field of every evaluation of a history (a :class:`History` or a list of trials)."""
+    if isinstance(history, History):
+        return history.column(name)
+    if name in History.FIELDS:
+        return np.array([getattr(t, name) for t in history], dtype=np.float64)
+    return np.array([t.params[name] for t in history], dtype=np.float64)
+
+
 class BudgetExhausted(Exception):
     """Raised by :meth:`Recorder.evaluate` when asked to evaluate with no budget left."""
 
@@ -259,7 +370,7 @@ class Recorder:
         self.objective = objective
         self.budget = check_budget(budget)
         self.done = int(done)
-        self.trials: list[Trial] = []
+        self.trials = History(objective.names, first=self.done)
         self.batches = 0
         self.start = time.perf_counter()
         self.best_score = math.inf
@@ -299,22 +410,7 @@ class Recorder:
             X = X[: self.remaining]
         ev = self.objective.evaluate(X)
         t = self.elapsed()
-        base = self.done + len(self.trials)
-        for i in range(len(ev)):
-            self.trials.append(
-                Trial(
-                    number=base + i,
-                    params=self.objective.as_dict(ev.X[i]),
-                    score=float(ev.score[i]),
-                    fitness=float(ev.fitness[i]),
-                    alphapath=float(ev.alphapath[i]),
-                    d=float(ev.d[i]),
-                    min_safe=float(ev.min_safe[i]),
-                    success=float(ev.success[i]),
-                    time=t,
-                    batch=self.batches,
-                )
-            )
+        self.trials.add(ev, t, self.batches)
         self.batches += 1
         self.best_score = min(self.best_score, float(ev.score.min()))
         if self._bar is not None:
@@ -328,11 +424,11 @@ class Recorder:
             self._bar = None
 
 
-def best_index(history: list[Trial]) -> int:
+def best_index(history: Sequence[Trial]) -> int:
     """The lowest score's position (first on ties)."""
-    if not history:
+    if not len(history):
         raise ValueError("the tuner made no evaluation")
-    return int(np.argmin([t.score for t in history]))
+    return int(np.argmin(_column(history, "score")))
 
 
 class Tuner(ABC):
@@ -370,7 +466,9 @@ class Tuner(ABC):
             extra = {}
         finally:
             rec.close()
-        history = extra.pop("history", None) or rec.trials
+        history = extra.pop("history", None)
+        if history is None or not len(history):
+            history = rec.trials
         return TuneResult(
             method=self.name,
             objective=objective,
@@ -392,7 +490,7 @@ class Tuner(ABC):
 
 # name -> "module:Class" (imported on demand: optuna and pymoo take a while to import)
 TUNERS: dict[str, str] = {
-    "grid": "vo_gym.agents.base:GridTuner",
+    "grid": "vo_gym.agents.grid:GridTuner",
     "ga": "vo_gym.agents.ga:GATuner",
     "tpe": "vo_gym.agents.optuna_tuners:TPETuner",
     "gp": "vo_gym.agents.optuna_tuners:GPTuner",
@@ -417,65 +515,11 @@ def get_tuner(name: str, **options: Any) -> Tuner:
     return tuner_class(name)(**options)
 
 
-class GridTuner(Tuner):
-    """The paper's Algorithm 2 behind the tuner interface: every point of a grid, lowest score wins.
+def __getattr__(name: str):
+    """``GridTuner`` moved to :mod:`vo_gym.agents.grid`; this keeps ``from vo_gym.agents.base import
+    GridTuner`` working."""
+    if name == "GridTuner":
+        from vo_gym.agents.grid import GridTuner
 
-    With lam alone the grid is :func:`vo_gym.core.algorithm2.lambda_grid` over lam's bounds, with
-    ``resolution`` (when given; the budget must then hold the whole grid) or ``budget`` points
-    (default 101: resolution 0.01 on [0, 1], the values ``vo-gym tune`` has always used). With
-    several parameters it is the full factorial grid of ``floor(budget ** (1 / P))`` points per
-    axis (log-spaced for log-scale parameters; default 11 per axis). Points are evaluated in
-    ascending order (lam varying fastest), so ties go to the smallest lam, as in Algorithm 2.
-    Deterministic: the seed is ignored.
-    """
-
-    name = "grid"
-
-    def __init__(
-        self, *, seed: int | None = None, progress: bool = False, resolution: float | None = None
-    ) -> None:
-        super().__init__(seed=None, progress=progress)
-        self.resolution = None if resolution is None else check_real("resolution", resolution, positive=True)
-
-    def default_budget(self, n_params: int) -> int:
-        if n_params == 1 and self.resolution is not None:
-            return 1 << 62  # the grid's own size (checked in points())
-        return 101 if n_params == 1 else 11**n_params
-
-    def points(self, objective: Objective, budget: int) -> np.ndarray:
-        """The grid, ``(N, P)`` with ``N <= budget``."""
-        from vo_gym.core.algorithm2 import lambda_grid
-
-        p0 = objective.params[0]
-        if objective.dim == 1:
-            if self.resolution is not None:
-                g = lambda_grid(self.resolution, p0.low, p0.high)
-                if len(g) > budget:
-                    raise ValueError(
-                        f"a grid of resolution {self.resolution} has {len(g)} points, more than the "
-                        f"budget of {budget} evaluations: raise --budget or coarsen --resolution"
-                    )
-                return g[:, None]
-            if budget < 2:
-                return np.array([[p0.x0]])
-            return lambda_grid((p0.high - p0.low) / (budget - 1), p0.low, p0.high)[:budget, None]
-        n = int(math.floor(budget ** (1.0 / objective.dim) + 1e-9))
-        if n < 2:
-            raise ValueError(
-                f"a grid over {objective.dim} parameters needs a budget of at least {2**objective.dim} "
-                f"(2 points per axis), got {budget}"
-            )
-        axes = [p.from_unit(np.linspace(0.0, 1.0, n)) for p in objective.params]
-        mesh = np.meshgrid(*axes[::-1], indexing="ij")  # the first parameter (lam) varies fastest
-        return np.stack([m.reshape(-1) for m in mesh[::-1]], axis=1)
-
-    def _recorder(self, objective: Objective, budget: int) -> Recorder:
-        self._points = self.points(objective, budget)
-        return Recorder(objective, len(self._points), progress=self.progress, desc=self.name)
-
-    def _run(self, objective: Objective, recorder: Recorder) -> dict[str, Any]:
-        pts = self._points
-        chunk = 4096
-        for i in range(0, len(pts), chunk):
-            recorder.evaluate(pts[i : i + chunk])
-        return {"grid_points": len(pts)}
+        return GridTuner
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -31,17 +31,15 @@ import numpy as np
 from vo_gym.agents.base import check_budget, get_tuner, tuner_class, tuner_names, write_text_atomic
 from vo_gym.agents.objective import Objective, make_robot
 
-from vo_gym.core.algorithm2 import lambda_grid
+from vo_gym.core.algorithm2 import acceptable, lambda_grid
 from vo_gym.core.config import RobotConfig, StepSizeWarning, check_real
 from vo_gym.core.generators import random_scenario
-from vo_gym.core.paper import PAPER_ROBOTS as _PAPER
+from vo_gym.core.paper import PAPER_ROBOTS, PaperRobot
 from vo_gym.core.planner import rollout
 from vo_gym.core.scenarios import Scenario, get_scenario
 
 __all__ = ["PAPER_ROBOTS", "Problem", "make_problems", "run_benchmark"]
 
-#: The paper's three robots: (diameter, step, margin) in metres.
-PAPER_ROBOTS: tuple[tuple[float, float, float], ...] = tuple((p.diameter, p.step, p.margin) for p in _PAPER)
 
 TARGET = 0.01  # "within 1 %"
 
@@ -62,19 +60,29 @@ class Problem:
 
 
 def _reference(robot: RobotConfig, sc: Scenario, resolution: float) -> tuple[float, float, float]:
-    """The dense grid's best lam and F, and the fraction of the grid within 1 % of that F."""
+    """The dense grid's best lam and F among the paths that reach the goal without a collision, and
+    the fraction of the grid within 1 % of that F."""
     grid = lambda_grid(resolution)
-    f = rollout(sc, robot, grid, record_paths=False).fitness
+    res = rollout(sc, robot, grid, record_paths=False)
+    f = np.where(acceptable(res), res.fitness, np.inf)
     if not np.isfinite(f).any():
         return math.nan, math.inf, 1.0
     i = int(np.argmin(f))
     return float(grid[i]), float(f[i]), float(np.mean(f <= f[i] * (1.0 + TARGET)))
 
 
+def _robot(r: RobotConfig | PaperRobot) -> RobotConfig:
+    if isinstance(r, PaperRobot):
+        return make_robot(r.diameter, r.step, r.margin, warn=False)
+    if isinstance(r, RobotConfig):
+        return r
+    raise ValueError(f"robots must be RobotConfig or PaperRobot objects, got {r!r}")
+
+
 def make_problems(
     k_random: int = 2,
     *,
-    robots: Sequence[tuple[float, float, float]] = PAPER_ROBOTS,
+    robots: Sequence[RobotConfig | PaperRobot] = PAPER_ROBOTS,
     scenario_seed: int = 0,
     n_obstacles: int = 10,
     reference_resolution: float = 0.0005,
@@ -90,9 +98,9 @@ def make_problems(
     evaluation and the benchmark learns nothing).
     """
     k = int(check_real("k_random", k_random, nonnegative=True, integer=True))
-    bots = [make_robot(*r, warn=False) for r in robots]
+    bots = [_robot(r) for r in robots]
     if not bots:
-        raise ValueError("robots must hold at least one (diameter, step, margin)")
+        raise ValueError("robots must hold at least one RobotConfig")
     scenarios: list[tuple[Scenario, list[tuple[float, float]]]] = []
     if include_paper:
         sc = get_scenario("paper-a3")
@@ -110,12 +118,12 @@ def make_problems(
     if not scenarios:
         raise ValueError("no problem: give include_paper=True or k_random >= 1")
     out = []
-    for j, (b, r) in enumerate(zip(bots, robots)):
+    for j, b in enumerate(bots):
         for sc, refs in scenarios:
             lam, f, _ = refs[j]
             if not math.isfinite(f):
                 continue
-            out.append(Problem(f"{sc.name} d{r[0]:g} s{r[1]:g} m{r[2]:g}", b, sc, lam, f))
+            out.append(Problem(f"{sc.name} d{b.diameter:g} s{b.step:g} m{b.margin:g}", b, sc, lam, f))
     return out
 
 

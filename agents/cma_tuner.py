@@ -29,6 +29,7 @@ from vo_gym.agents.base import Recorder, Tuner
 from vo_gym.agents.objective import Objective
 
 from vo_gym.core.config import check_real
+from vo_gym.core.extras import require
 
 __all__ = ["CMATuner"]
 
@@ -56,6 +57,7 @@ class CMATuner(Tuner):
         sigma0: float = 0.25,
         popsize: int | None = None,
     ) -> None:
+        require("cma", "tune", "the cma tuner")
         super().__init__(seed=seed, progress=progress)
         self.sigma0 = check_real("sigma0", sigma0, positive=True)
         self.popsize = (
@@ -66,10 +68,7 @@ class CMATuner(Tuner):
         return 150 * n_params
 
     def _run(self, objective: Objective, recorder: Recorder) -> dict[str, Any]:
-        try:
-            import cma
-        except ImportError as exc:  # pragma: no cover - depends on the install
-            raise ValueError("the cma tuner needs pycma: pip install 'vo-gym[tune]'") from exc
+        cma = require("cma", "tune", "the cma tuner")
 
         state = np.random.get_state()  # pycma seeds and draws from numpy's global generator
         try:

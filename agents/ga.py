@@ -16,6 +16,7 @@ from vo_gym.agents.base import Recorder, Tuner
 from vo_gym.agents.objective import Objective
 
 from vo_gym.core.config import check_real
+from vo_gym.core.extras import require
 
 __all__ = ["GATuner"]
 
@@ -35,6 +36,7 @@ class GATuner(Tuner):
     name = "ga"
 
     def __init__(self, *, seed: int | None = 0, progress: bool = False, pop_size: int = 20) -> None:
+        require("pymoo", "tune", "the ga tuner")
         super().__init__(seed=seed, progress=progress)
         self.pop_size = int(check_real("pop_size", pop_size, positive=True, integer=True))
         if self.pop_size < 2:

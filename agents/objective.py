@@ -17,7 +17,13 @@ but a near miss is better than a far one. The candidate's ``score`` is the ``mea
 (maximum) of these over the scenarios. With every scenario reached (and F below the penalty), the
 score is exactly the mean (or worst) paper fitness. The raw aggregate, which is ``+inf`` as soon as
 one scenario fails, is kept beside it as ``fitness``, and ``success`` says on which fraction of the
-scenarios the goal was reached.
+scenarios the path succeeded.
+
+Collisions. By default (``collisions="fail"``) a path that overlaps an obstacle (the planner's
+``collided``) is a failure too, scored as above with its collision depth (see
+:func:`~vo_gym.core.algorithm2.penalised_fitness`), so that no tuner returns a lam whose path runs
+through an obstacle. ``collisions="allow"`` is the paper's collision-blind objective: F alone. The
+paper's F (``fitness``) is the same either way.
 
 Also here: :func:`lambda_report`, the measurements behind ``vo-gym check-lambda``.
 """
@@ -35,7 +41,13 @@ from typing import Any
 
 import numpy as np
 
-from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, penalised_fitness
+from vo_gym.core.algorithm2 import (
+    DEFAULT_FAILURE_PENALTY,
+    acceptable,
+    check_collisions,
+    penalised_fitness,
+    remaining_distance,
+)
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
 from vo_gym.core.generators import random_scenarios
 from vo_gym.core.planner import RolloutResult, rollout
@@ -53,6 +65,7 @@ __all__ = [
     "Objective",
     "Evaluations",
     "lambda_report",
+    "check_start_clear",
 ]
 
 #: Score of a scenario on which the goal is not reached (the same default as ``LambdaTuning-v0``).
@@ -232,6 +245,20 @@ def build_scenarios(
     return tuple(out)
 
 
+def check_start_clear(scenario: Scenario, robot: RobotConfig) -> None:
+    """Refuse a robot that overlaps an obstacle at its start (as the env's reset does)."""
+    if not scenario.n_obstacles:
+        return
+    gap = np.hypot(*(scenario.centers - scenario.start).T) - scenario.radii - robot.radius
+    k = int(np.argmin(gap))
+    if gap[k] < 0:
+        raise ValueError(
+            f"scenario {scenario.name!r}: the robot (radius {robot.radius:g} m) at the start "
+            f"{scenario.start.tolist()} overlaps obstacle {k} (center {scenario.centers[k].tolist()}, radius "
+            f"{float(scenario.radii[k]):g} m): expected a start at least the robot's radius from every obstacle"
+        )
+
+
 @dataclass(frozen=True)
 class Evaluations:
     """Scores of a batch of ``B`` candidates (arrays of shape ``(B,)`` unless stated).
@@ -243,9 +270,12 @@ class Evaluations:
         fitness: the aggregate of the raw ``F`` (``+inf`` when any scenario failed).
         alphapath, d: aggregated the same way as ``score`` (for ``worst``: those of the worst scenario).
         min_safe: the smallest ``safe`` over all scenarios' paths, metres.
-        success: fraction of the scenarios on which the goal was reached.
+        success: fraction of the scenarios on which the path succeeded: reached the goal, and
+            (``collisions="fail"``) without a collision.
+        reached: fraction of the scenarios on which the goal was reached (collisions or not).
         collision: fraction of the scenarios on which the robot collided.
-        per_scenario: the ``(S, B)`` matrices ``fitness, score, alphapath, d, min_safe, reached, collided``.
+        per_scenario: the ``(S, B)`` matrices ``fitness, score, alphapath, d, min_safe, reached, collided, ok``
+            (``ok``: the path succeeded).
     """
 
     X: np.ndarray
@@ -256,6 +286,7 @@ class Evaluations:
     min_safe: np.ndarray
     success: np.ndarray
     collision: np.ndarray
+    reached: np.ndarray
     per_scenario: dict[str, np.ndarray] = dc_field(repr=False)
 
     def __len__(self) -> int:
@@ -277,6 +308,8 @@ class Objective:
         aggregate: ``mean`` or ``worst`` over the scenarios.
         penalty: the failure penalty (finite, > 0): a scenario whose goal is not reached scores
             between ``penalty`` and ``2 * penalty``.
+        collisions: ``"fail"`` (default: a colliding path is a failure) or ``"allow"`` (the paper's
+            collision-blind F).
     """
 
     scenarios: tuple[Scenario, ...]
@@ -287,6 +320,7 @@ class Objective:
     field: FieldConfig | None = None
     aggregate: str = "mean"
     penalty: float = DEFAULT_PENALTY
+    collisions: str = "fail"
 
     def __post_init__(self) -> None:
         scs = self.scenarios
@@ -308,6 +342,9 @@ class Objective:
         if self.aggregate not in AGGREGATES:
             raise ValueError(f"aggregate must be one of {', '.join(AGGREGATES)}, got {self.aggregate!r}")
         object.__setattr__(self, "penalty", check_real("penalty", self.penalty, positive=True))
+        check_collisions(self.collisions)
+        for sc in scs:
+            check_start_clear(sc, self.robot)
 
     # -- parameters ------------------------------------------------------------------------------
     @property
@@ -419,17 +456,40 @@ class Objective:
         mats = {k: np.empty((S, B)) for k in ("fitness", "score", "alphapath", "d", "min_safe")}
         mats["reached"] = np.zeros((S, B), dtype=bool)
         mats["collided"] = np.zeros((S, B), dtype=bool)
-        # paths are recorded (cheap) so that a failure's final distance to the goal is known
-        for s, per in enumerate(self.rollouts(X, record_paths=True)):
+        mats["ok"] = np.zeros((S, B), dtype=bool)
+        for s, per in enumerate(self.rollouts(X, record_paths=False)):
             for idx, res in per:
                 mats["fitness"][s, idx] = res.fitness
-                mats["score"][s, idx] = penalised_fitness(res, self.penalty)
+                mats["score"][s, idx] = penalised_fitness(
+                    res, self.penalty, self.collisions, remaining=self._remaining(res)
+                )
+                mats["ok"][s, idx] = acceptable(res, self.collisions)
                 mats["alphapath"][s, idx] = res.alphapath
                 mats["d"][s, idx] = res.d
                 mats["min_safe"][s, idx] = res.min_safe
                 mats["reached"][s, idx] = res.reached
                 mats["collided"][s, idx] = res.collided
         return self._aggregate(X, mats)
+
+    def _remaining(self, res: RolloutResult) -> np.ndarray:
+        """Final distances to the goal of a rollout made without paths: the paths that did not
+        arrive are rolled out again, alone, with their points (unless the planner gives their final
+        points, ``end``)."""
+        lost = np.flatnonzero(~res.reached)
+        if not lost.size or getattr(res, "end", None) is not None:
+            return remaining_distance(res) if lost.size else np.zeros(len(res))
+        again = rollout(
+            res.scenario,
+            self.robot,
+            res.lam[lost],
+            field=res.field,
+            fitness=self.fitness,
+            planner=self.planner,
+            record_paths=True,
+        )
+        out = np.zeros(len(res))
+        out[lost] = remaining_distance(again)
+        return out
 
     def _aggregate(self, X: np.ndarray, m: dict[str, np.ndarray]) -> Evaluations:
         reached = m["reached"]
@@ -453,8 +513,9 @@ class Objective:
             alphapath=alpha,
             d=d,
             min_safe=m["min_safe"].min(axis=0),
-            success=reached.mean(axis=0),
+            success=m["ok"].mean(axis=0),
             collision=m["collided"].mean(axis=0),
+            reached=reached.mean(axis=0),
             per_scenario=m,
         )
 
@@ -484,6 +545,7 @@ class Objective:
             "field": None if self.field is None else self.field.to_dict(),
             "aggregate": self.aggregate,
             "penalty": self.penalty,
+            "collisions": self.collisions,
         }
 
     def fingerprint(self) -> str:
@@ -508,6 +570,7 @@ class Objective:
             self.field,
             self.aggregate,
             self.penalty,
+            self.collisions,
         )
 
 
@@ -519,17 +582,21 @@ def lambda_report(
     fitness: FitnessConfig | None = None,
     planner: PlannerConfig | None = None,
     oracle_resolution: float | None = None,
+    collisions: str = "fail",
 ) -> list[dict[str, Any]]:
     """How well each lam of ``lams`` does on ``scenarios`` (the measurements of ``check-lambda``).
 
-    Per lam: ``success_rate`` (goal reached), ``collision_rate`` (robot overlapped an obstacle),
+    Per lam: ``success_rate`` (goal reached, and with ``collisions="fail"``, the default, without a
+    collision), ``reached_rate`` (goal reached), ``collision_rate`` (robot overlapped an obstacle),
     ``margin_violation_rate`` (``min_safe < 0``: the robot entered the safety margin) and the mean
-    depth of those violations (metres), ``mean_fitness`` and ``median_fitness`` over the reached paths,
-    ``length_ratio`` (path length over the straight start-goal distance, mean over reached paths).
-    With ``oracle_resolution``, each scenario is also tuned on a grid of that resolution and
-    ``oracle_mean_fitness`` (mean of the per-scenario optima over the scenarios this lam reached) and
-    ``mean_regret`` (mean of F(lam) - F(oracle)) are added.
+    depth of those violations (metres), ``mean_fitness`` and ``median_fitness`` over the successful
+    paths, ``length_ratio`` (path length over the straight start-goal distance, mean over the
+    successful paths). With ``oracle_resolution``, each scenario is also tuned on a grid of that
+    resolution (Algorithm 2, with the same rule for collisions) and ``oracle_mean_fitness`` (mean of
+    the per-scenario optima over the scenarios where this lam succeeded) and ``mean_regret`` (mean of
+    F(lam) - F(oracle)) are added.
     """
+    check_collisions(collisions)
     from vo_gym.core.algorithm2 import lambda_grid
 
     lam_arr = np.asarray(lams, dtype=np.float64).reshape(-1)
@@ -539,6 +606,7 @@ def lambda_report(
     S, L = len(scs), len(lam_arr)
     F = np.empty((S, L))
     reached = np.zeros((S, L), dtype=bool)
+    ok = np.zeros((S, L), dtype=bool)
     collided = np.zeros((S, L), dtype=bool)
     min_safe = np.empty((S, L))
     ratio = np.empty((S, L))
@@ -547,27 +615,30 @@ def lambda_report(
     for s, sc in enumerate(scs):
         res = rollout(sc, robot, lam_arr, fitness=fitness, planner=planner, record_paths=False)
         F[s], reached[s], collided[s], min_safe[s] = res.fitness, res.reached, res.collided, res.min_safe
+        ok[s] = acceptable(res, collisions)
         ratio[s] = res.length / sc.distance
         if grid is not None:
-            g = rollout(sc, robot, grid, fitness=fitness, planner=planner, record_paths=False).fitness
-            oracle[s] = float(g.min()) if np.isfinite(g).any() else np.nan
+            g = rollout(sc, robot, grid, fitness=fitness, planner=planner, record_paths=False)
+            good = acceptable(g, collisions)
+            oracle[s] = float(g.fitness[good].min()) if good.any() else np.nan
     rows = []
     for j, lam in enumerate(lam_arr):
-        ok = reached[:, j]
+        good = ok[:, j]
         viol = min_safe[:, j] < 0
         row: dict[str, Any] = {
             "lambda": float(lam),
             "scenarios": S,
-            "success_rate": float(ok.mean()),
+            "success_rate": float(good.mean()),
+            "reached_rate": float(reached[:, j].mean()),
             "collision_rate": float(collided[:, j].mean()),
             "margin_violation_rate": float(viol.mean()),
             "mean_violation_depth": float(-min_safe[viol, j].mean()) if viol.any() else 0.0,
-            "mean_fitness": float(F[ok, j].mean()) if ok.any() else None,
-            "median_fitness": float(np.median(F[ok, j])) if ok.any() else None,
-            "length_ratio": float(ratio[ok, j].mean()) if ok.any() else None,
+            "mean_fitness": float(F[good, j].mean()) if good.any() else None,
+            "median_fitness": float(np.median(F[good, j])) if good.any() else None,
+            "length_ratio": float(ratio[good, j].mean()) if good.any() else None,
         }
         if grid is not None:
-            both = ok & np.isfinite(oracle)
+            both = good & np.isfinite(oracle)
             row["oracle_mean_fitness"] = float(oracle[both].mean()) if both.any() else None
             row["mean_regret"] = float((F[both, j] - oracle[both]).mean()) if both.any() else None
         rows.append(row)

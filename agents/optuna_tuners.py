@@ -10,8 +10,10 @@ kill) loses at most the trial in progress, and running the same command again re
 until it holds ``budget`` complete trials. Several workers (processes, machines sharing a database)
 may run the same command on the same study at once: each stops when the study holds ``budget``
 complete trials (Optuna's ``MaxTrialsCallback``; the total can overshoot by at most one trial per
-extra worker). Trials left ``RUNNING`` by a killed worker are marked failed by Optuna's heartbeat
-after a grace period and never counted. A study remembers the objective it was made for (a
+extra worker). Trials left ``RUNNING`` by a killed worker are never counted, and the next run on
+the study marks them ``FAIL``: at once when the worker ran on this machine and its process is gone
+(each trial records its host and process id), otherwise when Optuna's heartbeat has been silent
+for the grace period. A study remembers the objective it was made for (a
 fingerprint of :meth:`vo_gym.agents.objective.Objective.describe`) and refuses to be resumed with another.
 
 Seeding. The sampler's seed is ``seed`` for a new study and ``seed + (trials already in the study)``
@@ -22,6 +24,8 @@ same seed gives the same history.
 from __future__ import annotations
 
 import math
+import os
+import socket
 import time
 import warnings
 from typing import Any
@@ -31,17 +35,15 @@ from vo_gym.agents.base import Recorder, Trial, Tuner, json_number
 from vo_gym.agents.objective import Objective
 
 from vo_gym.core.config import check_real
+from vo_gym.core.extras import require
 
-__all__ = ["OptunaTuner", "TPETuner", "GPTuner", "open_study"]
+__all__ = ["OptunaTuner", "TPETuner", "GPTuner", "open_study", "fail_dead_trials"]
 
 HEARTBEAT_SECONDS = 10
 
 
 def _optuna():
-    try:
-        import optuna
-    except ImportError as exc:  # pragma: no cover - depends on the install
-        raise ValueError("the tpe and gp tuners need optuna: pip install 'vo-gym[tune]'") from exc
+    optuna = require("optuna", "tune", "the tpe and gp tuners")
     optuna.logging.set_verbosity(optuna.logging.ERROR)
     return optuna
 
@@ -130,6 +132,7 @@ class OptunaTuner(Tuner):
         study_name: str | None = None,
         n_startup_trials: int = 10,
     ) -> None:
+        _optuna()  # a missing optuna is reported before any work
         super().__init__(seed=seed, progress=progress)
         self.storage = storage
         self.study_name = study_name
@@ -139,12 +142,17 @@ class OptunaTuner(Tuner):
         if storage is not None:
             _check_url(storage)  # fail early on a malformed URL
 
+    def transform(self, score: float) -> float:
+        """The value Optuna sees for a trial of score ``score`` (monotone; the history keeps the score)."""
+        return score
+
     def make_sampler(self, seed: int | None, n_params: int):  # pragma: no cover - abstract
         raise NotImplementedError
 
     def _recorder(self, objective: Objective, budget: int) -> Recorder:
         optuna = _optuna()
         self._study = open_study(objective, self.name, storage=self.storage, study_name=self.study_name)
+        fail_dead_trials(self._study)
         trials = self._study.get_trials(deepcopy=False)
         done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
         seed = None if self.seed is None else self.seed + len(trials)
@@ -159,6 +167,7 @@ class OptunaTuner(Tuner):
         params = objective.params
 
         def fn(trial) -> float:
+            trial.set_user_attr("worker", {"host": _HOST, "pid": os.getpid()})
             x = [trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in params]
             ev = recorder.evaluate(np.array([x]))
             # one attribute (one database write) with the terms
@@ -170,10 +179,12 @@ class OptunaTuner(Tuner):
                     "d": float(ev.d[0]),
                     "min_safe": float(ev.min_safe[0]),
                     "success": float(ev.success[0]),
+                    "collision": float(ev.collision[0]),
+                    "score": float(ev.score[0]),
                     "time": recorder.elapsed(),
                 },
             )
-            return float(ev.score[0])
+            return self.transform(float(ev.score[0]))
 
         if recorder.remaining > 0:
             with warnings.catch_warnings():
@@ -200,6 +211,42 @@ class OptunaTuner(Tuner):
         }
 
 
+_HOST = socket.gethostname()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+def fail_dead_trials(study) -> list[int]:
+    """Mark ``FAIL`` the trials of ``study`` left ``RUNNING`` by a worker that is gone; return their numbers.
+
+    A trial is known dead when it ran on this host in a process that no longer exists (its
+    ``worker`` attribute), or when Optuna's heartbeat says it is stale (other hosts).
+    """
+    optuna = _optuna()
+    running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    dead = []
+    for t in running:
+        w = t.user_attrs.get("worker") or {}
+        if w.get("host") == _HOST and isinstance(w.get("pid"), int) and w["pid"] != os.getpid() and not _alive(w["pid"]):
+            study._storage.set_trial_state_values(t._trial_id, state=optuna.trial.TrialState.FAIL)
+            dead.append(t.number)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        try:
+            dead += optuna.storages.fail_stale_trials(study) or []
+        except Exception:  # pragma: no cover - storages without heartbeat support
+            pass
+    return sorted(set(dead))
+
+
 def history_from_study(study, objective: Objective) -> list[Trial]:
     """The complete trials of ``study`` as a history (trial order)."""
     optuna = _optuna()
@@ -212,7 +259,7 @@ def history_from_study(study, objective: Objective) -> list[Trial]:
             Trial(
                 number=i,
                 params={n: float(t.params[n]) for n in objective.names},
-                score=float(t.value),
+                score=float(ua.get("score", t.value)),
                 fitness=math.inf if fit is None else float(fit),
                 alphapath=float(ua.get("alphapath", math.nan)),
                 d=float(ua.get("d", math.nan)),
@@ -220,6 +267,7 @@ def history_from_study(study, objective: Objective) -> list[Trial]:
                 success=float(ua.get("success", math.nan)),
                 time=float(ua.get("time", math.nan)),
                 batch=int(t.number),
+                collision=float(ua.get("collision", 0.0)),
             )
         )
     return out
@@ -254,6 +302,12 @@ class GPTuner(OptunaTuner):
 
     def default_budget(self, n_params: int) -> int:
         return 30 + 20 * (n_params - 1)
+
+    def transform(self, score: float) -> float:
+        """``log(1 + score)``: failures score 1000 and more, successes below 1; on the raw scale the
+        GP's standardisation squeezes every success to the same value and the model cannot tell them
+        apart (on paper-a3 every lam below about 0.28 collides)."""
+        return math.log1p(score)
 
     def make_sampler(self, seed: int | None, n_params: int):
         optuna = _optuna()

@@ -21,6 +21,7 @@ from vo_gym.agents.base import Recorder, Tuner, TuneResult
 from vo_gym.agents.objective import Evaluations, Objective
 
 from vo_gym.core.config import check_real
+from vo_gym.core.extras import require
 
 __all__ = ["NSGA2Tuner", "pareto_front", "plot_pareto"]
 
@@ -33,6 +34,7 @@ def _objectives(ev: Evaluations, penalty: float) -> np.ndarray:
 def pareto_front(result: TuneResult) -> np.ndarray:
     """Indices into ``result.history`` of the non-dominated evaluations in (alphapath, d) among those
     that reached the goal on every scenario, sorted by alphapath."""
+    require("pymoo", "tune", "the Pareto front")
     from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
     h = result.history
@@ -60,6 +62,7 @@ class NSGA2Tuner(Tuner):
     name = "nsga2"
 
     def __init__(self, *, seed: int | None = 0, progress: bool = False, pop_size: int = 40) -> None:
+        require("pymoo", "tune", "the nsga2 tuner")
         super().__init__(seed=seed, progress=progress)
         self.pop_size = int(check_real("pop_size", pop_size, positive=True, integer=True))
         if self.pop_size < 4:

@@ -73,9 +73,16 @@ BASE_COLUMNS = [
 COLUMNS = BASE_COLUMNS
 
 
+#: The most values an axis (``--diameters``, ``--steps``, ``--margins``) may list, and the most
+#: combinations a table may hold. Raise them (``vo_gym.agents.table.MAX_AXIS_VALUES = ...``) to go beyond.
+MAX_AXIS_VALUES: int = 10_000
+MAX_COMBINATIONS: int = 1_000_000
+
+
 def parse_values(text: str | Sequence[float], name: str) -> list[float]:
     """Values of a table axis: ``0.3,0.4`` or ``START:STOP:STEP`` (STOP included), each > 0
-    (margins >= 0); duplicates are dropped, the order kept."""
+    (margins >= 0); duplicates are dropped, the order kept. At most :data:`MAX_AXIS_VALUES` values;
+    a range is counted before it is expanded."""
     if isinstance(text, str):
         text = text.strip()
         if not text:
@@ -92,7 +99,16 @@ def parse_values(text: str | Sequence[float], name: str) -> list[float]:
                         raise ValueError(f"--{name}: the STEP of {part!r} must be > 0")
                     if b < a:
                         raise ValueError(f"--{name}: the range {part!r} is empty (STOP < START)")
-                    n = int(math.floor((b - a) / c + 1e-9)) + 1
+                    if not (math.isfinite(a) and math.isfinite(b)):
+                        raise ValueError(f"--{name}: START and STOP of {part!r} must be finite")
+                    count = (b - a) / c + 1e-9
+                    if not count < MAX_AXIS_VALUES - len(vals):
+                        raise ValueError(
+                            f"--{name}: the range {part!r} has {math.floor(count) + 1:.4g} values, more than the cap "
+                            f"of {MAX_AXIS_VALUES} per axis (vo_gym.agents.table.MAX_AXIS_VALUES): use a larger STEP, "
+                            "or raise the cap to go beyond it"
+                        )
+                    n = int(math.floor(count)) + 1
                     vals.extend(round(a + c * k, 10) for k in range(n))
                 else:
                     vals.append(float(part))
@@ -106,12 +122,14 @@ def parse_values(text: str | Sequence[float], name: str) -> list[float]:
         vals = [float(v) for v in text]
     if not vals:
         raise ValueError(f"--{name} must list at least one value, got none")
-    out: list[float] = []
+    if len(vals) > MAX_AXIS_VALUES:
+        raise ValueError(
+            f"--{name} lists {len(vals)} values, more than the cap of {MAX_AXIS_VALUES} per axis "
+            "(vo_gym.agents.table.MAX_AXIS_VALUES): list fewer, or raise the cap to go beyond it"
+        )
     for v in vals:
         check_real(name, v, nonnegative=name == "margins", positive=name != "margins")
-        if v not in out:
-            out.append(v)
-    return out
+    return list(dict.fromkeys(vals))  # duplicates dropped in one pass, the first occurrence kept
 
 
 @dataclass(frozen=True)
@@ -129,6 +147,13 @@ class TableSpec:
     tuner_options: tuple[tuple[str, Any], ...] = ()
 
     def combos(self) -> list[tuple[float, float, float]]:
+        n = len(self.diameters) * len(self.steps) * len(self.margins)
+        if n > MAX_COMBINATIONS:
+            raise ValueError(
+                f"the table has {n} combinations (diameters x steps x margins), more than the cap of "
+                f"{MAX_COMBINATIONS} (vo_gym.agents.table.MAX_COMBINATIONS): list fewer values, or raise "
+                "the cap to go beyond it"
+            )
         out = []
         for d in self.diameters:
             for s in self.steps:
@@ -214,16 +239,26 @@ def _format(v: Any) -> str:
     return str(v)
 
 
+_BOOLEANS = {"true": True, "false": False}
+
+
 def _parse(col: str, text: str) -> Any:
+    """One CSV cell of column ``col`` (raises ``ValueError`` saying what was expected)."""
     if text == "":
         return None
     if col in ("step_le_radius", "reached", "collided"):
-        return text == "true"
+        if text not in _BOOLEANS:
+            raise ValueError(f"column {col!r} must be true or false, got {text!r}")
+        return _BOOLEANS[text]
     if col in ("method",):
         return text
-    if col in ("seed", "steps", "evaluations"):
-        return int(text)
-    return float(text)
+    try:
+        if col in ("seed", "steps", "evaluations"):
+            return int(text)
+        return float(text)
+    except ValueError:
+        kind = "a whole number" if col in ("seed", "steps", "evaluations") else "a number"
+        raise ValueError(f"column {col!r} must be {kind}, got {text!r}") from None
 
 
 def _line(columns: Sequence[str], row: dict[str, Any]) -> str:
@@ -246,7 +281,20 @@ def read_rows(path: str | Path, columns: Sequence[str] | None = None) -> list[di
             f"{str(path)!r} has the columns {header}, expected {list(columns)}: it was made by another "
             "version or with other --params; use another --out"
         )
-    return [{c: _parse(c, v) for c, v in zip(header, line)} for line in lines[1:] if line]
+    rows = []
+    for lineno, line in enumerate(lines[1:], start=2):
+        if not line:
+            continue
+        if len(line) != len(header):
+            raise ValueError(
+                f"{str(path)!r}, line {lineno}: {len(line)} fields, expected {len(header)} (the header's): "
+                "the file is corrupt; delete the line or use another --out"
+            )
+        try:
+            rows.append({c: _parse(c, v) for c, v in zip(header, line)})
+        except ValueError as exc:
+            raise ValueError(f"{str(path)!r}, line {lineno}: {exc}: the file is corrupt; fix the line or use another --out") from None
+    return rows
 
 
 class _Journal:
@@ -257,8 +305,8 @@ class _Journal:
         self.columns = columns
         self.fd = -1
 
-    def open(self) -> list[dict[str, Any]]:
-        """Lock the file, cut a torn last line, write the header if new; return the rows there."""
+    def lock(self) -> bool:
+        """Create (if needed) and lock the file; return whether it held data before."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
         try:
@@ -271,6 +319,10 @@ class _Journal:
             raise ValueError(f"{str(self.path)!r} is being written by another vo-gym table run") from None
         except ImportError:  # pragma: no cover - not POSIX
             pass
+        return os.fstat(self.fd).st_size > 0
+
+    def open(self) -> list[dict[str, Any]]:
+        """Cut a torn last line, write the header if new; return the rows there (after :meth:`lock`)."""
         data = self.path.read_bytes()
         if data and not data.endswith(b"\n"):
             os.ftruncate(self.fd, data.rfind(b"\n") + 1)
@@ -321,6 +373,17 @@ def _check_meta(meta_path: Path, settings: dict[str, Any], csv_exists: bool) -> 
         write_text_atomic(meta_path, json.dumps(settings, indent=1, sort_keys=True))
 
 
+def _check_rows(csv_path: Path, rows: list[dict[str, Any]], spec: TableSpec) -> None:
+    """Every row of the journal must have been computed with this table's method and seed."""
+    seed = spec.seed if spec.method != "grid" else None
+    for r in rows:
+        if r["method"] != spec.method or r["seed"] != seed:
+            raise ValueError(
+                f"{str(csv_path)!r} holds a row computed with method {r['method']!r} and seed {r['seed']!r}, "
+                f"not {spec.method!r} and {seed!r}: use another --out, or delete its files to start again"
+            )
+
+
 def make_table(
     spec: TableSpec,
     out: str | Path,
@@ -357,10 +420,13 @@ def make_table(
     csv_path, json_path, png_path, meta_path = _paths(out)
     columns = spec.columns()
     settings = spec.settings()
-    _check_meta(meta_path, settings, csv_path.exists() and csv_path.stat().st_size > 0)
     journal = _Journal(csv_path, columns)
-    existing = journal.open()
+    # The lock comes first: a second run cannot write its settings or its rows while this one holds it.
+    had_rows = journal.lock()
     try:
+        _check_meta(meta_path, settings, had_rows)
+        existing = journal.open()
+        _check_rows(csv_path, existing, spec)
         done = {_key(r["diameter"], r["step"], r["margin"]) for r in existing}
         wanted = {_key(*c) for c in combos}
         stray = done - wanted
@@ -442,12 +508,50 @@ def make_table(
     return result
 
 
+#: How often (seconds) a worker's watchdog checks that its parent is alive.
+WATCHDOG_SECONDS = 0.5
+
+
+def _die_with_parent(parent: int) -> None:
+    """Worker initializer: end this process when the parent ``parent`` dies (SIGTERM, SIGKILL...).
+
+    On Linux the kernel delivers SIGTERM on the parent's death (``prctl(PR_SET_PDEATHSIG)``);
+    everywhere, a daemon thread polls ``os.getppid()`` and exits the process once it changes
+    (the orphan is re-parented), which also covers a parent that died before the prctl call.
+    """
+    import signal
+    import threading
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            PR_SET_PDEATHSIG = 1
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no libc prctl
+            pass
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            time.sleep(WATCHDOG_SECONDS)
+
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=watch, name="vo-gym-parent-watchdog", daemon=True).start()
+
+
 def _run_processes(tasks: list[dict[str, Any]], write, workers: int) -> None:
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     with ProcessPoolExecutor(
-        max_workers=min(workers, len(tasks)), mp_context=mp.get_context("spawn")
+        max_workers=min(workers, len(tasks)),
+        mp_context=mp.get_context("spawn"),
+        initializer=_die_with_parent,
+        initargs=(os.getpid(),),
     ) as pool:
         pending = {pool.submit(tune_row, t) for t in tasks}
         try:

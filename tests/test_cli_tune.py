@@ -1,13 +1,15 @@
-"""``vo-gym tune --method ...``, ``check-lambda``, ``table``, ``benchmark-tuners`` (issue 4, items 2, 3, 5, 6)."""
+"""``vo-gym tune`` (Algorithm 2 and the other methods), ``check-lambda``, ``table``, ``benchmark-tuners``:
+the paper's published optima, the output, collisions as failures, bad arguments."""
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from vo_gym.app.cli import main
-from vo_gym.core.algorithm2 import algorithm2
+from vo_gym.core.algorithm2 import algorithm2, lambda_grid
 from vo_gym.core.config import RobotConfig
 
 A3 = ["--diameter", "0.3", "--margin", "0.113", "--step", "0.1"]
@@ -275,3 +277,99 @@ def test_two_workers_share_one_study(tmp_path):
     study = optuna.load_study(study_name=names.pop(), storage=url)
     complete = [t for t in study.trials if t.state.name == "COMPLETE"]
     assert 30 <= len(complete) <= 31  # MaxTrialsCallback: at most one extra trial per extra worker
+
+
+# -- Algorithm 2 and the paper's published optima -----------------------------------------------------
+def test_lambda_grid():
+    np.testing.assert_array_equal(lambda_grid(0.1), np.round(np.arange(11) * 0.1, 3))
+    g = lambda_grid(0.005)
+    assert len(g) == 201 and g[0] == 0.0 and g[-1] == 1.0 and 0.48 in g
+    for bad, match in ((0, "resolution"), (-0.1, "resolution"), (2.0, "resolution"), (np.nan, "resolution")):
+        with pytest.raises(ValueError, match=match):
+            lambda_grid(bad)
+
+
+@pytest.mark.parametrize(
+    "diameter, margin, step, paper",
+    [(0.3, 0.113, 0.1, 0.48), (0.4, 0.4, 0.2, 0.78)],
+)
+def test_the_papers_published_optima(diameter, margin, step, paper):
+    g = algorithm2(RobotConfig(diameter=diameter, step=step, margin=margin), resolution=0.005)
+    assert abs(g.lam - paper) <= 0.05
+    s = g.summary()
+    assert s["reached"] and s["fitness"] == pytest.approx(np.min(g.rollout.fitness))
+
+
+def test_the_first_robot_runs_along_the_margin():
+    # "the robot travels through the safety margin boundary" (Figure A6(e))
+    g = algorithm2(RobotConfig(0.3, 0.1, 0.113), resolution=0.005)
+    assert abs(g.summary()["min_safe"]) < 0.01
+
+
+def test_tune_json(capsys):
+    assert main(["tune", "--diameter", "0.3", "--margin", "0.113", "--step", "0.1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("lambda", "fitness", "alphapath", "d", "min_safe", "reached"):
+        assert key in out
+    g = algorithm2(RobotConfig(0.3, 0.1, 0.113), resolution=0.01)
+    assert out["lambda"] == g.lam and out["fitness"] == pytest.approx(g.fitness, abs=0)
+    assert out["reached"] is True
+
+
+def test_tune_text_and_plot(tmp_path, capsys):
+    png = tmp_path / "a6.png"
+    rc = main(["tune", "--diameter", "0.4", "--margin", "0.4", "--step", "0.2", "--resolution", "0.02",
+               "--plot", str(png)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "lambda*" in text and "F*" in text and "min safe" in text
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(png)
+    assert img.ndim == 3 and img.shape[0] > 200 and img.shape[1] > 600
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--diameter", "0", "--margin", "0.1", "--step", "0.1"], "diameter"),
+        (["--diameter", "0.3", "--margin", "-1", "--step", "0.1"], "margin"),
+        (["--diameter", "0.3", "--margin", "0.1", "--step", "nan"], "step"),
+        (["--diameter", "0.3", "--margin", "0.1", "--step", "0.1", "--resolution", "0"], "resolution"),
+        (["--diameter", "0.3", "--margin", "0.1", "--step", "0.1", "--scenario", "nowhere"], "scenario"),
+    ],
+)
+def test_tune_bad_arguments(argv, match, capsys):
+    assert main(["tune", *argv]) == 2
+    assert match in capsys.readouterr().err
+
+
+# -- collisions ----------------------------------------------------------------------------------------
+def _collide_file(tmp_path):
+    """A scenario where the collision-blind optimum of a 0.4 m robot without margin runs through the obstacle."""
+    p = tmp_path / "collide.json"
+    p.write_text(json.dumps({"start": [-2, 0], "goal": [0.5, 0], "obstacles": [{"center": [0, 0.05], "radius": 0.3}]}))
+    return str(p)
+
+
+def test_tune_refuses_a_colliding_lambda_unless_collision_blind(capsys, tmp_path):
+    argv = ["tune", "--diameter", "0.4", "--margin", "0", "--step", "0.1", "--scenario", _collide_file(tmp_path)]
+    strict = _json(capsys, [*argv, "--json"])
+    blind = _json(capsys, [*argv, "--collision-blind", "--json"])
+    assert strict["collided"] is False and strict["reached"] is True and strict["collisions"] == "fail"
+    assert blind["collided"] is True and blind["reached"] is True and blind["collisions"] == "allow"
+    assert strict["lambda"] != blind["lambda"] and strict["paper_fitness"] > blind["paper_fitness"]
+    assert strict["fitness"] == strict["paper_fitness"]
+    assert main(argv) == 0
+    assert "collided   no" in capsys.readouterr().out
+    assert main([*argv, "--collision-blind"]) == 0
+    assert "collided   yes (collision-blind)" in capsys.readouterr().out
+
+
+def test_check_lambda_counts_collisions_as_failures(capsys, tmp_path):
+    argv = ["check-lambda", "--lam", "0.2", "--diameter", "0.4", "--margin", "0", "--step", "0.1",
+            "--scenario", _collide_file(tmp_path), "--json"]
+    strict = _json(capsys, argv)["results"][0]
+    blind = _json(capsys, [*argv, "--collision-blind"])["results"][0]
+    assert strict["success_rate"] == 0.0 and strict["reached_rate"] == 1.0 and strict["collision_rate"] == 1.0
+    assert blind["success_rate"] == 1.0

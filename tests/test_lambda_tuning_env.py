@@ -1,4 +1,4 @@
-"""``vo_gym/LambdaTuning-v0`` (issue 3, item 5): checkers, seeding, reward == -F, options, robustness."""
+"""``vo_gym/LambdaTuning-v0``: checkers, seeding, reward == -F (collisions as failures), options, robustness."""
 
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ import vo_gym  # noqa: F401  (registers the envs)
 from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY
 from vo_gym.core.config import RobotConfig
 from vo_gym.core.generators import random_scenarios
+from vo_gym.core.paper import PAPER_ROBOTS as _PAPER
 from vo_gym.core.planner import rollout
 from vo_gym.sim.envs.lambda_tuning import (
     OBSERVATION_NAMES,
@@ -28,7 +29,7 @@ from vo_gym.sim.envs.lambda_tuning import (
 )
 
 ENV_ID = "vo_gym/LambdaTuning-v0"
-PAPER_ROBOTS = [(0.3, 0.1, 0.113), (0.4, 0.2, 0.4), (0.7, 0.35, 0.245)]
+PAPER_ROBOTS = [(p.diameter, p.step, p.margin) for p in _PAPER]
 
 
 @pytest.mark.parametrize(
@@ -53,17 +54,24 @@ def test_stable_baselines3_checker(kwargs):
 @pytest.mark.parametrize("diameter, step, margin", PAPER_ROBOTS)
 def test_reward_is_minus_f_of_the_core_rollout(diameter, step, margin):
     env = gym.make(ENV_ID, diameter=diameter, step=step, margin=margin)
-    env.reset(seed=0)
+    blind = gym.make(ENV_ID, diameter=diameter, step=step, margin=margin, collision_blind=True)
     robot = RobotConfig(diameter=diameter, step=step, margin=margin)
     for lam in (0.0, 0.25, 0.46, 0.78, 1.0):
+        env.reset(seed=0)
+        blind.reset(seed=0)
         action = np.array([lam], dtype=np.float32)
         obs, reward, terminated, truncated, info = env.step(action)
-        f = rollout("paper-a3", robot, [float(action[0])], record_paths=False)
-        assert f.reached[0] and info["reached"]
-        assert reward == -f.fitness[0]
+        f = rollout("paper-a3", robot, [float(action[0])])
+        assert f.reached[0] and info["reached"] and info["collided"] == f.collided[0]
         assert info["fitness"] == f.fitness[0] and info["lam"] == float(action[0])
         assert terminated is True and truncated is False and isinstance(reward, float)
-        assert not info["penalised"]
+        assert blind.step(action)[1] == -f.fitness[0]  # the paper's collision-blind reward
+        if f.collided[0]:  # a path through the obstacle is a failure
+            depth = -f.min_clearance[0] / robot.radius
+            assert reward == pytest.approx(-DEFAULT_FAILURE_PENALTY * (1 + min(depth, 1.0)))
+            assert info["penalised"]
+        else:
+            assert reward == -f.fitness[0] and not info["penalised"]
 
 
 def test_failure_reward_is_finite_and_announced():
@@ -75,8 +83,28 @@ def test_failure_reward_is_finite_and_announced():
     assert -2 * DEFAULT_FAILURE_PENALTY <= reward <= -DEFAULT_FAILURE_PENALTY
     expected = -DEFAULT_FAILURE_PENALTY * (1 + min(info["remaining"] / sc.distance, 1))
     assert reward == pytest.approx(expected)
-    rewards, res = env.evaluate([0.2, 1.0])
-    assert rewards[1] == reward and rewards[0] == -res.fitness[0]
+    grid = np.round(np.arange(0.0, 1.0, 0.01), 2)
+    rewards, res = env.evaluate(grid)
+    ok = res.reached & ~res.collided
+    assert ok.any() and (~ok).any()
+    assert np.array_equal(rewards[ok], -res.fitness[ok]) and np.all(rewards[~ok] <= -DEFAULT_FAILURE_PENALTY)
+    assert env.evaluate([1.0])[0][0] == reward
+
+
+def test_a_step_after_the_episode_or_a_failed_reset_is_refused():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    env.step(np.array([0.5], dtype=np.float32))
+    with pytest.raises(ResetNeeded, match="episode has ended"):
+        env.step(np.array([0.5], dtype=np.float32))
+    env.reset()
+    assert env.step(np.array([0.5], dtype=np.float32))[2] is True
+    with pytest.raises(ValueError, match="diameter must be > 0"):
+        env.reset(options={"diameter": -1.0})
+    with pytest.raises(ResetNeeded, match="call reset"):
+        env.step(np.array([0.5], dtype=np.float32))
+    with pytest.raises(ValueError, match="collision_blind must be True or False"):
+        LambdaTuningEnv(collision_blind="yes")
 
 
 def test_reset_is_deterministic_under_seed():
@@ -134,7 +162,9 @@ def test_actions_are_clipped_and_nan_refused():
     env = gym.make(ENV_ID)
     env.reset(seed=0)
     assert env.step(np.array([1.7], dtype=np.float32))[4]["lam"] == 1.0
+    env.reset()
     assert env.step(np.array([-0.2], dtype=np.float32))[4]["lam"] == 0.0
+    env.reset()
     with pytest.raises(ValueError, match="finite lam"):
         env.step(np.array([np.nan], dtype=np.float32))
     with pytest.raises(ValueError, match="shape"):
@@ -181,6 +211,7 @@ def test_pickle_deepcopy_and_render():
     assert clone.step(a)[1] == r and twin.step(a)[1] == r
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    env.reset()
     assert "path" in env.step(a)[4]
 
 

@@ -7,7 +7,8 @@ import math
 
 import numpy as np
 import pytest
-from vo_gym.agents.base import GridTuner, get_tuner, tuner_names
+from vo_gym.agents.base import get_tuner, tuner_names
+from vo_gym.agents.grid import GridTuner
 from vo_gym.agents.objective import (
     PARAMETERS,
     Objective,
@@ -22,6 +23,7 @@ from vo_gym.agents.pareto import pareto_front, plot_pareto
 from vo_gym.core.algorithm2 import algorithm2, penalised_fitness
 from vo_gym.core.config import FieldConfig, RobotConfig
 from vo_gym.core.planner import rollout
+from vo_gym.core.scenarios import Scenario
 
 ROBOT = RobotConfig(diameter=0.3, step=0.1, margin=0.113)
 
@@ -219,14 +221,23 @@ def test_objective_groups_candidates_by_field():
 
 def test_objective_mean_and_worst_over_scenarios():
     scs = build_scenarios(["paper-a3", "paper-a2"])
-    lam = np.array([0.2, 0.5, 0.8])
-    F = np.array([rollout(sc, ROBOT, lam, record_paths=False).fitness for sc in scs])
-    assert np.isfinite(F).all()
+    lam = np.array([0.5, 0.8])  # both arrive without a collision on both scenarios
+    res = [rollout(sc, ROBOT, lam, record_paths=False) for sc in scs]
+    F = np.array([r.fitness for r in res])
+    assert np.isfinite(F).all() and not any(r.collided.any() for r in res)
     mean = Objective(scs, ROBOT, aggregate="mean").evaluate(lam[:, None])
     worst = Objective(scs, ROBOT, aggregate="worst").evaluate(lam[:, None])
     assert np.allclose(mean.score, F.mean(0)) and np.allclose(mean.fitness, F.mean(0))
     assert np.allclose(worst.score, F.max(0))
     assert np.all(mean.success == 1.0)
+    # lam = 0.2 runs through paper-a3's obstacle: a failure by default, its F when collision-blind
+    blind = Objective(scs, ROBOT, aggregate="mean", collisions="allow").evaluate([[0.2]])
+    strict = Objective(scs, ROBOT, aggregate="mean").evaluate([[0.2]])
+    F2 = np.array([rollout(sc, ROBOT, [0.2], record_paths=False).fitness[0] for sc in scs])
+    assert blind.score[0] == pytest.approx(F2.mean()) and blind.success[0] == 1.0
+    assert strict.success[0] == 0.0 and strict.reached[0] == 1.0 and strict.collision[0] == 1.0
+    assert strict.fitness[0] == pytest.approx(F2.mean())  # the paper's F, reported beside the score
+    assert 1000.0 <= strict.score[0] <= 2000.0
     with pytest.raises(ValueError, match="aggregate must be one of mean, worst"):
         Objective(scs, ROBOT, aggregate="median")
     with pytest.raises(ValueError, match="at least one scenario"):
@@ -237,9 +248,17 @@ def test_failures_are_penalised_finitely():
     # lam = 1 on this random scenario: the robot never reaches the goal
     sc = build_scenarios(None, n_random=2, seed=0)[1]
     robot = RobotConfig(0.7, 0.35, 0.245)
-    obj = Objective((sc, "paper-a3"), robot)
+    obj = Objective((sc, "paper-a3"), robot, collisions="allow")
     ev = obj.evaluate(np.array([[0.2], [1.0]]))
     assert ev.success.tolist() == [1.0, 0.5]
+    # a lam that arrives on both, cleanly on the random one but through paper-a3's obstacle
+    grid = np.round(np.arange(0.0, 0.65, 0.01), 2)
+    on_sc, on_a3 = rollout(sc, robot, grid, record_paths=False), rollout("paper-a3", robot, grid, record_paths=False)
+    fits = np.flatnonzero(on_sc.reached & ~on_sc.collided & on_a3.reached & on_a3.collided)
+    assert fits.size
+    lam = grid[fits[0]]
+    strict = Objective((sc, "paper-a3"), robot).evaluate(np.array([[lam], [1.0]]))
+    assert strict.success.tolist() == [0.5, 0.5] and strict.collision.tolist() == [0.5, 0.0]
     assert math.isfinite(ev.score[1]) and 500.0 <= ev.score[1] <= 1002.0  # ([penalty, 2 penalty] + F) / 2
     assert ev.fitness[1] == math.inf
     res = rollout(sc, robot, [1.0])
@@ -361,3 +380,62 @@ def test_study_refuses_another_objective(a3, tmp_path):
         get_tuner("tpe", storage=url, study_name="s").tune(other, budget=3)
     with pytest.raises(ValueError, match="made for another objective or method"):
         get_tuner("gp", storage=url, study_name="s").tune(a3, budget=3)
+
+
+# -- collisions ------------------------------------------------------------------------------------------
+#: A small scenario where the collision-blind optimum runs through the obstacle: start (-2, 0), goal
+#: (0.5, 0), an obstacle of radius 0.3 m at (0, 0.05), a robot of diameter 0.4 m without margin.
+COLLIDE = Scenario("collide", np.array([-2.0, 0.0]), np.array([0.5, 0.0]), np.array([[0.0, 0.05]]), np.array([0.3]))
+COLLIDE_ROBOT = RobotConfig(0.4, 0.1, 0.0)
+
+
+def test_penalised_fitness_counts_a_collision_as_a_failure():
+    res = rollout(COLLIDE, COLLIDE_ROBOT, [0.2, 0.9])
+    assert res.reached.all() and res.collided.tolist() == [True, False]
+    strict = penalised_fitness(res, 1000.0)
+    blind = penalised_fitness(res, 1000.0, "allow")
+    assert blind.tolist() == res.fitness.tolist()
+    assert strict[1] == res.fitness[1]
+    depth = -res.min_clearance[0] / COLLIDE_ROBOT.radius  # how deep, relative to the radius
+    assert 0 < depth <= 1 and strict[0] == pytest.approx(1000.0 * (1.0 + depth))
+    with pytest.raises(ValueError, match="collisions must be one of fail, allow"):
+        penalised_fitness(res, 1000.0, "ignore")
+
+
+def test_no_tuner_returns_a_colliding_lambda_unless_collision_blind():
+    blind = algorithm2(COLLIDE_ROBOT, COLLIDE, collision_blind=True)
+    strict = algorithm2(COLLIDE_ROBOT, COLLIDE)
+    assert blind.summary()["collided"] and blind.summary()["reached"]
+    assert not strict.summary()["collided"] and strict.summary()["reached"]
+    res = blind.rollout
+    ok = res.reached & ~res.collided
+    assert strict.lam == blind.grid[np.flatnonzero(ok)[np.argmin(res.fitness[ok])]]
+    assert strict.fitness > blind.fitness  # the paper's F of the collision-free optimum is higher
+    obj = Objective((COLLIDE,), COLLIDE_ROBOT)
+    grid = get_tuner("grid").tune(obj)
+    assert grid.lam == strict.lam and grid.best.score == strict.fitness and grid.summary()["collided"] is False
+    assert get_tuner("grid").tune(Objective((COLLIDE,), COLLIDE_ROBOT, collisions="allow")).lam == blind.lam
+    for method, budget in (("ga", 60), ("tpe", 40), ("cma", 60), ("nsga2", 80), ("gp", 15)):
+        res = get_tuner(method, seed=0).tune(obj, budget=budget)
+        assert res.summary()["collided"] is False and res.summary()["reached"] is True, method
+    # an obstacle 0.1 m behind the goal: every path that arrives overlaps it
+    trap = Scenario("trap", np.array([-2.0, 0.0]), np.array([0.5, 0.0]), np.array([[0.6, 0.0]]), np.array([0.0]))
+    with pytest.raises(ValueError, match="collides with an obstacle.*collision_blind=True"):
+        algorithm2(RobotConfig(0.3, 0.1, 0.0), trap, resolution=0.1)
+    assert algorithm2(RobotConfig(0.3, 0.1, 0.0), trap, resolution=0.1, collision_blind=True).summary()["collided"]
+
+
+def test_lambda_report_counts_collisions_as_failures():
+    rows = lambda_report([0.2, 0.9], COLLIDE_ROBOT, [COLLIDE])
+    assert [r["success_rate"] for r in rows] == [0.0, 1.0]
+    assert [r["reached_rate"] for r in rows] == [1.0, 1.0] and rows[0]["collision_rate"] == 1.0
+    assert rows[0]["mean_fitness"] is None
+    blind = lambda_report([0.2], COLLIDE_ROBOT, [COLLIDE], collisions="allow")
+    assert blind[0]["success_rate"] == 1.0 and blind[0]["mean_fitness"] is not None
+
+
+def test_a_robot_overlapping_an_obstacle_at_its_start_is_refused():
+    sc = Scenario("near", np.array([0.0, 0.0]), np.array([2.0, 0.0]), np.array([[0.0, 0.3]]), np.array([0.1]))
+    Objective((sc,), RobotConfig(0.3, 0.1, 0.0))  # radius 0.15 < 0.2: clear
+    with pytest.raises(ValueError, match="overlaps obstacle 0"):
+        Objective((sc,), RobotConfig(0.5, 0.1, 0.0))

@@ -29,6 +29,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _error(command: str, message: str, *, code: int = 2) -> int:
+    """Print ``vo-gym COMMAND: error: MESSAGE`` as one line on stderr; return the exit code."""
+    text = " ".join(str(message).split()) or "unknown error"
+    print(f"vo-gym {command}: error: {text}", file=sys.stderr)
+    return code
+
+
+def _os_message(exc: OSError) -> str:
+    """``PermissionError``, ``FileExistsError``... as one line naming the file and what went wrong."""
+    what = exc.strerror or str(exc) or type(exc).__name__
+    names = [n for n in (exc.filename, exc.filename2) if n is not None]
+    where = " -> ".join(repr(str(n)) for n in names)
+    hint = {
+        PermissionError: "check the file's permissions or choose another path",
+        FileExistsError: "a file stands where a directory is needed: choose another path",
+        NotADirectoryError: "a file stands where a directory is needed: choose another path",
+        IsADirectoryError: "a directory stands where a file is needed: choose another path",
+        FileNotFoundError: "check the path",
+    }.get(type(exc), "")
+    msg = f"{where}: {what}" if where else what
+    return f"{msg} ({hint})" if hint else msg
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -38,11 +61,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except MissingExtraError as exc:
-        print(f"vo-gym {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except ValueError as exc:
-        print(f"vo-gym {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return _error(args.command, str(exc))
+    except ValueError as exc:  # bad input, refused where it was read (one line by convention)
+        return _error(args.command, str(exc))
+    except OSError as exc:  # a file that cannot be read or written: the user's environment, not a bug
+        return _error(args.command, _os_message(exc), code=1)
     except KeyboardInterrupt:
         print(f"vo-gym {args.command}: interrupted", file=sys.stderr)
         return 130

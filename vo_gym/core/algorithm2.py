@@ -14,33 +14,98 @@ from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotC
 from vo_gym.core.planner import RolloutResult, rollout
 from vo_gym.core.scenarios import Scenario, get_scenario
 
-__all__ = ["lambda_grid", "algorithm2", "GridResult", "penalised_fitness", "DEFAULT_FAILURE_PENALTY"]
+__all__ = [
+    "lambda_grid",
+    "algorithm2",
+    "GridResult",
+    "penalised_fitness",
+    "acceptable",
+    "remaining_distance",
+    "check_collisions",
+    "COLLISIONS",
+    "DEFAULT_FAILURE_PENALTY",
+]
 
 #: The fitness charged for a path that does not reach the goal (see :func:`penalised_fitness`).
 DEFAULT_FAILURE_PENALTY: float = 1000.0
 
 
-def penalised_fitness(res: RolloutResult, penalty: float = DEFAULT_FAILURE_PENALTY) -> np.ndarray:
-    """A finite stand-in for F, shape ``(B,)``: what tuners minimise and what the env's reward negates.
+#: How a path that overlaps an obstacle (``RolloutResult.collided``) is scored: ``"fail"`` (the
+#: default: it is a failure, like a path that does not arrive) or ``"allow"`` (the paper's
+#: collision-blind reading: only its F counts).
+COLLISIONS = ("fail", "allow")
 
-    - A path that reaches the goal: ``min(F, penalty)`` (F itself unless it exceeds the penalty).
-    - A path that does not (``F = +inf``): ``penalty * (1 + min(r / D, 1))``, with ``r`` the distance
-      from its last point to the goal and ``D`` the start-goal distance. Every failure therefore
-      scores between ``penalty`` and ``2 * penalty``, worse than any path that arrives, and a failure
-      that ends nearer the goal scores better, which gives local searches (CMA-ES) a slope to follow
-      out of a region where every lam fails, instead of a flat plateau.
 
-    ``res`` must have been rolled out with ``record_paths=True`` when some path failed.
+def check_collisions(collisions: str) -> str:
+    """``collisions`` checked against :data:`COLLISIONS`."""
+    if collisions not in COLLISIONS:
+        raise ValueError(f"collisions must be one of {', '.join(COLLISIONS)}, got {collisions!r}")
+    return collisions
+
+
+def acceptable(res: RolloutResult, collisions: str = "fail") -> np.ndarray:
+    """Which paths count as successes, shape ``(B,)``: reached, and (``collisions="fail"``) collision-free."""
+    if check_collisions(collisions) == "allow":
+        return np.asarray(res.reached, dtype=bool)
+    return res.reached & ~res.collided
+
+
+def remaining_distance(res: RolloutResult) -> np.ndarray:
+    """Distance from each path's last point to the goal, metres, shape ``(B,)`` (0 when it arrived).
+
+    Uses the rollout's final points (``end``) when it has them, else its recorded points.
     """
-    reached = res.reached
-    out = np.where(reached, np.minimum(res.fitness, penalty), penalty)
-    if not reached.all():
-        fail = np.flatnonzero(~reached)
-        last = res.points[res.offsets[fail + 1] - 1]
-        remaining = np.hypot(*(last - res.scenario.goal).T)
-        out[fail] = penalty * (1.0 + np.minimum(remaining / res.scenario.distance, 1.0))
+    out = np.zeros(len(res))
+    lost = np.flatnonzero(~res.reached)
+    if lost.size:
+        final = getattr(res, "end", None)  # the planner's final points, known without the paths
+        if final is not None:
+            last = np.asarray(final)[lost]
+        else:
+            last = res.points[res.offsets[lost + 1] - 1]
+        out[lost] = np.hypot(*(last - res.scenario.goal).T)
     return out
 
+
+def penalised_fitness(
+    res: RolloutResult,
+    penalty: float = DEFAULT_FAILURE_PENALTY,
+    collisions: str = "fail",
+    *,
+    remaining: np.ndarray | None = None,
+) -> np.ndarray:
+    """A finite stand-in for F, shape ``(B,)``: what tuners minimise and what the env's reward negates.
+
+    - A success (see :func:`acceptable`): ``min(F, penalty)`` (F itself unless it exceeds the penalty).
+    - A failure: ``penalty * (1 + min(max(r / D, c / R_r), 1))``. ``r`` is the distance from the
+      path's last point to the goal (0 when it arrived) and ``D`` the start-goal distance; ``c`` is,
+      for a path that overlaps an obstacle (``collided``, counted with ``collisions="fail"``), how
+      deep it went, ``R_r - min_i rho_i`` (its ``-min_clearance``, 0 when the overlap lies between
+      two path points), and ``R_r`` the robot's radius. Every failure therefore scores between
+      ``penalty`` and ``2 * penalty``, worse than any success, and a failure that ends nearer the
+      goal, or collides less deeply, scores better, which gives local searches (CMA-ES) a slope to
+      follow out of a region where every lam fails, instead of a flat plateau.
+
+    ``collisions="allow"`` is the paper's collision-blind score: a colliding path that arrives counts
+    with its F. ``remaining``: the paths' final distances to the goal (default
+    :func:`remaining_distance`, which needs the points or final positions of the paths that did not
+    arrive).
+    """
+    ok = acceptable(res, collisions)
+    out = np.where(ok, np.minimum(res.fitness, penalty), penalty)
+    if not ok.all():
+        fail = np.flatnonzero(~ok)
+        frac = np.zeros(fail.size)
+        missed = ~res.reached[fail]
+        if missed.any():
+            r = remaining_distance(res) if remaining is None else np.asarray(remaining, dtype=np.float64)
+            frac[missed] = r[fail[missed]] / res.scenario.distance
+        if collisions == "fail":
+            hit = res.collided[fail]
+            depth = np.maximum(-res.min_clearance[fail], 0.0) / res.robot.radius
+            frac = np.where(hit, np.maximum(frac, depth), frac)
+        out[fail] = penalty * (1.0 + np.minimum(frac, 1.0))
+    return out
 
 
 def lambda_grid(resolution: float = 0.01, low: float = 0.0, high: float = 1.0) -> np.ndarray:
@@ -96,17 +161,30 @@ def algorithm2(
     field: FieldConfig | None = None,
     fitness: FitnessConfig | None = None,
     planner: PlannerConfig | None = None,
+    collision_blind: bool = False,
 ) -> GridResult:
     """Algorithm 2: roll out every lam of :func:`lambda_grid` on ``scenario``, keep the minimum F.
 
-    Raises ``ValueError`` when no lam of the grid reaches the goal.
+    By default a path that overlaps an obstacle (``collided``) is not a candidate: the result is the
+    lowest F among the paths that reach the goal without a collision. ``collision_blind=True`` is the
+    paper's own choice, the lowest F among every path that reaches the goal.
+
+    Raises ``ValueError`` when no lam of the grid qualifies.
     """
     grid = lambda_grid(resolution)
     res = rollout(get_scenario(scenario), robot, grid, field=field, fitness=fitness, planner=planner)
-    if not np.isfinite(res.fitness).any():
+    ok = acceptable(res, "allow" if collision_blind else "fail")
+    if not ok.any():
+        if res.reached.any():
+            raise ValueError(
+                f"every lam in [0, 1] that reaches the goal of scenario {res.scenario.name!r} with {robot} "
+                "collides with an obstacle (collision_blind=True, --collision-blind on the command line, "
+                "keeps the paper's collision-blind choice)"
+            )
         raise ValueError(
             f"no lam in [0, 1] reaches the goal of scenario {res.scenario.name!r} with {robot}: "
             "every fitness is +inf"
         )
-    i = res.best()
+    F = np.where(ok, res.fitness, np.inf)
+    i = int(np.argmin(F))
     return GridResult(lam=float(grid[i]), index=i, grid=grid, rollout=res)

@@ -20,9 +20,17 @@ __all__ = [
     "FitnessConfig",
     "PlannerConfig",
     "StepSizeWarning",
+    "MAX_ROBOT_LENGTH",
     "check_real",
     "check_lambdas",
 ]
+
+
+#: The largest diameter, step and margin a :class:`RobotConfig` accepts, metres. The scenarios of
+#: vo-gym are rooms of a few metres (the random arena is a 6 m square); a larger value is almost
+#: certainly a unit mistake (millimetres for metres). To go beyond it, raise this constant (e.g.
+#: ``vo_gym.core.config.MAX_ROBOT_LENGTH = 1000.0``) before building the robot.
+MAX_ROBOT_LENGTH: float = 10.0
 
 
 class StepSizeWarning(UserWarning):
@@ -111,6 +119,8 @@ class RobotConfig(_Config):
         step: distance moved per step in metres (> 0). Above the radius it warns
             (:class:`StepSizeWarning`): the paper assumes ``step <= R_r``.
         margin: the clearance wanted around obstacles, in metres (>= 0).
+
+    Each of the three is at most :data:`MAX_ROBOT_LENGTH` (10 m).
     """
 
     diameter: float = 0.3
@@ -121,6 +131,14 @@ class RobotConfig(_Config):
         object.__setattr__(self, "diameter", check_real("diameter", self.diameter, positive=True))
         object.__setattr__(self, "step", check_real("step", self.step, positive=True))
         object.__setattr__(self, "margin", check_real("margin", self.margin, nonnegative=True))
+        cap = float(MAX_ROBOT_LENGTH)
+        for name in ("diameter", "step", "margin"):
+            v = getattr(self, name)
+            if v > cap:
+                raise ValueError(
+                    f"{name} must be at most {cap:g} m (vo_gym.core.config.MAX_ROBOT_LENGTH: a larger robot is "
+                    f"almost certainly a unit mistake; raise that constant to go beyond it), got {v!r}"
+                )
         if self.step > self.radius:
             warnings.warn(
                 f"step={self.step} exceeds the robot radius {self.radius} (diameter "

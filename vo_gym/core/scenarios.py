@@ -25,7 +25,12 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["Scenario", "PAPER_SCENARIOS", "get_scenario", "load_scenario", "scenario_names"]
+__all__ = ["Scenario", "PAPER_SCENARIOS", "get_scenario", "load_scenario", "scenario_names", "MAX_COORDINATE"]
+
+#: The largest absolute coordinate (metres) of a start, a goal, an obstacle centre or radius, or an
+#: arena bound. Scenarios are rooms, not continents; beyond this, distances lose their precision and
+#: squared distances overflow. To go beyond it, raise this constant before building the scenario.
+MAX_COORDINATE: float = 1e6
 
 
 def _point(name: str, value: Any) -> np.ndarray:
@@ -37,7 +42,16 @@ def _point(name: str, value: Any) -> np.ndarray:
         raise ValueError(f"{name} must be a pair of numbers [x, y], got {value!r}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {value!r}")
+    _check_size(name, arr)
     return arr
+
+
+def _check_size(name: str, arr: np.ndarray) -> None:
+    if arr.size and float(np.max(np.abs(arr))) > MAX_COORDINATE:
+        raise ValueError(
+            f"{name} must lie within {MAX_COORDINATE:g} m of the origin "
+            f"(vo_gym.core.scenarios.MAX_COORDINATE; raise it to go beyond), got {np.asarray(arr).tolist()!r}"
+        )
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -98,6 +112,8 @@ class Scenario:
             r = radii[i]
             if not math.isfinite(r) or r < 0:
                 raise ValueError(f"obstacles[{i}].radius must be finite and >= 0, got {r!r}")
+            _check_size(f"obstacles[{i}].center", centers[i])
+            _check_size(f"obstacles[{i}].radius", radii[i : i + 1])
             for label, p in (("start", start), ("goal", goal)):
                 dist = float(np.hypot(*(p - centers[i])))
                 if dist <= r:
@@ -124,6 +140,8 @@ class Scenario:
                 bounds = tuple(check_real(f"bounds[{k}]", b) for k, b in enumerate(bounds))
             except TypeError as exc:
                 raise ValueError(f"bounds must be (xmin, ymin, xmax, ymax), got {self.bounds!r}") from exc
+            if len(bounds) == 4:
+                _check_size("bounds", np.array(bounds))
             if len(bounds) != 4 or not (bounds[0] < bounds[2] and bounds[1] < bounds[3]):
                 raise ValueError(
                     f"bounds must be (xmin, ymin, xmax, ymax) with xmin < xmax and ymin < ymax, "
@@ -195,6 +213,16 @@ class Scenario:
         for key in ("start", "goal"):
             if key not in data:
                 raise ValueError(f"{source}: missing key {key!r} (a pair of numbers [x, y])")
+        for key in ("name", "description"):
+            if key in data and not isinstance(data[key], str):
+                raise ValueError(f"{source}: {key} must be a string, got {data[key]!r}")
+        bounds = data.get("bounds")
+        if bounds is not None and (
+            not isinstance(bounds, (list, tuple))
+            or len(bounds) != 4
+            or any(isinstance(b, bool) or not isinstance(b, (int, float)) for b in bounds)
+        ):
+            raise ValueError(f"{source}: bounds must be a list of four numbers [xmin, ymin, xmax, ymax], got {bounds!r}")
         obstacles = data.get("obstacles", [])
         if not isinstance(obstacles, list):
             raise ValueError(f"{source}: obstacles must be a list of tables, got {obstacles!r}")
@@ -213,7 +241,7 @@ class Scenario:
             velocities.append(_point(f"{source}: obstacles[{i}].velocity", ob.get("velocity", [0, 0])))
         try:
             return cls(
-                name=str(data.get("name", Path(source).stem or "scenario")),
+                name=data.get("name", Path(source).stem or "scenario"),
                 start=_point(f"{source}: start", data["start"]),
                 goal=_point(f"{source}: goal", data["goal"]),
                 centers=np.array(centers).reshape(-1, 2),
@@ -222,8 +250,8 @@ class Scenario:
                 gains=FieldConfig.from_dict(data["field"], where=f"{source}: field")
                 if "field" in data
                 else None,
-                bounds=tuple(data["bounds"]) if "bounds" in data else None,
-                description=str(data.get("description", "")),
+                bounds=tuple(bounds) if bounds is not None else None,
+                description=data.get("description", ""),
             )
         except ValueError as exc:
             msg = str(exc)
@@ -298,9 +326,14 @@ def load_scenario(path: str | Path) -> Scenario:
         rho0 = 2.0
     """
     p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"scenario file {str(p)!r} is a directory: expected a .toml or .json file")
     if not p.is_file():
         raise ValueError(f"scenario file {str(p)!r} does not exist")
-    text = p.read_bytes()
+    try:
+        text = p.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"cannot read scenario file {str(p)!r}: {exc.strerror or exc}") from None
     suffix = p.suffix.lower()
     try:
         if suffix == ".toml":
@@ -322,6 +355,8 @@ def get_scenario(spec: str | Path | Scenario) -> Scenario:
         return PAPER_SCENARIOS[spec]
     if isinstance(spec, (str, Path)) and Path(spec).suffix.lower() in (".toml", ".json"):
         return load_scenario(spec)
+    if isinstance(spec, (str, Path)) and str(spec) and Path(spec).is_dir():
+        raise ValueError(f"scenario {str(spec)!r} is a directory: expected a name {scenario_names()} or a .toml/.json file")
     raise ValueError(
         f"scenario must be one of {scenario_names()}, a .toml/.json file, or a Scenario; got {spec!r}"
     )

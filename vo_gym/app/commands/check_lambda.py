@@ -2,7 +2,8 @@
 
 The paper says the lam tuned on its test case "should be suitable for any other test case". This
 command measures it: for each lam given, on ``--n`` random scenarios of the env's generator (or on the
-``--scenario`` ones), the success rate, the collision rate, how often and how deep the robot enters the
+``--scenario`` ones), the success rate (goal reached without a collision; ``--collision-blind``: goal
+reached), the rate of reaching the goal, the collision rate, how often and how deep the robot enters the
 safety margin, the mean F of the paths that reach the goal, and the path length over the straight
 start-goal distance. ``--oracle R`` also tunes each scenario on a grid of resolution R and reports the
 mean regret of the lam against those per-scenario optima.
@@ -13,7 +14,13 @@ from __future__ import annotations
 import argparse
 import json
 
-from vo_gym.app.commands.tune import add_robot_arguments, finite_or_none, robot_from_args
+from vo_gym.app.commands.tune import (
+    add_collision_argument,
+    add_robot_arguments,
+    collisions_from_args,
+    finite_or_none,
+    robot_from_args,
+)
 
 
 def _lams(text: str) -> list[float]:
@@ -58,6 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="RES",
         help="also tune every scenario on a lam grid of this resolution and report the regret",
     )
+    add_collision_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -87,19 +95,22 @@ def run(args: argparse.Namespace) -> int:
     else:
         scenarios = build_scenarios(None, n_random=args.n, seed=args.seed, n_obstacles=args.obstacles)
         source = f"{args.n} random scenarios (seed {args.seed}, {args.obstacles} obstacles)"
-    rows = lambda_report(lams, robot, scenarios, oracle_resolution=args.oracle)
+    collisions = collisions_from_args(args)
+    rows = lambda_report(lams, robot, scenarios, oracle_resolution=args.oracle, collisions=collisions)
     if args.json:
         out = {
             "diameter": robot.diameter,
             "step": robot.step,
             "margin": robot.margin,
             "scenarios": source,
+            "collisions": collisions,
             "results": [finite_or_none(r) for r in rows],
         }
         print(json.dumps(out))
         return 0
-    print(f"robot: diameter {robot.diameter} m, step {robot.step} m, margin {robot.margin} m; on {source}")
-    head = ["lambda", "success", "collision", "in margin", "depth m", "mean F", "median F", "length/line"]
+    rule = "collision-blind: success = goal reached" if collisions == "allow" else "success = goal reached without a collision"
+    print(f"robot: diameter {robot.diameter} m, step {robot.step} m, margin {robot.margin} m; on {source} ({rule})")
+    head = ["lambda", "success", "reached", "collision", "in margin", "depth m", "mean F", "median F", "length/line"]
     if args.oracle:
         head += ["oracle F", "regret"]
     print("  ".join(f"{h:>11}" for h in head))
@@ -107,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
         cells = [
             _num(r["lambda"]),
             _pct(r["success_rate"]),
+            _pct(r["reached_rate"]),
             _pct(r["collision_rate"]),
             _pct(r["margin_violation_rate"]),
             _num(r["mean_violation_depth"], ".4f"),

@@ -36,6 +36,20 @@ def add_robot_arguments(p: argparse.ArgumentParser, *, required: bool = True) ->
             )
 
 
+def add_collision_argument(p) -> None:
+    """``--collision-blind``: count a path through an obstacle as a success (the paper's choice)."""
+    p.add_argument(
+        "--collision-blind",
+        action="store_true",
+        help="the paper's collision-blind choice: a path that overlaps an obstacle counts with its F "
+        "(default: it is a failure, so no lam whose path runs through an obstacle is returned)",
+    )
+
+
+def collisions_from_args(args: argparse.Namespace) -> str:
+    return "allow" if getattr(args, "collision_blind", False) else "fail"
+
+
 def add_objective_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("objective (scenario set, aggregation, fitness weights)")
     g.add_argument(
@@ -70,6 +84,7 @@ def add_objective_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="F counted for a scenario whose goal is not reached (default 1000)",
     )
+    add_collision_argument(g)
     g.add_argument("--w1", type=float, default=1.0, help="weight of alphapath in F (default 1)")
     g.add_argument("--w2", type=float, default=1.0, help="weight of d in F (default 1)")
 
@@ -163,6 +178,7 @@ def objective_from_args(args: argparse.Namespace, robot: RobotConfig):
         fitness=FitnessConfig(w1=args.w1, w2=args.w2),
         aggregate=args.aggregate,
         penalty=DEFAULT_PENALTY if args.penalty is None else args.penalty,
+        collisions=collisions_from_args(args),
     )
 
 
@@ -229,15 +245,21 @@ def _fmt(result: dict) -> str:
     for k in ("eta", "rho0"):
         if k in result:
             lines.append(f"{k + '*':<10} {result[k]:.4g}")
+    paper_f = result.get("paper_fitness")
     lines += [
         f"F*         {result['fitness']:.6g}",
+        f"paper F    {paper_f:.6g}" if paper_f is not None and math.isfinite(paper_f) else "paper F    inf (not reached)",
         f"alphapath  {result['alphapath']:.6g}",
         f"d          {result['d']:.6g}",
         f"min safe   {result['min_safe']:+.4f} m"
         if result.get("min_safe") is not None
         else "min safe   none (no obstacle)",
         f"reached    {'yes' if result['reached'] else 'no'}",
+        f"collided   {'yes' if result['collided'] else 'no'}"
+        + (" (collision-blind)" if result.get("collisions") == "allow" else ""),
     ]
+    if "collision_rate" in result:
+        lines.append(f"collisions {result['collision_rate']:.0%} of the scenarios")
     if result.get("n_scenarios", 1) > 1:
         lines.append(
             f"success    {result['success_rate']:.0%} of {result['n_scenarios']} scenarios ({result['aggregate']})"
@@ -260,14 +282,19 @@ def run(args: argparse.Namespace) -> int:
     res = tuner.tune(objective, args.budget)
     best = res.best
     if best.success == 0.0:
+        if best.collision > 0 and objective.collisions == "fail":
+            raise ValueError(
+                f"every candidate that reaches the goal collides with an obstacle ({res.n_evaluations} evaluations "
+                f"with {robot}): --collision-blind keeps the paper's collision-blind choice"
+            )
         raise ValueError(
             f"no candidate reached the goal on any scenario ({res.n_evaluations} evaluations with {robot}): "
             "every fitness is +inf"
         )
     if best.success < 1.0:
         print(
-            f"warning: the best candidate reaches the goal on {best.success:.0%} of the scenarios; its F counts "
-            f"{objective.penalty:g} for each of the others",
+            f"warning: the best candidate succeeds on {best.success:.0%} of the scenarios; its F counts "
+            f"{objective.penalty:g} or more for each of the others",
             file=sys.stderr,
         )
     result = res.summary()
@@ -287,16 +314,19 @@ def run(args: argparse.Namespace) -> int:
     if "front" in res.extra:
         result["front_size"] = len(res.extra["front"])
     if args.history:
-        res.write_history(args.history)
         result["history"] = str(args.history)
     if args.plot:
-        _plot(res, args.plot)
         result["plot"] = str(args.plot)
+    # the result is printed before anything is written, so that a failing write loses nothing
     if args.json:
-        print(json.dumps(finite_or_none(result)))
+        print(json.dumps(finite_or_none(result)), flush=True)
     else:
-        print(_fmt(result))
-        if args.plot:
+        print(_fmt(result), flush=True)
+    if args.history:
+        res.write_history(args.history)
+    if args.plot:
+        _plot(res, args.plot)
+        if not args.json:
             print(f"figure     {args.plot}")
     return 0
 
@@ -308,12 +338,11 @@ def _plot(res, path: str) -> None:
 
         plot_pareto(res, path)
     elif res.method == "grid" and obj.dim == 1 and len(obj.scenarios) == 1:
-        import numpy as np
 
         from vo_gym.core.planner import rollout
         from vo_gym.sim.plotting import plot_tuning
 
-        lam = np.array([t.params["lam"] for t in res.history])
+        lam = res.column("lam")
         ro = rollout(
             obj.scenarios[0], obj.robot, lam, field=obj.field, fitness=obj.fitness, planner=obj.planner
         )

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, penalised_fitness
+from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, acceptable, penalised_fitness
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
 from vo_gym.core.generators import random_scenario
 from vo_gym.core.planner import RolloutResult, rollout
@@ -155,13 +155,16 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Rewards
 
     ``-F`` of the path (equation 3.8, ``w1 * alphapath + w2 * d``) when the path reaches the goal
-    (exactly, unless F exceeds ``failure_penalty``; the reward is then ``-failure_penalty``).
-    A path that does not reach the goal has ``F = +inf`` (docs/model.md); its reward is
-    ``-failure_penalty * (1 + min(r / D, 1))``, ``r`` the distance from the path's last point to the
-    goal and ``D`` the start-goal distance: between ``-2 * failure_penalty`` and ``-failure_penalty``
-    (default 1000; paths that arrive have F below about 100 on the paper's cases), less negative when
-    the robot ended nearer the goal (:func:`penalised_fitness`, the same score the tuners of
-    :mod:`agents` minimise). The reward is always finite, in ``[-2 * failure_penalty, 0]``; ``info``
+    without overlapping an obstacle (exactly, unless F exceeds ``failure_penalty``; the reward is
+    then ``-failure_penalty``). A failure is a path that does not reach the goal (``F = +inf``,
+    docs/model.md) or, unless ``collision_blind``, one that overlaps an obstacle on the way
+    (``collided``); its reward is ``-failure_penalty * (1 + min(max(r / D, c / R_r), 1))``, ``r`` the
+    distance from the path's last point to the goal, ``D`` the start-goal distance, ``c`` the depth
+    of the collision and ``R_r`` the robot's radius: between ``-2 * failure_penalty`` and
+    ``-failure_penalty`` (default 1000; paths that arrive have F below about 100 on the paper's
+    cases), less negative when the robot ended nearer the goal or collided less deeply
+    (:func:`penalised_fitness`, the same score the tuners of :mod:`vo_gym.agents` minimise).
+    ``collision_blind=True`` is the paper's collision-blind reward: ``-F`` for every path that arrives. The reward is always finite, in ``[-2 * failure_penalty, 0]``; ``info``
     carries the true F.
 
     ## Starting State
@@ -174,9 +177,9 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Episode End
 
-    Every episode ends after its one step: ``terminated=True``, ``truncated=False``. Stepping again
-    without a reset evaluates another lam on the same configuration (each such step is its own
-    one-step episode; the observation stays the same).
+    Every episode ends after its one step: ``terminated=True``, ``truncated=False``. A further
+    ``step`` without a ``reset`` is refused (``gymnasium.error.ResetNeeded``), and so is a ``step``
+    after a ``reset`` that raised; :meth:`evaluate` scores many lam on the current configuration.
 
     ## Info
 
@@ -207,6 +210,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
     | `step_le_radius`  | bool                          | `True`       | draw a random step at most the radius |
     | `n_obstacles`     | int                           | 10           | obstacles of `"random"` scenarios |
     | `failure_penalty` | float                         | 1000         | F charged when the goal is not reached |
+    | `collision_blind` | bool                          | `False`      | the paper's reward: a path through an obstacle counts with its F |
     | `fitness`, `field`, `planner` | FitnessConfig, FieldConfig, PlannerConfig | defaults | the paper's weights, gains (default the scenario's own) and the step budget |
     | `record_path`     | bool                          | `False`      | put the path in `info` |
     | `render_mode`     | None or `"rgb_array"`         | `None`       | `"rgb_array"` draws the last path (matplotlib) |
@@ -231,6 +235,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
         step_le_radius: bool = True,
         n_obstacles: int = 10,
         failure_penalty: float = DEFAULT_FAILURE_PENALTY,
+        collision_blind: bool = False,
         fitness: FitnessConfig | None = None,
         field: FieldConfig | None = None,
         planner: PlannerConfig | None = None,
@@ -247,6 +252,9 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
         self._scenario_spec = self._check_scenario_spec(scenario)
         self.n_obstacles = int(check_real("n_obstacles", n_obstacles, nonnegative=True, integer=True))
         self.failure_penalty = check_real("failure_penalty", failure_penalty, positive=True)
+        if not isinstance(collision_blind, (bool, np.bool_)):
+            raise ValueError(f"collision_blind must be True or False, got {collision_blind!r}")
+        self.collisions = "allow" if collision_blind else "fail"
         self.step_le_radius = bool(step_le_radius)
         for name, val, cls in (
             ("fitness", fitness, FitnessConfig),
@@ -289,6 +297,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
             "step_le_radius": True,
             "n_obstacles": 10,
             "failure_penalty": DEFAULT_FAILURE_PENALTY,
+            "collision_blind": False,
             "record_path": False,
             "render_mode": None,
         }
@@ -323,6 +332,8 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
     # -- Gymnasium API -----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        self._obs = None  # a reset that raises leaves no episode to step
+        self._last = None
         options = dict(options or {})
         unknown = sorted(set(options) - {"diameter", "step", "margin", "scenario"})
         if unknown:
@@ -371,6 +382,11 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: Any):
         if self._obs is None:
             raise ResetNeeded("call reset() before step()")
+        if self._last is not None:
+            raise ResetNeeded(
+                "the episode has ended (LambdaTuning-v0 episodes are one step): call reset() before step(), "
+                "or evaluate() to score several lam on one configuration"
+            )
         lam = self._check_action(action)
         record = self.record_path or self.render_mode is not None
         res = self._rollout(np.array([lam]), True)  # the points are needed for a failure's reward
@@ -380,7 +396,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
         info.update(res.summary(0))
         info["lam"] = info.pop("lambda")
         info["stuck"] = bool(res.stuck[0])
-        info["penalised"] = bool(not res.reached[0] or res.fitness[0] > self.failure_penalty)
+        info["penalised"] = bool(not acceptable(res, self.collisions)[0] or res.fitness[0] > self.failure_penalty)
         info["remaining"] = float(np.hypot(*(res.path(0)[-1] - self.scenario.goal)))
         if record:
             info["path"] = res.path(0).copy()
@@ -399,7 +415,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
         )
 
     def _rewards(self, res: RolloutResult) -> np.ndarray:
-        return -penalised_fitness(res, self.failure_penalty)
+        return -penalised_fitness(res, self.failure_penalty, self.collisions)
 
     def evaluate(self, lams: Sequence[float] | np.ndarray) -> tuple[np.ndarray, RolloutResult]:
         """Rewards of many lam on the current configuration at once (one batched rollout).
