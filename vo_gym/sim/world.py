@@ -14,7 +14,9 @@
 Exactness. pymunk integrates ``p += v dt`` in floating point, which would drift from the
 controller's target ``q + s F/|F|`` by about 1e-17 m per sub-step. When no contact happened during a
 control step the robot is put exactly on the target, so that with exact sensing the world traces the
-core planner's path bit for bit; after a contact the position is pymunk's (the contact resolved).
+core planner's path bit for bit; after a contact the position is pymunk's, with any overlap left
+removed in closed form (:meth:`World._resolve`: out of the obstacles, inside the arena), so that a
+robot the field keeps pushing into a wall or an obstacle never sinks through it.
 
 No tunnelling. Besides pymunk's contacts (detected at the end of each sub-step), every control step
 is checked in closed form: the smallest distance between the robot's straight move and each
@@ -310,7 +312,8 @@ class World:
         ``rho`` (optional) are the obstacles' true surface distances at the current position, used
         to skip the closed-form contact check for the obstacles out of reach. Returns whether the
         robot touched an obstacle or a wall during the step (pymunk's contacts or the closed-form
-        check). Without contact the robot ends exactly on the target.
+        check). Without contact the robot ends exactly on the target; after one, where pymunk put it
+        less any overlap (:meth:`_resolve`).
         """
         px, py = self.px, self.py
         self._touch = False

@@ -1,7 +1,7 @@
 """``vo-gym play``: run one episode of ``vo_gym/VirtualObstacle-v0`` and record it (the ``render`` extra).
 
 ``vo-gym play --scenario paper-a3 --lam 0.48 --out a3.gif`` writes an animated GIF (or an MP4 for
-``.mp4``); without ``--out`` the episode is shown in a window.
+``.mp4``); without ``--out`` the episode is shown in a window (an error where there is no display).
 """
 
 from __future__ import annotations
