@@ -125,6 +125,9 @@ def save_policy(model: Any, path: str | Path, algo: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     st.save_file(tensors, str(tmp), metadata=meta)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # as an ordinary file (the writer makes it private)
     os.replace(tmp, path)
     return path
 

@@ -46,6 +46,7 @@ __all__ = [
     "WRAPPERS",
     "SAFE_ON_RESUME",
     "config_names",
+    "zoo_file",
     "hyperparams_file",
     "read_yaml",
     "load_config",
@@ -110,6 +111,17 @@ WRAPPERS: dict[str, Callable[..., gym.Env]] = {
 
 def _hyperparams_dir() -> Any:
     return importlib.resources.files("vo_gym.agents") / "hyperparams"
+
+
+def zoo_file(algo: str) -> Path:
+    """The rl-baselines3-zoo hyperparameter file of ``algo`` shipped with vo-gym (``ppo`` or ``sac``),
+    for ``python -m rl_zoo3.train --algo ALGO --env vo_gym/... --gym-packages vo_gym --conf-file FILE``.
+    Its ``env_wrapper`` lists name the wrappers of :mod:`vo_gym.sim.wrappers`."""
+    res = _hyperparams_dir() / "zoo" / f"{algo}.yml"
+    if not res.is_file():
+        known = sorted(p.name[:-4] for p in (_hyperparams_dir() / "zoo").iterdir() if p.name.endswith(".yml"))
+        raise ValueError(f"no rl-zoo3 hyperparameter file for algo {algo!r}; expected one of {known}")
+    return Path(str(res))
 
 
 def config_names() -> list[str]:

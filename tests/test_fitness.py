@@ -7,10 +7,13 @@ from vo_gym.core.config import FitnessConfig, RobotConfig
 from vo_gym.core.fitness import (
     FitnessTracker,
     algorithm1,
+    closest_term,
     path_fitness,
     safe_values,
     turn_angles,
+    turn_term,
     window_mask,
+    window_term,
 )
 
 PATH = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 1.0], [3.0, 1.0]])
@@ -96,3 +99,61 @@ def test_bad_points():
         path_fitness(np.zeros((3, 3)), *ONE, robot(0.1))
     with pytest.raises(ValueError, match="finite"):
         path_fitness(np.array([[0, 0], [np.nan, 1.0]]), *ONE, robot(0.1))
+
+
+# -- the kernels against the reference ---------------------------------------------------------------
+
+
+def _random_path(rng, n):
+    return np.cumsum(rng.normal(0, 0.3, (n, 2)), axis=0)
+
+
+def test_turn_term_equals_the_reference_turns():
+    rng = np.random.default_rng(3)
+    for n in (3, 4, 17):
+        p = _random_path(rng, n)
+        seg = np.diff(p, axis=0)
+        got = turn_term(seg[:-1, 0], seg[:-1, 1], seg[1:, 0], seg[1:, 1])
+        np.testing.assert_allclose(got, (turn_angles(p) / np.pi) ** 2, rtol=0, atol=1e-15)
+    # a U-turn is a full turn, straight on is none, lengths do not matter
+    np.testing.assert_array_equal(
+        turn_term(np.array([1.0, 2.0]), np.array([0.0, 0.0]), np.array([-3.0, 5.0]), np.array([0.0, 0.0])), [1.0, 0.0]
+    )
+
+
+def test_window_and_closest_terms_equal_path_fitness_d():
+    rng = np.random.default_rng(4)
+    r = robot(0.1)
+    for _ in range(30):
+        p = _random_path(rng, int(rng.integers(2, 12)))
+        centers = rng.uniform(-1, 1, (int(rng.integers(1, 4)), 2))
+        radii = rng.uniform(0, 0.3, len(centers))
+        cfg = FitnessConfig(band=float(rng.uniform(0, 0.8)), w=float(rng.uniform(1, 30)), S=float(rng.uniform(0.5, 3)))
+        safe = safe_values(p, centers, radii, r)
+        band = cfg.band_for(r)
+        d = window_term(safe, band, cfg.w, cfg.S).sum() + closest_term(safe.min(), band, cfg.w, cfg.S)
+        assert d == pytest.approx(path_fitness(p, centers, radii, r, cfg).d, rel=1e-12, abs=1e-15)
+
+
+def test_closest_term_counts_only_outside_the_band():
+    assert closest_term(np.array(0.3), 0.5, 20.0, 2.0) == 0.0  # in the band: counted by window_term
+    assert closest_term(np.array(0.7), 0.5, 20.0, 2.0) == pytest.approx((0.7 / 2) ** 2)
+    assert closest_term(np.array(np.inf), 0.5, 20.0, 2.0) == 0.0  # no obstacle at all
+    np.testing.assert_allclose(window_term(np.array([-0.1, 0.2, 0.6]), 0.5, 20.0, 2.0), [1.0, 0.01, 0.0])
+
+
+def test_tracker_equals_path_fitness_on_random_paths():
+    rng = np.random.default_rng(5)
+    r = robot(0.2)
+    for _ in range(20):
+        p = _random_path(rng, int(rng.integers(1, 10)))
+        centers = rng.uniform(-1, 1, (2, 2))
+        radii = np.array([0.1, 0.0])
+        cfg = FitnessConfig(band=0.4)
+        tr = FitnessTracker(r, cfg)
+        for point, s in zip(p, safe_values(p, centers, radii, r)):
+            tr.add(point, s)
+        ref = path_fitness(p, centers, radii, r, cfg)
+        got = tr.terms(True)
+        for name in ("alphapath", "d", "fitness", "min_safe"):
+            assert getattr(got, name) == pytest.approx(getattr(ref, name), rel=1e-12, abs=1e-15), name

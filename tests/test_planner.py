@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from vo_gym import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, Scenario, path_fitness, rollout
+from vo_gym.core.planner import Reading, WorkLimits, reroll
 
 ROBOT = RobotConfig(diameter=0.3, step=0.1, margin=0.113)
 
@@ -152,3 +153,259 @@ def test_bad_lambda(lam):
 def test_bad_robot_argument():
     with pytest.raises(ValueError, match="robot"):
         rollout("paper-a3", {"diameter": 0.3}, [0.5])
+
+
+# -- contacts between points and at the walls --------------------------------------------------------
+
+
+def test_segment_circle_contact_by_hand():
+    from vo_gym.core.geometry import segment_distance_sq, segment_hits_circle
+
+    # through the circle: the segment from (-1, 0) to (1, 0) passes the centre (0, 0.5) at 0.5
+    assert segment_distance_sq(-1.0, 0.0, 1.0, 0.0, 0.0, 0.5) == pytest.approx(0.25)
+    assert segment_hits_circle(-1.0, 0.0, 1.0, 0.0, 0.0, 0.5, 0.6)
+    # both end points are 1.118 away: a check at the points alone misses it
+    assert not segment_hits_circle(-1.0, 0.0, -1.0, 0.0, 0.0, 0.5, 0.6)
+    # tangent: the distance equals the reach, which is not an overlap
+    assert not segment_hits_circle(-1.0, 0.0, 1.0, 0.0, 0.0, 0.5, 0.5)
+    assert segment_hits_circle(-1.0, 0.0, 1.0, 0.0, 0.0, 0.5, np.nextafter(0.5, 1.0))
+    # beyond an end: the closest point is the end (2, 0), at distance sqrt(2) from (3, 1)
+    assert segment_distance_sq(0.0, 0.0, 2.0, 0.0, 3.0, 1.0) == pytest.approx(2.0)
+    # an end point inside, the other outside
+    assert segment_hits_circle(0.0, 0.0, 2.0, 0.0, 2.1, 0.0, 0.2)
+    # zero length: the point itself
+    assert segment_distance_sq(1.0, 1.0, 1.0, 1.0, 1.0, 2.0) == pytest.approx(1.0)
+    assert segment_hits_circle(1.0, 1.0, 1.0, 1.0, 1.0, 1.5, 0.6)
+    assert not segment_hits_circle(1.0, 1.0, 1.0, 1.0, 1.0, 2.0, 1.0)
+    # arrays broadcast: two segments against two centres
+    hit = segment_hits_circle(
+        np.array([-1.0, -1.0]), np.array([0.0, 3.0]), np.array([1.0, 1.0]), np.array([0.0, 3.0]),
+        np.array([[0.0], [0.0]]), np.array([[0.5], [3.2]]), np.array([[0.6], [0.1]]),
+    )
+    np.testing.assert_array_equal(hit, [[True, False], [False, False]])
+
+
+def test_outside_box_by_hand():
+    from vo_gym.core.geometry import outside_box
+
+    box = (0.0, 0.0, 2.0, 1.0)
+    np.testing.assert_array_equal(
+        outside_box(np.array([1.0, 0.0, 2.0, -1e-12, 1.0]), np.array([0.5, 0.0, 1.0, 0.5, 1.0 + 1e-12]), box),
+        [False, False, False, True, True],
+    )
+
+
+def test_a_move_through_an_obstacle_between_two_points_is_a_collision():
+    # lam = 0 drives straight along y = 0 (the virtual obstacle in range); the robot of radius 0.15
+    # reaches 0.16 from the centre of the obstacle of radius 0.01 at (0.075, 0.155). Its points at
+    # x = 0 and x = 0.15 are 0.172 from it; the move between them passes at 0.155.
+    robot = RobotConfig(diameter=0.3, step=0.15, margin=0.0)
+    sc = Scenario(name="graze", start=[-0.6, 0.0], goal=[0.9, 0.0], centers=[[0.075, 0.155]], radii=[0.01])
+    res = rollout(sc, robot, [0.0])
+    p = res.path(0)
+    np.testing.assert_allclose(p[:, 1], 0.0, atol=1e-9)
+    assert res.min_clearance[0] > 0  # no point overlaps: it is the move between (0, 0) and (0.15, 0)
+    assert res.collided[0] and res.reached[0]
+    far = sc.with_obstacles([[0.075, 0.2]], [0.01])
+    assert not rollout(far, robot, [0.0]).collided[0]
+
+
+def test_the_final_move_onto_the_goal_is_checked_too():
+    # the last constant-step point is 0.1 before the goal; the obstacle sits on that last segment
+    robot = RobotConfig(diameter=0.2, step=0.1, margin=0.0)
+    # (1.0, 0) and the goal (1.05, 0) are 0.1011 from the point obstacle (1.025, 0.098); the move 0.098
+    sc = Scenario(name="last", start=[0.0, 0.0], goal=[1.05, 0.0], centers=[[1.025, 0.098]], radii=[0.0])
+    res = rollout(sc, robot, [0.0])
+    assert res.reached[0] and res.steps[0] == 10
+    assert res.min_clearance[0] > 0 and res.collided[0]
+
+
+def test_leaving_the_bounds_is_a_collision():
+    robot = RobotConfig(diameter=0.3, step=0.1, margin=0.0)
+    inside = Scenario(name="box", start=[-1.0, 0.0], goal=[1.0, 0.0], bounds=(-2.0, -1.0, 2.0, 1.0))
+    assert not rollout(inside, robot, [0.0]).collided[0]
+    # the straight path at y = 0.9 runs within the robot's radius of the wall at y = 1
+    near = Scenario(name="wall", start=[-1.0, 0.9], goal=[1.0, 0.9], bounds=(-2.0, -1.0, 2.0, 1.0))
+    res = rollout(near, robot, [0.0])
+    assert res.reached[0] and res.collided[0]
+
+
+def test_collided_agrees_with_the_pymunk_world():
+    """The planner flags a contact exactly when the env (exact sensing, the same path) reports one."""
+    from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
+
+    n_collided = 0
+    for lam, diameter, step in ((0.25, 0.7, 0.35), (0.6, 0.7, 0.35), (0.25, 0.3, 0.15), (0.6, 0.3, 0.15)):
+        env = VirtualObstacleEnv("random", sensing="exact", lam=lam, diameter=diameter, step=step, margin=0.05)
+        robot = RobotConfig(diameter=diameter, step=step, margin=0.05)
+        for seed in range(10):
+            env.reset(seed=seed)
+            collided = False
+            while True:
+                _, _, terminated, truncated, info = env.step(np.zeros(1, np.float32))
+                collided |= bool(info["collided"])
+                if terminated or truncated:
+                    break
+            assert collided == bool(rollout(env.scenario, robot, lam).collided[0]), (lam, diameter, step, seed)
+            n_collided += collided
+    assert n_collided >= 1
+
+
+# -- bounded work ------------------------------------------------------------------------------------
+
+
+def test_a_tiny_step_is_refused_before_any_work():
+    with pytest.raises(ValueError, match="min_step_ratio"):
+        rollout("paper-a3", RobotConfig(diameter=0.3, step=1e-300, margin=0.1), [0.5])
+    with pytest.raises(ValueError, match="min_step_ratio"):
+        rollout("paper-a3", RobotConfig(diameter=0.3, step=2e-6, margin=0.1), [0.5])
+    # beyond the cap on request (the budget is then the only limit)
+    res = rollout(
+        "paper-a3", RobotConfig(diameter=0.3, step=2e-6, margin=0.1), [0.5],
+        planner=PlannerConfig(max_steps=3), limits=WorkLimits(min_step_ratio=1e-7),
+    )
+    assert res.steps[0] == 3
+
+
+def test_a_huge_budget_is_refused():
+    with pytest.raises(ValueError, match=r"budget of 100000000 steps exceeds the cap of 10000000.*max_budget"):
+        rollout("paper-a3", ROBOT, [0.5], planner=PlannerConfig(max_steps=10**8))
+    res = rollout("paper-a3", ROBOT, [0.5], planner=PlannerConfig(max_steps=10**8), limits=WorkLimits(max_budget=10**8))
+    assert res.reached[0]
+
+
+def test_recording_too_many_points_is_refused_but_scores_alone_are_not():
+    lams = np.zeros(200_000)
+    with pytest.raises(ValueError, match="record_paths=False.*max_bytes"):
+        rollout("paper-a3", ROBOT, lams, planner=PlannerConfig(budget_factor=200.0))
+    with pytest.raises(ValueError, match="max_bytes"):
+        rollout("paper-a3", ROBOT, [0.5], limits=WorkLimits(max_bytes=100.0), record_paths=False)
+
+
+def test_chunks_give_the_same_results_as_one_batch():
+    lams = np.linspace(0.0, 1.2, 53)
+    one = rollout("paper-a3", ROBOT, lams)
+    chunked = rollout("paper-a3", ROBOT, lams, limits=WorkLimits(chunk=7))
+    for name in ("reached", "collided", "stuck", "steps", "length", "end", "min_safe", "alphapath", "d", "fitness"):
+        np.testing.assert_array_equal(getattr(chunked, name), getattr(one, name), err_msg=name)
+    np.testing.assert_array_equal(chunked.points, one.points)
+
+
+def test_a_million_lambdas_without_paths_run_in_bounded_memory():
+    import tracemalloc
+
+    lams = np.linspace(0.0, 1.0, 1_000_001)  # a resolution of 1e-6
+    tracemalloc.start()
+    try:
+        res = rollout("paper-a3", ROBOT, lams, record_paths=False)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert res.reached.all() and np.isfinite(res.fitness).all()
+    # the outputs (about 130 bytes a path) plus one chunk's working set, far below the batch's
+    assert peak < 150 * lams.size + 40 * 2**20, peak
+    i = res.best()
+    assert res.lam[i] == pytest.approx(0.46, abs=0.01)
+
+
+def test_reroll_gives_the_paths_of_chosen_rows():
+    lams = np.linspace(0.0, 1.0, 21)
+    res = rollout("paper-a3", ROBOT, lams, record_paths=False)
+    assert not res.has_paths
+    best = res.best()
+    again = reroll(res, best)
+    assert again.has_paths and again.lam[0] == lams[best] and again.fitness[0] == res.fitness[best]
+    np.testing.assert_array_equal(again.path(0), rollout("paper-a3", ROBOT, lams).path(best))
+    classic = rollout("paper-a3", ROBOT, None, record_paths=False)
+    np.testing.assert_array_equal(reroll(classic, 0).path(0), rollout("paper-a3", ROBOT, None).path(0))
+
+
+def test_end_is_the_last_point_of_every_path():
+    lams = np.array([0.2, 0.5, 3.0])  # 3.0 runs out of budget
+    res = rollout("paper-a3", ROBOT, lams, planner=PlannerConfig(max_steps=40))
+    assert not res.reached[2]
+    for i in range(3):
+        np.testing.assert_array_equal(res.end[i], res.path(i)[-1])
+    np.testing.assert_array_equal(rollout("paper-a3", ROBOT, lams, record_paths=False, planner=PlannerConfig(max_steps=40)).end, res.end)
+
+
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        ({"max_budget": 0}, "max_budget"),
+        ({"chunk": 1.5}, "chunk"),
+        ({"max_bytes": -1.0}, "max_bytes"),
+        ({"min_step_ratio": float("nan")}, "min_step_ratio"),
+    ],
+)
+def test_bad_work_limits(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        WorkLimits(**kwargs)
+
+
+def test_bad_reading_and_limits_arguments():
+    with pytest.raises(ValueError, match="push"):
+        Reading(push="sideways")
+    with pytest.raises(ValueError, match="exponent"):
+        Reading(exponent=0.0)
+    with pytest.raises(ValueError, match="window"):
+        Reading(window="yes")
+    with pytest.raises(ValueError, match="reading"):
+        rollout("paper-a3", ROBOT, [0.5], reading="model")
+    with pytest.raises(ValueError, match="limits"):
+        rollout("paper-a3", ROBOT, [0.5], limits={"chunk": 5})
+
+
+# -- the readings are parameters of the one planner --------------------------------------------------
+
+
+def test_exponent_reading_equals_the_model_at_a_rescaled_lambda():
+    lams = np.linspace(0.05, 1.0, 20)
+    a = rollout("paper-a3", ROBOT, lams, reading=Reading(exponent=1.0))
+    b = rollout("paper-a3", ROBOT, lams ** (1.0 / 3.0))
+    np.testing.assert_array_equal(a.reached, b.reached)
+    np.testing.assert_allclose(a.fitness, b.fitness, rtol=1e-9)
+
+
+def test_whole_path_window_sums_d_over_every_point():
+    res = rollout("paper-a3", ROBOT, [0.3, 0.5], reading=Reading(window=False))
+    for i in range(2):
+        t = path_fitness(res.path(i), res.scenario.centers, res.scenario.radii, ROBOT, FitnessConfig(band=1e6))
+        assert res.d[i] == pytest.approx(t.d, abs=1e-12)
+        assert res.alphapath[i] == pytest.approx(t.alphapath, abs=1e-12)
+
+
+def test_obstacle_push_follows_the_reference_direction():
+    from vo_gym.core.forces import reference_direction
+
+    sc = Scenario(name="two", start=[-2.0, 0.0], goal=[1.0, 0.0], centers=[[0.0, 0.3], [0.5, -0.6]], radii=[0.1, 0.0])
+    lams = np.array([0.3, 0.9, 1.5])
+    res = rollout(sc, ROBOT, lams, reading=Reading(push="obstacle"))
+    model = rollout(sc, ROBOT, lams)
+    assert not np.array_equal(res.path(0)[:5], model.path(0)[:5]) or res.n_points[0] != model.n_points[0]
+    for i, lam in enumerate(lams):
+        p = res.path(i)
+        stop = len(p) - (2 if res.reached[i] else 1)  # the steps along the field, not the final move
+        d, stuck = reference_direction(p[:stop], sc.goal, sc.centers, sc.radii, np.full(stop, lam), push="obstacle")
+        assert not stuck.any()
+        np.testing.assert_allclose(p[1 : stop + 1], p[:stop] + ROBOT.step * d, rtol=0, atol=1e-12)
+
+
+# -- the result's fields -----------------------------------------------------------------------------
+
+
+def test_result_fields_are_declared_once_and_private_state_is_not_an_argument():
+    import dataclasses
+
+    from vo_gym.core.planner import RolloutResult
+
+    names = [f.name for f in dataclasses.fields(RolloutResult)]
+    assert len(names) == len(set(names))
+    by_name = {f.name: f for f in dataclasses.fields(RolloutResult)}
+    assert by_name["n_points"].default is dataclasses.MISSING
+    assert not by_name["_record"].init
+    res = rollout("paper-a3", ROBOT, [0.5])
+    kwargs = {f.name: getattr(res, f.name) for f in dataclasses.fields(RolloutResult) if f.init}
+    with pytest.raises(TypeError):
+        RolloutResult(**kwargs, _record=[])
+    assert not RolloutResult(**kwargs).has_paths

@@ -21,7 +21,7 @@ from vo_gym.app.cli import main  # noqa: E402
 from vo_gym.core.algorithm2 import algorithm2, lambda_grid  # noqa: E402
 from vo_gym.core.config import RobotConfig  # noqa: E402
 from vo_gym.core.fitness import safe_values  # noqa: E402
-from vo_gym.core.planner import rollout  # noqa: E402
+from vo_gym.core.planner import Reading, rollout  # noqa: E402
 from vo_gym.core.scenarios import get_scenario  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -171,16 +171,22 @@ def test_a1_bad_input() -> None:
 # -- alternative readings (evidence only) -----------------------------------------------------
 
 
-def test_plain_planner_reproduces_the_library() -> None:
-    """The loop used for the alternative readings gives docs/model.md's paths with push='goal'."""
+def test_readings_are_parameters_of_the_one_planner() -> None:
+    """Each reading is the library's planner with its Reading; ``model`` is docs/model.md's, the default."""
     grid = lambda_grid(0.05)
+    assert set(R.READING_OF) == set(R.READINGS)
+    assert R.READING_OF["model"] == Reading()
     for pr in R.PAPER_ROBOTS:
-        paths, reached = R.plan_constant_step("paper-a3", pr.robot, grid)
-        res = rollout("paper-a3", pr.robot, grid)
-        assert np.array_equal(reached, res.reached)
-        for a, b in zip(paths, res.paths):
-            assert a.shape == b.shape
-            assert np.allclose(a, b, atol=1e-9)
+        for name, reading in R.READING_OF.items():
+            fit, reached, clear = R.reading_rollout(name, pr.robot, grid)
+            res = rollout("paper-a3", pr.robot, grid, reading=reading)
+            np.testing.assert_array_equal(fit, res.fitness)
+            np.testing.assert_array_equal(reached, res.reached)
+            np.testing.assert_array_equal(clear, res.min_clearance)
+        model = rollout("paper-a3", pr.robot, grid)
+        np.testing.assert_array_equal(R.reading_rollout("model", pr.robot, grid)[0], model.fitness)
+    # the obstacle push is another path: the first robot never reaches the goal with it
+    assert not R.reading_rollout("vo-towards-obstacle", R.PAPER_ROBOTS[0].robot, grid)[1].any()
 
 
 def test_readings_table(outdir: Path) -> None:
@@ -204,8 +210,8 @@ def test_readings_table(outdir: Path) -> None:
 def test_reading_rollout_rejects_unknown_reading() -> None:
     with pytest.raises(ValueError, match="reading must be one of"):
         R.reading_rollout("nope", R.PAPER_ROBOTS[0].robot, np.array([0.5]))
-    with pytest.raises(ValueError, match="push"):
-        R.plan_constant_step("paper-a3", R.PAPER_ROBOTS[0].robot, [0.5], push="sideways")
+    with pytest.raises(ValueError, match="lams"):
+        R.reading_rollout("model", R.PAPER_ROBOTS[0].robot, np.array([-0.5]))
 
 
 # -- margin entries ---------------------------------------------------------------------------

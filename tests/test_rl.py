@@ -483,3 +483,70 @@ def test_a_damaged_or_mismatched_policy_file_is_one_line(tmp_path):
     (run / "config.yml").write_text("algo: ppo\n  env_id: : x\n")
     with pytest.raises(ValueError, match=r"config\.yml.*malformed YAML"):
         load_run(run)
+
+
+def _zoo_hyperparams(algo, env_id):
+    from vo_gym.agents.run_config import zoo_file
+
+    return yaml.safe_load(zoo_file(algo).read_text())[env_id]
+
+
+def test_the_zoo_wrappers_log_the_wrapped_envs_return():
+    pytest.importorskip("rl_zoo3")
+    from rl_zoo3.utils import get_wrapper_class
+    from stable_baselines3.common.monitor import Monitor
+
+    hp = _zoo_hyperparams("ppo", "vo_gym/VirtualObstacle-v0")
+    wrap = get_wrapper_class(hp)
+    # as the zoo builds it: its Monitor inside, then the file's wrappers
+    env = wrap(Monitor(gym.make("vo_gym/VirtualObstacle-v0", scenario="random")))
+    inner = env.env
+    while not isinstance(inner, Monitor):
+        inner = inner.env
+    outcomes = set()
+    for seed in range(6):
+        env.reset(seed=seed)
+        total, contacts = 0.0, 0
+        while True:
+            _, r, term, trunc, info = env.step(np.zeros(1, dtype=np.float32))  # lambda = base 0.2
+            total += r
+            contacts += bool(info["collided"])
+            if term or trunc:
+                break
+        assert info["lam"] == pytest.approx(0.2) and info["is_success"] == info["reached"]
+        # the episode return the zoo logs is the wrapped env's: FitnessReward's (-F when reached)
+        # and CollisionPenalty's 200 per contact, not the env's own reward that the inner Monitor sees
+        assert info["episode"]["r"] == pytest.approx(total, abs=1e-4)
+        assert total == pytest.approx(info["fitness_return"] - 200.0 * contacts, abs=1e-4)
+        if info["reached"]:
+            assert total == pytest.approx(-info["fitness"], abs=1e-4)
+        assert inner.get_episode_rewards()[-1] != pytest.approx(total, abs=1e-3)
+        outcomes.add(bool(info["reached"]))
+    assert True in outcomes
+    with pytest.raises(ValueError, match="no rl-zoo3 hyperparameter file"):
+        from vo_gym.agents.run_config import zoo_file
+
+        zoo_file("dqn")
+
+
+def test_rl_zoo3_trains_on_the_vo_gym_env_with_the_shipped_file(tmp_path, monkeypatch):
+    pytest.importorskip("rl_zoo3")
+    import sys
+
+    from rl_zoo3.train import train as zoo_train
+    from vo_gym.agents.run_config import zoo_file
+
+    argv = [
+        "rl_zoo3.train", "--algo", "ppo", "--env", "vo_gym/VirtualObstacle-v0", "--gym-packages", "vo_gym",
+        "--conf-file", str(zoo_file("ppo")), "-n", "256", "--eval-freq", "-1", "--log-folder", str(tmp_path),
+        "--seed", "0", "--hyperparams", "n_envs:1", "n_steps:128", "batch_size:64", "n_epochs:1",
+    ]
+    monkeypatch.setattr(sys, "argv", argv)
+    zoo_train()
+    runs = list((tmp_path / "ppo").iterdir())
+    assert len(runs) == 1
+    model_zip = runs[0] / "vo_gym-VirtualObstacle-v0.zip"
+    assert model_zip.is_file()
+    # the zoo records the hyperparameters it used (as tagged YAML, not read back here)
+    saved = (runs[0] / "vo_gym-VirtualObstacle-v0" / "config.yml").read_text()
+    assert "vo_gym.sim.wrappers.FitnessReward" in saved and "vo_gym.sim.wrappers.ResidualLambda" in saved

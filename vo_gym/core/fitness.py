@@ -6,9 +6,11 @@
 - ``alphapath = sum_k (astep_k / pi)^2``, ``astep_k`` the turn between consecutive segments (3.7).
 - ``F = w1 * alphapath + w2 * d`` (3.8); a path that does not reach the goal has ``F = +inf``.
 
-:func:`path_fitness` scores one path from its points. The batched planner accumulates the same
-terms step by step with :func:`turn_term` and :func:`window_term` (and :class:`FitnessTracker` does
-so for one robot moving in the pymunk world), so that all code paths share these formulas.
+:func:`path_fitness` scores one path from its points: with :func:`safe_values`, :func:`algorithm1`,
+:func:`window_mask` and :func:`turn_angles` it is the reference, the specification. Beside it, one array
+kernel (:func:`turn_term`, :func:`window_term` and :func:`closest_term`, with which the batched planner
+accumulates the same terms step by step) and one scalar kernel (:class:`FitnessTracker`, one robot moving
+in the pymunk world). The tests compare both kernels with the reference.
 """
 
 from __future__ import annotations
@@ -92,25 +94,37 @@ def turn_angles(points: np.ndarray) -> np.ndarray:
     return np.where(ang == -np.pi, np.pi, ang)
 
 
-def turn_term(prev: np.ndarray, new: np.ndarray) -> np.ndarray:
-    """``(astep / pi)^2`` for the turn from segment direction ``prev`` to ``new`` (shape ``(m, 2)``)."""
-    cross = prev[:, 0] * new[:, 1] - prev[:, 1] * new[:, 0]
-    dot = prev[:, 0] * new[:, 0] + prev[:, 1] * new[:, 1]
-    a = np.arctan2(cross, dot) * (1.0 / np.pi)
-    return a * a
+def turn_term(prev_x: np.ndarray, prev_y: np.ndarray, new_x: np.ndarray, new_y: np.ndarray) -> np.ndarray:
+    """``(astep / pi)^2`` of equation (3.7) for the turn from direction ``prev`` to ``new`` (components).
+
+    The array kernel of :func:`turn_angles` (the batched planner's); directions need not be unit.
+    """
+    cross = prev_x * new_y
+    cross -= prev_y * new_x
+    dot = prev_x * new_x
+    dot += prev_y * new_y
+    a = np.arctan2(cross, dot, out=cross)
+    a *= 1.0 / np.pi
+    a *= a
+    return a
+
+
+def _share(safe: np.ndarray, w: float, S: float) -> np.ndarray:
+    """A point's share of ``d`` (3.6): ``(algorithm1(safe) / S)^2``, the array kernel's arithmetic."""
+    s = safe * ((1.0 / S) + ((w - 1.0) / S) * (safe < 0))
+    return s * s
 
 
 def window_term(safe: np.ndarray, band: float, w: float, S: float) -> np.ndarray:
-    """A point's share of ``d`` if it lies in the band: ``(algorithm1(safe) / S)^2`` or 0."""
-    s = safe * ((1.0 / S) + ((w - 1.0) / S) * (safe < 0))
-    return (s * s) * (safe <= band)
+    """A point's share of ``d`` if it lies in the band ``safe <= band`` of the window A..B, else 0."""
+    return _share(safe, w, S) * (safe <= band)
 
 
 def closest_term(min_safe: np.ndarray, band: float, w: float, S: float) -> np.ndarray:
     """The closest approach's share of ``d`` when it lies outside the band (else 0: counted there)."""
     min_safe = np.asarray(min_safe, dtype=np.float64)
-    s = np.where(min_safe < 0, w * min_safe, min_safe) * (1.0 / S)
-    return np.where((min_safe > band) & np.isfinite(min_safe), s * s, 0.0)
+    outside = (min_safe > band) & np.isfinite(min_safe)
+    return np.where(outside, _share(np.where(outside, min_safe, 0.0), w, S), 0.0)
 
 
 def window_mask(safe: np.ndarray, band: float) -> np.ndarray:

@@ -1,9 +1,22 @@
 """The potential field of docs/model.md: attraction (3.1), repulsion (3.2), the virtual obstacle (3.3, 3.4).
 
-All functions work on arrays: robot positions of shape ``(..., 2)``, obstacle distances of shape
-``(..., n)``. Lengths are in metres. The controller used by the planner and by the pymunk world is
-:func:`step_direction`; it is written so that ``lam = 0`` (the limit of a virtual obstacle of
-infinite strength) and large ``lam`` give finite, NaN-free directions.
+Three layers, each equation written once in each:
+
+- The reference: one short function per equation (:func:`attraction`, :func:`repulsion`,
+  :func:`virtual_obstacle_distance`, :func:`virtual_obstacle_force`, ...) and the controller built
+  from them, :func:`reference_direction`. They are the specification; they work on arrays of
+  positions ``(..., 2)`` and distances ``(..., n)`` and favour clarity over speed.
+- The array kernel :func:`direction_xy`: the same controller on split components for a batch of
+  robots, the batched planner's hot path (and :func:`step_direction`, a shape adapter of it).
+- The scalar kernel :func:`direction_scalar`: the same controller for one robot on Python floats,
+  the pymunk world's hot path.
+
+The tests compare both kernels with the reference on random inputs and edge cases. The kernels
+also follow the alternative readings that the reproduction compares (``push`` and the strength
+exponent of :func:`lambda_weights`); docs/model.md's reading is the default everywhere.
+
+``lam = 0`` (the limit of a virtual obstacle of infinite strength) and large ``lam`` give finite,
+NaN-free directions. Lengths are in metres.
 """
 
 from __future__ import annotations
@@ -16,8 +29,10 @@ import numpy as np
 from vo_gym.core.config import FieldConfig
 
 __all__ = [
+    "PUSHES",
     "obstacle_geometry",
     "attraction",
+    "repulsion_magnitude",
     "repulsion",
     "virtual_obstacle_distance",
     "virtual_obstacle_position",
@@ -25,12 +40,29 @@ __all__ = [
     "virtual_obstacle_force",
     "total_force",
     "lambda_weights",
+    "reference_direction",
     "step_direction",
     "direction_xy",
     "direction_scalar",
     "attractive_potential",
     "repulsive_potential",
 ]
+
+#: Where the virtual obstacle pushes the robot: ``"goal"`` (docs/model.md: it stands behind the robot
+#: on the goal line) or ``"obstacle"`` (an alternative reading: behind the robot on the line from the
+#: nearest obstacle, so that it pushes the robot towards that obstacle; for the reproduction only).
+PUSHES = ("goal", "obstacle")
+
+
+def _check_push(push: str) -> str:
+    if push not in PUSHES:
+        raise ValueError(f"push must be one of {PUSHES}, got {push!r}")
+    return push
+
+
+# ---------------------------------------------------------------------------------------------------
+# the reference: one function per equation
+# ---------------------------------------------------------------------------------------------------
 
 
 def obstacle_geometry(
@@ -59,11 +91,17 @@ def attraction(q: np.ndarray, goal: np.ndarray, zeta: float = 1.0) -> np.ndarray
     return zeta * (np.asarray(goal, dtype=np.float64) - np.asarray(q, dtype=np.float64))
 
 
-def _repulsion_magnitude(rho: np.ndarray, eta: float, rho0: float, rho_floor: float) -> np.ndarray:
-    """``eta (1/rho - 1/rho0) / rho^2`` where ``rho <= rho0``, else 0 (``rho`` floored)."""
+def repulsion_magnitude(
+    rho: np.ndarray, eta: float = 1.0, rho0: float = 2.0, rho_floor: float = 1e-6
+) -> np.ndarray:
+    """The size of equation (3.2): ``eta (1/rho - 1/rho0) / rho^2`` where ``rho <= rho0``, else 0.
+
+    Distances below ``rho_floor`` are raised to it, so that a robot on or inside an obstacle is
+    pushed out by a large finite force. The virtual obstacle (3.3) has the same size at ``rho_vo``.
+    """
+    rho = np.asarray(rho, dtype=np.float64)
     inv = 1.0 / np.maximum(rho, rho_floor)
-    # a multiplication by the mask is several times faster than np.where here (the hot path)
-    return (eta * (inv - 1.0 / rho0) * inv * inv) * (rho <= rho0)
+    return np.where(rho <= rho0, eta * (inv - 1.0 / rho0) * inv * inv, 0.0)
 
 
 def repulsion(
@@ -77,10 +115,9 @@ def repulsion(
 ) -> np.ndarray:
     """Equation (3.2) summed over obstacles (or per obstacle with ``per_obstacle=True``).
 
-    ``rho`` has shape ``(..., n)`` and ``grad`` ``(..., n, 2)``. Distances below ``rho_floor`` are
-    raised to it, so that a robot on or inside an obstacle is pushed out by a large finite force.
+    ``rho`` has shape ``(..., n)`` and ``grad`` ``(..., n, 2)``; see :func:`repulsion_magnitude`.
     """
-    f = _repulsion_magnitude(np.asarray(rho, dtype=np.float64), eta, rho0, rho_floor)[..., None] * grad
+    f = repulsion_magnitude(rho, eta, rho0, rho_floor)[..., None] * grad
     return f if per_obstacle else f.sum(axis=-2)
 
 
@@ -102,15 +139,14 @@ def virtual_obstacle_position(q: np.ndarray, goal: np.ndarray, rho_vo: np.ndarra
 
 
 def virtual_obstacle_magnitude(rho_vo: np.ndarray, eta: float = 1.0, rho0: float = 2.0) -> np.ndarray:
-    """The virtual obstacle's strength before the ``1 / lam^3`` scaling.
+    """The virtual obstacle's strength before the ``1 / lam^3`` scaling (``rho_vo > 0``).
 
-    ``eta (1/rho_vo - 1/rho0) / rho_vo^2`` where ``rho_vo <= rho0``, else 0 (``rho_vo > 0``).
+    Equation (3.3): :func:`repulsion_magnitude` at the virtual obstacle's distance ``rho_vo``.
     """
     rho_vo = np.asarray(rho_vo, dtype=np.float64)
     if np.any(rho_vo <= 0):
         raise ValueError(f"rho_vo must be > 0, got {rho_vo!r}")
-    inv = 1.0 / rho_vo
-    return (eta * (inv - 1.0 / rho0) * inv * inv) * (rho_vo <= rho0)
+    return repulsion_magnitude(rho_vo, eta, rho0, 0.0)
 
 
 def virtual_obstacle_force(
@@ -124,13 +160,13 @@ def virtual_obstacle_force(
     """Equation (3.3) as docs/model.md reads it: ``(eta / lam^3)(1/rho_vo - 1/rho0)(1/rho_vo^2) u_g``.
 
     ``u_g`` is the unit vector from the robot to the goal. ``lam`` must be > 0 here: the force is
-    unbounded as ``lam -> 0``; :func:`step_direction` handles that limit.
+    unbounded as ``lam -> 0``; :func:`reference_direction` and the kernels handle that limit.
     """
     lam = np.asarray(lam, dtype=np.float64)
     if np.any(~np.isfinite(lam)) or np.any(lam <= 0):
         raise ValueError(
             f"lam must be finite and > 0 for the force itself, got {lam!r}; the lam = 0 limit is "
-            "handled by step_direction"
+            "handled by the step direction"
         )
     q = np.asarray(q, dtype=np.float64)
     dg = np.asarray(goal, dtype=np.float64) - q
@@ -159,40 +195,98 @@ def total_force(
     return f + virtual_obstacle_force(q, goal, rho_min, lam, fc.eta, fc.rho0)
 
 
-def lambda_weights(lam: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """Per-lam weights ``(c_field, c_vo)`` with ``F / |F| = normalise(c_field G + c_vo k u_g)``.
+def lambda_weights(lam: np.ndarray | None, exponent: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
+    """Per-lam weights ``(c_field, c_vo)`` with ``F / |F| = normalise(c_field G + c_vo k u)``.
 
-    ``G`` is attraction plus repulsion, ``k u_g`` the virtual obstacle before its ``1/lam^3``. For
-    ``lam < 1`` the force is multiplied by ``lam^3`` (``c_field = lam^3, c_vo = 1``), for ``lam >= 1``
-    left as it is (``c_field = 1, c_vo = 1/lam^3``): both finite for every ``lam >= 0``, and the
-    direction is unchanged because the factor is positive. ``lam=None`` gives the classic APF.
+    ``G`` is attraction plus repulsion, ``k u`` the virtual obstacle before its ``1/lam^exponent``
+    (docs/model.md: ``exponent = 3``; 1 and 2 are alternative readings of eq. 3.3). For ``lam < 1``
+    the force is multiplied by ``lam^exponent`` (``c_field = lam^exponent, c_vo = 1``), for
+    ``lam >= 1`` left as it is (``c_field = 1, c_vo = 1/lam^exponent``): both finite for every
+    ``lam >= 0``, and the direction is unchanged because the factor is positive. ``lam=None`` gives
+    the classic APF.
     """
     if lam is None:
         return np.ones(1), np.zeros(1)
     lam = np.asarray(lam, dtype=np.float64)
+    p = float(exponent)
     small = lam < 1.0
     with np.errstate(divide="ignore", over="ignore"):
-        c_field = np.where(small, lam**3, 1.0)
-        c_vo = np.where(small, 1.0, 1.0 / np.where(small, 1.0, lam) ** 3)
+        c_field = np.where(small, lam**p, 1.0)
+        c_vo = np.where(small, 1.0, 1.0 / np.where(small, 1.0, lam) ** p)
     return c_field, c_vo
 
 
-def _field_xy(dgx, dgy, rho, ux, uy, scale, field: FieldConfig, rho_floor: float):
-    """``scale * (zeta dg + sum_i f_i)`` on split components (obstacle-major ``rho, ux, uy``)."""
-    inv_rho0 = 1.0 / field.rho0
-    gx = (scale * field.zeta) * dgx
-    gy = (scale * field.zeta) * dgy
+def reference_direction(
+    q: np.ndarray,
+    goal: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    lam: np.ndarray | None,
+    field: FieldConfig | None = None,
+    rho_floor: float = 1e-6,
+    *,
+    push: str = "goal",
+    exponent: float = 3.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The controller written from the equations: the unit direction of ``F_att + sum f_i + F_vo``.
+
+    ``q`` has shape ``(m, 2)`` (no position on the goal); ``lam`` shape ``(m,)`` or ``None`` (the
+    classic APF). The force is scaled by the positive factor of :func:`lambda_weights`, which does
+    not change its direction; at ``lam = 0`` with the virtual obstacle out of range (``rho_vo >
+    rho0``) the limit is the plain field ``G``. The virtual obstacle's distance is floored at
+    ``rho_floor`` like the obstacles'. Returns ``(direction (m, 2), stuck (m,))``; ``stuck`` marks an
+    exactly zero force (the direction there is 0).
+    """
+    fc = field or FieldConfig()
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    rho, grad = obstacle_geometry(q, centers, radii)
+    dg = np.asarray(goal, dtype=np.float64) - q
+    rho_g = np.hypot(dg[:, 0], dg[:, 1])
+    g = attraction(q, goal, fc.zeta) + repulsion(rho, grad, fc.eta, fc.rho0, rho_floor)
+    c_field, c_vo = lambda_weights(lam, exponent)
+    if rho.shape[1]:
+        nearest = np.argmin(rho, axis=1)
+        rho_min = rho[np.arange(len(q)), nearest]
+        rho_vo = np.maximum(virtual_obstacle_distance(rho_g, rho_min), rho_floor)  # (3.4)
+        k = repulsion_magnitude(rho_vo, fc.eta, fc.rho0, rho_floor)  # (3.3) before 1/lam^3
+        u = dg / rho_g[:, None] if _check_push(push) == "goal" else -grad[np.arange(len(q)), nearest]
+    else:
+        k, u = np.zeros(len(q)), np.zeros_like(q)
+    f = np.asarray(c_field)[:, None] * g + (np.asarray(c_vo) * k)[:, None] * u
+    norm = np.hypot(f[:, 0], f[:, 1])
+    limit = (norm == 0) & (np.asarray(c_field) == 0)
+    f = np.where(limit[:, None], g, f)
+    norm = np.hypot(f[:, 0], f[:, 1])
+    stuck = norm == 0
+    return np.where(stuck[:, None], 0.0, f / np.where(stuck, 1.0, norm)[:, None]), stuck
+
+
+# ---------------------------------------------------------------------------------------------------
+# the array kernel (the batched planner)
+# ---------------------------------------------------------------------------------------------------
+
+
+def _magnitude(rho: np.ndarray, inv_rho0: float, rho_floor: float, *, scratch: bool = False) -> np.ndarray:
+    """:func:`repulsion_magnitude` with ``eta = 1``, in place (in ``rho`` itself if it is ``scratch``).
+
+    ``max(1/rho - 1/rho0, 0)`` equals ``(1/rho - 1/rho0) * (rho <= rho0)``; np.where is slower here.
+    """
+    inv = np.maximum(rho, rho_floor, out=rho if scratch else None)
+    np.divide(1.0, inv, out=inv)
+    mag = inv - inv_rho0
+    np.maximum(mag, 0.0, out=mag)
+    mag *= inv
+    mag *= inv
+    return mag
+
+
+def _add_repulsion_xy(dx, dy, rho, ux, uy, scale, inv_rho0: float, rho_floor: float) -> None:
+    """``(dx, dy) += scale * sum_i f_i / eta`` in place, one obstacle row at a time."""
     for j in range(rho.shape[0]):
-        inv = np.maximum(rho[j], rho_floor)
-        np.divide(1.0, inv, out=inv)
-        mag = inv - inv_rho0
-        np.maximum(mag, 0.0, out=mag)
-        mag *= inv
-        mag *= inv
-        mag *= scale * field.eta
-        gx += mag * ux[j]
-        gy += mag * uy[j]
-    return gx, gy
+        mag = _magnitude(rho[j], inv_rho0, rho_floor)
+        mag *= scale
+        dx += mag * ux[j]
+        dy += mag * uy[j]
 
 
 def direction_xy(
@@ -208,53 +302,45 @@ def direction_xy(
     rho_floor: float = 1e-6,
     *,
     rho_min: np.ndarray | None = None,
+    push: str = "goal",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`step_direction` on split components, obstacle-major: the planner's hot path.
+    """:func:`reference_direction` on split components, obstacle-major: the planner's hot path.
 
-    ``dgx, dgy, rho_g`` have shape ``(m,)``; ``rho, ux, uy`` shape ``(n, m)`` (obstacle first, so
-    that sums and minima over obstacles are element-wise); ``rho_min`` may be passed when the
-    caller has it. Returns ``(dx, dy, stuck)``.
+    ``dgx, dgy, rho_g`` (``q_g - q_r`` and its norm, > 0) have shape ``(m,)``; ``rho, ux, uy``
+    shape ``(n, m)`` (obstacle first, so that sums and minima over obstacles are element-wise);
+    ``rho_min`` may be passed when the caller has it. ``c_field, c_vo`` come from
+    :func:`lambda_weights`; ``push`` is one of :data:`PUSHES`. Returns ``(dx, dy, stuck)``.
     """
     fc = field
     inv_rho0 = 1.0 / fc.rho0
     n = rho.shape[0]
-    # In place, one obstacle row at a time: np.where and reductions over a short axis are several
-    # times slower. ``max(1/rho - 1/rho0, 0)`` equals ``(1/rho - 1/rho0) * (rho <= rho0)``.
-    # the virtual obstacle, before its 1/lam^3: k = eta (1/rho_vo - 1/rho0) / rho_vo^2 / rho_g
+    # the virtual obstacle, before its 1/lam^3: k = eta (1/rho_vo - 1/rho0) / rho_vo^2 (3.3, 3.4)
     if n:
         if rho_min is None:
             rho_min = rho[0] if n == 1 else rho.min(axis=0)
         rho_vo = rho_g + rho_min
         rho_vo *= 0.5
-        if rho_vo.min() < rho_floor:  # only possible inside an obstacle
-            np.maximum(rho_vo, rho_floor, out=rho_vo)
-        inv = np.divide(1.0, rho_vo, out=rho_vo)
-        k = inv - inv_rho0
-        np.maximum(k, 0.0, out=k)
-        k *= inv
-        k *= inv
+        k = _magnitude(rho_vo, inv_rho0, rho_floor, scratch=True)
     else:
         k = np.zeros_like(rho_g)
     k *= c_vo
     if fc.eta != 1.0:
         k *= fc.eta
-    k /= rho_g
-    # c_field * F = c_field * (zeta dg + sum f_i) + k dg
-    ce = c_field * fc.eta if fc.eta != 1.0 else c_field
-    coef = c_field * fc.zeta if fc.zeta != 1.0 else c_field.copy()
-    coef += k
-    dx = coef * dgx
-    dy = coef * dgy
-    for j in range(n):
-        inv = np.maximum(rho[j], rho_floor)
-        np.divide(1.0, inv, out=inv)
-        mag = inv - inv_rho0
-        np.maximum(mag, 0.0, out=mag)
-        mag *= inv
-        mag *= inv
-        mag *= ce
-        dx += mag * ux[j]
-        dy += mag * uy[j]
+    # c_field * F = c_field * (zeta dg + sum f_i) + k u
+    coef = c_field * fc.zeta if fc.zeta != 1.0 else c_field
+    if _check_push(push) == "goal":  # u = dg / rho_g
+        k /= rho_g
+        coef = coef + k
+        dx = coef * dgx
+        dy = coef * dgy
+    else:  # u: from the robot towards the nearest obstacle's centre
+        dx = coef * dgx
+        dy = coef * dgy
+        if n:
+            near = np.argmin(rho, axis=0), np.arange(rho.shape[1])
+            dx -= k * ux[near]
+            dy -= k * uy[near]
+    _add_repulsion_xy(dx, dy, rho, ux, uy, c_field * fc.eta if fc.eta != 1.0 else c_field, inv_rho0, rho_floor)
     norm = dx * dx
     norm += dy * dy
     stuck = norm == 0
@@ -262,7 +348,9 @@ def direction_xy(
         # lam = 0 with the virtual obstacle out of range: the limit is the plain field.
         lim = stuck & (c_field == 0)
         if lim.any():
-            gx, gy = _field_xy(dgx[lim], dgy[lim], rho[:, lim], ux[:, lim], uy[:, lim], 1.0, fc, rho_floor)
+            gx = fc.zeta * dgx[lim]
+            gy = fc.zeta * dgy[lim]
+            _add_repulsion_xy(gx, gy, rho[:, lim], ux[:, lim], uy[:, lim], fc.eta, inv_rho0, rho_floor)
             dx[lim] = gx
             dy[lim] = gy
             norm = dx * dx + dy * dy
@@ -273,6 +361,47 @@ def direction_xy(
     dx *= norm
     dy *= norm
     return dx, dy, stuck
+
+
+def step_direction(
+    dg: np.ndarray,
+    rho_g: np.ndarray,
+    rho: np.ndarray,
+    grad: np.ndarray,
+    c_field: np.ndarray,
+    c_vo: np.ndarray,
+    field: FieldConfig,
+    rho_floor: float = 1e-6,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`direction_xy` on position-major arrays (a shape adapter, not another kernel).
+
+    Args:
+        dg: ``q_g - q_r``, shape ``(m, 2)``; ``rho_g`` its norm (> 0), shape ``(m,)``.
+        rho: distances to the obstacles' surfaces, ``(m, n)``; ``grad`` unit vectors from the
+            obstacles to the robot, ``(m, n, 2)``. With a laser these are what the beams measure.
+        c_field, c_vo: from :func:`lambda_weights`, shape ``(m,)`` or broadcastable.
+        field: the gains; rho_floor: see :class:`vo_gym.core.config.PlannerConfig`.
+
+    Returns:
+        ``(direction, stuck)``: unit vectors ``(m, 2)`` and a mask of positions where the force is
+        exactly zero (a local minimum; the direction there is zero).
+    """
+    dg = np.asarray(dg, dtype=np.float64)
+    rho = np.asarray(rho, dtype=np.float64)
+    grad = np.asarray(grad, dtype=np.float64)
+    m = dg.shape[0]
+    cf = np.broadcast_to(np.asarray(c_field, dtype=np.float64), (m,))
+    cv = np.broadcast_to(np.asarray(c_vo, dtype=np.float64), (m,))
+    dx, dy, stuck = direction_xy(
+        dg[:, 0], dg[:, 1], np.asarray(rho_g, dtype=np.float64), rho.T, grad[..., 0].T,
+        grad[..., 1].T, cf, cv, field, rho_floor,
+    )
+    return np.stack((dx, dy), axis=-1), stuck
+
+
+# ---------------------------------------------------------------------------------------------------
+# the scalar kernel (one robot in the pymunk world)
+# ---------------------------------------------------------------------------------------------------
 
 
 def _add_repulsion(
@@ -304,7 +433,7 @@ def direction_scalar(
     fc: FieldConfig,
     rho_floor: float,
 ) -> tuple[float, float, bool]:
-    """:func:`direction_xy` for one robot, in the same order of operations, on Python floats.
+    """:func:`direction_xy` for one robot (``push="goal"``), in the same order of operations, on floats.
 
     ``rho, ux, uy`` are sequences of the ``n`` sensed obstacles. Per call it is several times faster
     than the array version for one robot (the pymunk world's hot path); tests check that both give
@@ -313,19 +442,13 @@ def direction_scalar(
     eta = fc.eta
     inv_rho0 = 1.0 / fc.rho0
     # the virtual obstacle, before its 1/lam^3: k = eta (1/rho_vo - 1/rho0) / rho_vo^2 / rho_g
+    k = 0.0
     if rho:
         rho_vo = rho_g + min(rho)
         rho_vo *= 0.5
-        if rho_vo < rho_floor:  # only possible inside an obstacle
-            rho_vo = rho_floor
-        inv = 1.0 / rho_vo
+        inv = 1.0 / (rho_vo if rho_vo > rho_floor else rho_floor)
         k = inv - inv_rho0
-        if k < 0.0:
-            k = 0.0
-        k *= inv
-        k *= inv
-    else:
-        k = 0.0
+        k = k * inv * inv if k > 0.0 else 0.0
     k *= c_vo
     if eta != 1.0:
         k *= eta
@@ -347,40 +470,9 @@ def direction_scalar(
     return dx * norm, dy * norm, False
 
 
-def step_direction(
-    dg: np.ndarray,
-    rho_g: np.ndarray,
-    rho: np.ndarray,
-    grad: np.ndarray,
-    c_field: np.ndarray,
-    c_vo: np.ndarray,
-    field: FieldConfig,
-    rho_floor: float = 1e-6,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The controller: the unit direction of ``F_att + sum f_i + F_vo`` from sensed distances.
-
-    Args:
-        dg: ``q_g - q_r``, shape ``(m, 2)``; ``rho_g`` its norm (> 0), shape ``(m,)``.
-        rho: distances to the obstacles' surfaces, ``(m, n)``; ``grad`` unit vectors from the
-            obstacles to the robot, ``(m, n, 2)``. With a laser these are what the beams measure.
-        c_field, c_vo: from :func:`lambda_weights`, shape ``(m,)`` or broadcastable.
-        field: the gains; rho_floor: see :class:`vo_gym.core.config.PlannerConfig`.
-
-    Returns:
-        ``(direction, stuck)``: unit vectors ``(m, 2)`` and a mask of positions where the force is
-        exactly zero (a local minimum; the direction there is zero).
-    """
-    dg = np.asarray(dg, dtype=np.float64)
-    rho = np.asarray(rho, dtype=np.float64)
-    grad = np.asarray(grad, dtype=np.float64)
-    m = dg.shape[0]
-    cf = np.broadcast_to(np.asarray(c_field, dtype=np.float64), (m,))
-    cv = np.broadcast_to(np.asarray(c_vo, dtype=np.float64), (m,))
-    dx, dy, stuck = direction_xy(
-        dg[:, 0], dg[:, 1], np.asarray(rho_g, dtype=np.float64), rho.T, grad[..., 0].T,
-        grad[..., 1].T, cf, cv, field, rho_floor,
-    )
-    return np.stack((dx, dy), axis=-1), stuck
+# ---------------------------------------------------------------------------------------------------
+# potentials (for Figure A1 and the tests)
+# ---------------------------------------------------------------------------------------------------
 
 
 def attractive_potential(q: np.ndarray, goal: np.ndarray, zeta: float = 1.0) -> np.ndarray:

@@ -3,24 +3,120 @@
 One call of :func:`rollout` moves a whole population of robots, one per lam, on one scenario:
 each moves ``step`` metres along ``F / |F|`` per step until it is within ``step`` of the goal (the
 goal is then the path's last point), its step budget runs out, or the force is exactly zero. The
-fitness terms are accumulated along the way with the formulas of :mod:`vo_gym.core.fitness`, so a
-rollout returns paths and their scores in one pass. Finished paths leave the working set, so the
-cost is proportional to the total number of points.
+fitness terms are accumulated along the way with the array kernels of :mod:`vo_gym.core.fitness`,
+the direction is :func:`vo_gym.core.forces.direction_xy`, so a rollout returns paths and their
+scores in one pass. Finished paths leave the working set, so the cost is proportional to the total
+number of points; large batches run in chunks of :attr:`WorkLimits.chunk` rows, so that the memory
+stays bounded when paths are not recorded.
+
+Contacts are flagged as the pymunk world flags them: a point where the robot overlaps an obstacle,
+a straight move between two points that passes through an obstacle inflated by the robot's radius
+(:func:`vo_gym.core.geometry.segment_hits_circle`), or a point outside the scenario's ``bounds``.
+
+:class:`Reading` holds the alternative readings of the paper that the reproduction compares (where
+the virtual obstacle pushes, the exponent of its strength, the window of ``d``); its default is
+docs/model.md's reading. :class:`WorkLimits` holds the caps on one call's work, checked before
+anything is allocated.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
-from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_lambdas
+from vo_gym.core.config import (
+    FieldConfig,
+    FitnessConfig,
+    PlannerConfig,
+    RobotConfig,
+    check_lambdas,
+    check_real,
+)
 from vo_gym.core.fitness import FitnessTerms, closest_term, combine, safe_values, turn_term, window_term
-from vo_gym.core.forces import direction_xy, lambda_weights
+from vo_gym.core.forces import PUSHES, direction_xy, lambda_weights
+from vo_gym.core.geometry import outside_box, segment_hits_circle
 from vo_gym.core.scenarios import Scenario, get_scenario
 
-__all__ = ["RolloutResult", "rollout"]
+__all__ = ["Reading", "MODEL_READING", "WorkLimits", "RolloutResult", "rollout", "reroll"]
+
+
+@dataclass(frozen=True)
+class Reading:
+    """How the planner reads the paper; the default is docs/model.md's reading.
+
+    Attributes:
+        push: where the virtual obstacle pushes the robot, one of
+            :data:`vo_gym.core.forces.PUSHES` (``"goal"``: docs/model.md).
+        exponent: its strength is ``1 / lam^exponent`` (> 0; docs/model.md: 3).
+        window: ``d`` (3.6) over the window A..B (docs/model.md); ``False``: over the whole path.
+    """
+
+    push: str = "goal"
+    exponent: float = 3.0
+    window: bool = True
+
+    def __post_init__(self) -> None:
+        if self.push not in PUSHES:
+            raise ValueError(f"push must be one of {PUSHES}, got {self.push!r}")
+        object.__setattr__(self, "exponent", check_real("exponent", self.exponent, positive=True))
+        if not isinstance(self.window, bool):
+            raise ValueError(f"window must be True or False, got {self.window!r}")
+
+
+#: docs/model.md's reading.
+MODEL_READING = Reading()
+
+
+@dataclass(frozen=True)
+class WorkLimits:
+    """Caps on the work of one :func:`rollout`, checked before anything is allocated.
+
+    Attributes:
+        max_budget: the largest step budget per path (steps).
+        max_bytes: the largest memory estimate, bytes: the per-row outputs, plus with
+            ``record_paths`` the points, ``B * (budget + 2)`` at 40 bytes each (a bound: paths
+            usually end long before their budget).
+        min_step_ratio: the smallest ``step / |goal - start|``.
+        chunk: rows rolled out together (larger batches run chunk after chunk; > 0).
+    """
+
+    max_budget: int = 10_000_000
+    max_bytes: float = 4 * 2**30
+    min_step_ratio: float = 1e-6
+    chunk: int = 16384
+
+    def __post_init__(self) -> None:
+        for name in ("max_budget", "chunk"):
+            v = check_real(name, getattr(self, name), positive=True, integer=True)
+            object.__setattr__(self, name, int(v))
+        object.__setattr__(self, "max_bytes", check_real("max_bytes", self.max_bytes, positive=True))
+        object.__setattr__(
+            self, "min_step_ratio", check_real("min_step_ratio", self.min_step_ratio, nonnegative=True)
+        )
+
+    def check(self, batch: int, budget: int, step: float, distance: float, record_paths: bool) -> None:
+        """Raise a one-line ``ValueError`` if a rollout of this size exceeds a cap."""
+        beyond = "pass limits=WorkLimits({}=...) to rollout to go beyond it"
+        if step < self.min_step_ratio * distance:
+            raise ValueError(
+                f"step must be >= {self.min_step_ratio:g} x the start-goal distance {distance:g} m = "
+                f"{self.min_step_ratio * distance:g} m, got {step:g}; " + beyond.format("min_step_ratio")
+            )
+        if budget > self.max_budget:
+            raise ValueError(
+                f"a step budget of {budget} steps exceeds the cap of {self.max_budget}; "
+                + beyond.format("max_budget")
+            )
+        need = 200.0 * batch + (40.0 * batch * (budget + 2) if record_paths else 0.0)
+        if need > self.max_bytes:
+            hint = "roll out with record_paths=False, or " if record_paths else ""
+            raise ValueError(
+                f"{batch} paths of up to {budget} steps need up to {need / 2**30:.3g} GiB, beyond the cap "
+                f"of {self.max_bytes / 2**30:.3g} GiB; {hint}" + beyond.format("max_bytes")
+            )
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,12 +129,15 @@ class RolloutResult:
     Attributes:
         lam: the robot size factors (``nan`` never appears; classic APF rows have ``lam = inf``).
         reached: the path ends at the goal.
-        collided: at some point of the path the robot overlapped an obstacle (``rho_i < R_r``).
+        collided: the robot overlapped an obstacle (``rho_i < R_r``) at a point of the path or on
+            a move between two points, or left the scenario's bounds.
         stuck: the path ended on an exact zero of the force (a local minimum).
         steps: constant steps taken (the final shorter move onto the goal not counted).
         length: path length in metres.
-        min_clearance: the smallest ``min_i rho_i - R_r`` along the path, metres.
-        alphapath, d, fitness, min_safe: see :class:`vo_gym.core.fitness.FitnessTerms`.
+        end: the path's last point, shape ``(B, 2)`` (known without recording the paths).
+        min_safe, alphapath, d, fitness: see :class:`vo_gym.core.fitness.FitnessTerms`.
+        n_points: points of each path, start and final point included.
+        planner, reading: what the rollout was made with (for :func:`reroll`).
     """
 
     scenario: Scenario
@@ -51,12 +150,21 @@ class RolloutResult:
     stuck: np.ndarray
     steps: np.ndarray
     length: np.ndarray
+    end: np.ndarray
     min_safe: np.ndarray
     alphapath: np.ndarray
     d: np.ndarray
     fitness: np.ndarray
     n_points: np.ndarray
-    _record: list | None = None
+    planner: PlannerConfig = PlannerConfig()
+    reading: Reading = MODEL_READING
+    # the points in the order the rollout made them: (step, rows or None for all, xs, ys)
+    _record: list | None = field(default=None, init=False, repr=False)
+
+    @property
+    def has_paths(self) -> bool:
+        """Whether the points were recorded (``record_paths=True``)."""
+        return self._record is not None
 
     @cached_property
     def offsets(self) -> np.ndarray:
@@ -79,7 +187,7 @@ class RolloutResult:
         z = np.empty(n, dtype=np.complex128)  # one scatter per step moves x and y together
         starts = offsets[:-1]
         z[starts] = complex(*self.scenario.start)
-        for k, (ids, xs, ys) in enumerate(self._record, start=1):
+        for k, ids, xs, ys in self._record:
             rows = starts + k if ids is None else starts[ids] + k
             z[rows] = xs + 1j * ys
         appended = self.reached & (self.n_points > self.steps + 1)
@@ -89,10 +197,9 @@ class RolloutResult:
     def __len__(self) -> int:
         return int(self.lam.shape[0])
 
-    n_points: np.ndarray = None  # type: ignore[assignment]
-
     @property
     def min_clearance(self) -> np.ndarray:
+        """The smallest ``min_i rho_i - R_r`` along each path, metres."""
         return self.min_safe + self.robot.margin
 
     @property
@@ -133,6 +240,299 @@ class RolloutResult:
         }
 
 
+# ---------------------------------------------------------------------------------------------------
+# the rollout
+# ---------------------------------------------------------------------------------------------------
+
+
+class _Outputs:
+    """The per-path results of a whole batch, filled as paths finish."""
+
+    def __init__(self, B: int) -> None:
+        self.reached = np.zeros(B, dtype=bool)
+        self.collided = np.zeros(B, dtype=bool)
+        self.stuck = np.zeros(B, dtype=bool)
+        self.appended = np.zeros(B, dtype=bool)  # the goal was appended as the last point
+        self.steps = np.zeros(B, dtype=np.int64)
+        self.length = np.zeros(B)
+        self.end = np.zeros((B, 2))  # the goal for the paths that reach it: see _Rollout.result
+        self.alpha = np.zeros(B)
+        self.d_band = np.zeros(B)
+        self.min_rho = np.zeros(B)
+
+
+class _WorkingSet:
+    """The unfinished paths of one chunk: named rows of two arrays that are dropped together.
+
+    ``state`` holds what a path carries from step to step; ``geo`` the geometry at its current
+    point (obstacle-major, so that sums and minima over obstacles are element-wise).
+    """
+
+    STATE = ("x", "y", "c_field", "c_vo", "dir_x", "dir_y", "alpha", "d_band", "min_rho")
+
+    def __init__(
+        self, start: np.ndarray, c_field: np.ndarray, c_vo: np.ndarray, idx: np.ndarray, n_obs: int,
+        has_radius: bool,
+    ) -> None:
+        self.state = np.empty((len(self.STATE), idx.size))
+        self.state[0], self.state[1] = start
+        self.state[2] = c_field
+        self.state[3] = c_vo
+        self.state[4:8] = 0.0
+        self.state[8] = np.inf
+        self.idx = idx  # the rows of the batch (ascending)
+        self.size = idx.size
+        self.collided = np.zeros(idx.size, dtype=bool)
+        self.n_obs = n_obs
+        self.has_radius = has_radius  # else rho is dist: no subtraction
+        self.geo = np.empty((0, idx.size))
+        self._bind_state()
+
+    def _bind_state(self) -> None:
+        (self.x, self.y, self.c_field, self.c_vo, self.dir_x, self.dir_y,
+         self.alpha, self.d_band, self.min_rho) = self.state  # fmt: skip
+
+    def _bind_geo(self) -> None:
+        n, g = self.n_obs, self.geo
+        self.dgx, self.dgy, self.rho_g = g[0], g[1], g[2]
+        if n:
+            self.ex, self.ey = g[4 : 4 + n], g[4 + n : 4 + 2 * n]  # centre -> robot, then unit
+            self.dist = g[4 + 2 * n : 4 + 3 * n]  # centre distances
+            self.rho = g[4 + 3 * n :] if self.has_radius else self.dist  # surface distances
+            self.rho_min = self.rho[0] if n == 1 else g[3]
+
+    def locate(self, goal_x: float, goal_y: float, cx: np.ndarray, cy: np.ndarray, radii: np.ndarray) -> None:
+        """The geometry at the current points (``cx, cy, radii``: the obstacles as ``(n, 1)`` columns)."""
+        self.geo = np.empty((4 + (4 if self.has_radius else 3) * self.n_obs, self.size))
+        self._bind_geo()
+        np.subtract(goal_x, self.x, out=self.dgx)
+        np.subtract(goal_y, self.y, out=self.dgy)
+        np.multiply(self.dgx, self.dgx, out=self.rho_g)
+        self.rho_g += self.dgy * self.dgy
+        np.sqrt(self.rho_g, out=self.rho_g)
+        if self.n_obs:
+            np.subtract(self.x, cx, out=self.ex)
+            np.subtract(self.y, cy, out=self.ey)
+            np.multiply(self.ex, self.ex, out=self.dist)
+            self.dist += self.ey * self.ey
+            np.sqrt(self.dist, out=self.dist)
+            if self.has_radius:
+                np.subtract(self.dist, radii, out=self.rho)
+            if self.n_obs > 1:
+                self.rho.min(axis=0, out=self.rho_min)
+
+    def drop(self, done: np.ndarray, *extra: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Remove the rows ``done`` (and from each array of ``extra``, which is returned filtered)."""
+        keep = ~done
+        self.state = self.state[:, keep]
+        self.geo = self.geo[:, keep]
+        self.idx = self.idx[keep]
+        self.size = self.idx.size
+        self.collided = self.collided[keep]
+        self._bind_state()
+        self._bind_geo()
+        return tuple(a[keep] for a in extra)
+
+
+class _Rollout:
+    """One rollout's constants and its loop, chunk after chunk."""
+
+    def __init__(self, sc, robot, fc, fit, pc, reading, record_paths, B, budget):
+        self.sc, self.robot, self.fc, self.pc, self.reading = sc, robot, fc, pc, reading
+        self.step, self.R, self.budget = robot.step, robot.radius, budget
+        self.band = fit.band_for(robot) if reading.window else math.inf
+        self.w, self.S = fit.w, fit.S
+        self.n_obs = sc.n_obstacles
+        self.cx = sc.centers[:, 0:1]
+        self.cy = sc.centers[:, 1:2]
+        self.rad = sc.radii[:, None]
+        self.has_radius = bool(np.any(sc.radii > 0))
+        self.reach = self.rad + self.R  # centre distances below which the robot overlaps
+        self.offset_safe = self.R + robot.margin
+        goal_safe = float(safe_values(sc.goal[None], sc.centers, sc.radii, robot)[0])
+        self.goal_term = float(window_term(np.array([goal_safe]), self.band, self.w, self.S)[0]) if self.n_obs else 0.0
+        self.goal_rho = goal_safe + self.offset_safe  # min_i rho_i at the goal
+        self.inband_rho = self.band + self.offset_safe  # safe <= band  <=>  rho_min <= band + R + margin
+        self.near_rho = self.R + self.step  # a move can touch an obstacle only from closer than this
+        self.near_in_band = self.near_rho <= self.inband_rho  # then the near rows are found in the window
+        self._near: np.ndarray | None = None  # the batch rows near an obstacle at the current point
+        b = sc.bounds
+        self.box = None if b is None else (b[0] + self.R, b[1] + self.R, b[2] - self.R, b[3] - self.R)
+        self.goal_outside = self.box is not None and bool(outside_box(sc.goal[0], sc.goal[1], self.box))
+        self.record = [] if record_paths else None
+        self.out = _Outputs(B)
+        self.B = B
+
+    def run(self, c_field: np.ndarray, c_vo: np.ndarray, chunk: int) -> None:
+        for lo in range(0, self.B, chunk):
+            hi = min(lo + chunk, self.B)
+            idx = np.arange(lo, hi)
+            self._chunk(_WorkingSet(self.sc.start, c_field[lo:hi], c_vo[lo:hi], idx, self.n_obs, self.has_radius))
+
+    def _retire(self, ws: _WorkingSet, done: np.ndarray, reach: np.ndarray | None, t: int, *extra):
+        """Write the outputs of the rows ``done`` (``reach``: which of them reached; None: stuck), drop them."""
+        o, di = self.out, ws.idx[done]
+        if reach is None:
+            o.stuck[di] = True
+            o.length[di] = t * self.step
+            failed = done
+        else:
+            r = reach[done]
+            rho_g = ws.rho_g[done]
+            o.reached[di] = r
+            o.appended[di] = r & (rho_g > 0)
+            o.length[di] = t * self.step + np.where(r, rho_g, 0.0)
+            failed = done & ~reach
+        if failed.any():  # the last point of a path that ends at the goal is the goal
+            o.end[ws.idx[failed]] = np.stack((ws.x[failed], ws.y[failed]), axis=1)
+        o.collided[di] = ws.collided[done]
+        o.steps[di] = t
+        o.alpha[di] = ws.alpha[done]
+        o.d_band[di] = ws.d_band[done]
+        o.min_rho[di] = ws.min_rho[done]
+        return ws.drop(done, *extra)
+
+    def _score_point(self, ws: _WorkingSet) -> None:
+        """Equation (3.5) and the window at the current points; contacts there."""
+        if self.n_obs:
+            rho_min = ws.rho_min
+            np.minimum(ws.min_rho, rho_min, out=ws.min_rho)
+            inband = rho_min <= self.inband_rho  # the window; a collision (rho < R) always lies in it
+            self._near = None
+            if inband.any():
+                ib = np.flatnonzero(inband)
+                rin = rho_min[ib]
+                sb = rin - self.offset_safe
+                ws.d_band[ib] += window_term(sb, self.band, self.w, self.S)
+                ws.collided[ib] |= sb < -self.robot.margin
+                if self.near_in_band:
+                    self._near = ws.idx[ib[rin < self.near_rho]]
+            if not self.near_in_band:
+                self._near = ws.idx[rho_min < self.near_rho]
+        if self.box is not None:
+            ws.collided |= outside_box(ws.x, ws.y, self.box)
+
+    def _swept(self, ws: _WorkingSet, rows: np.ndarray | None = None, dx=None, dy=None) -> None:
+        """Flag the rows whose next straight move overlaps an obstacle on the way.
+
+        The move is a step along ``(dx, dy)``, or (without them) onto the goal. Only the rows found
+        near an obstacle at this point (``rho_min < R_r + step``) are checked: the others cannot
+        reach one within a step. ``rows``: a mask restricting the rows further.
+        """
+        near = self._near
+        if near is None or not near.size:
+            return
+        pos = np.minimum(np.searchsorted(ws.idx, near), ws.size - 1)  # ws.idx is sorted
+        sel = pos[ws.idx[pos] == near]  # the near rows still in the working set
+        sel = sel[~ws.collided[sel]] if rows is None else sel[~ws.collided[sel] & rows[sel]]
+        if sel.size:
+            x, y = ws.x[sel], ws.y[sel]
+            if dx is None:
+                to_x, to_y = self.sc.goal
+            else:  # the same arithmetic as the move itself
+                to_x, to_y = x + self.step * dx[sel], y + self.step * dy[sel]
+            hit = segment_hits_circle(x, y, to_x, to_y, self.cx, self.cy, self.reach)
+            ws.collided[sel[hit.any(axis=0)]] = True
+
+    def _arrive(self, ws: _WorkingSet, reach: np.ndarray, t: int) -> None:
+        """The final move onto the goal of the rows ``reach``: one more turn, the goal point's terms."""
+        ri = reach & (ws.rho_g > 0)  # the goal is appended as the last point
+        if not ri.any():
+            return
+        if t > 0:
+            ws.alpha[ri] += turn_term(ws.dir_x[ri], ws.dir_y[ri], ws.dgx[ri], ws.dgy[ri])
+        ws.d_band[ri] += self.goal_term
+        ws.min_rho[ri] = np.minimum(ws.min_rho[ri], self.goal_rho)
+        if self.n_obs:
+            self._swept(ws, ri)
+            if self.goal_rho < self.R:
+                ws.collided[ri] = True
+        if self.goal_outside:
+            ws.collided[ri] = True
+
+    def _direction(self, ws: _WorkingSet):
+        if self.n_obs:
+            dist = ws.dist
+            if dist.min() > 0:
+                inv = 1.0 / dist
+            else:  # on an obstacle's centre: no direction, no push
+                with np.errstate(divide="ignore"):
+                    inv = np.where(dist > 0, 1.0 / dist, 0.0)
+            ws.ex *= inv  # now the unit vectors from the obstacles to the robot
+            ws.ey *= inv
+            rho, ux, uy, rho_min = ws.rho, ws.ex, ws.ey, ws.rho_min
+        else:
+            rho = ux = uy = np.empty((0, ws.size))
+            rho_min = None
+        return direction_xy(
+            ws.dgx, ws.dgy, ws.rho_g, rho, ux, uy, ws.c_field, ws.c_vo, self.fc, self.pc.rho_floor,
+            rho_min=rho_min, push=self.reading.push,
+        )
+
+    def _move(self, ws: _WorkingSet, dx: np.ndarray, dy: np.ndarray, t: int) -> None:
+        """One constant step along ``(dx, dy)``: the turn term (3.7), the swept contact, the new point."""
+        if t > 0:
+            ws.alpha += turn_term(ws.dir_x, ws.dir_y, dx, dy)
+        ws.dir_x[:] = dx
+        ws.dir_y[:] = dy
+        if self.n_obs:
+            self._swept(ws, None, dx, dy)
+        ws.x += self.step * dx
+        ws.y += self.step * dy
+        if self.record is not None:
+            full = ws.size == self.B
+            self.record.append((t + 1, None if full else ws.idx, ws.x.copy(), ws.y.copy()))
+
+    def _chunk(self, ws: _WorkingSet) -> None:
+        gx, gy = float(self.sc.goal[0]), float(self.sc.goal[1])
+        t = 0
+        while ws.size:
+            ws.locate(gx, gy, self.cx, self.cy, self.rad)
+            self._score_point(ws)
+            reach = ws.rho_g <= self.step
+            done = (reach | (t >= self.budget)) if t >= self.budget else reach
+            if done.any():
+                self._arrive(ws, reach & done, t)
+                self._retire(ws, done, reach, t)
+                if not ws.size:
+                    break
+            dx, dy, stuck = self._direction(ws)
+            if stuck.any():
+                dx, dy = self._retire(ws, stuck, None, t, dx, dy)
+                if not ws.size:
+                    break
+            self._move(ws, dx, dy, t)
+            t += 1
+
+    def result(self, lams: np.ndarray, fit: FitnessConfig) -> RolloutResult:
+        o = self.out
+        o.end[o.reached] = self.sc.goal
+        min_safe = o.min_rho - self.offset_safe
+        d = o.d_band + (closest_term(min_safe, self.band, self.w, self.S) if self.n_obs else 0.0)
+        res = RolloutResult(
+            scenario=self.sc,
+            robot=self.robot,
+            field=self.fc,
+            fitness_config=fit,
+            lam=lams,
+            reached=o.reached,
+            collided=o.collided,
+            stuck=o.stuck,
+            steps=o.steps,
+            length=o.length,
+            end=o.end,
+            min_safe=min_safe,
+            alphapath=o.alpha,
+            d=np.asarray(d, dtype=np.float64) * np.ones(self.B),
+            fitness=np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),
+            n_points=o.steps + 1 + o.appended,
+            planner=self.pc,
+            reading=self.reading,
+        )
+        object.__setattr__(res, "_record", self.record)
+        return res
+
+
 def rollout(
     scenario: Scenario | str,
     robot: RobotConfig,
@@ -142,6 +542,8 @@ def rollout(
     fitness: FitnessConfig | None = None,
     planner: PlannerConfig | None = None,
     record_paths: bool = True,
+    reading: Reading | None = None,
+    limits: WorkLimits | None = None,
 ) -> RolloutResult:
     """Roll out the constant-step planner for every lam in ``lam`` on ``scenario``.
 
@@ -154,191 +556,46 @@ def rollout(
         field: gains; default the scenario's own, else :class:`FieldConfig` defaults.
         fitness: fitness weights; default :class:`FitnessConfig`.
         planner: budget and numerical floor; default :class:`PlannerConfig`.
-        record_paths: keep the points (set False when only the scores are needed).
+        record_paths: keep the points (set False when only the scores are needed: the memory is
+            then bounded by the chunk size, whatever the batch).
+        reading: how to read the paper (default docs/model.md's, :data:`MODEL_READING`).
+        limits: the caps on the work (default :class:`WorkLimits`); a request beyond them raises
+            a ``ValueError`` before anything is allocated.
     """
     sc = get_scenario(scenario)
     if not isinstance(robot, RobotConfig):
         raise ValueError(f"robot must be a RobotConfig, got {robot!r}")
+    rd = MODEL_READING if reading is None else reading
+    if not isinstance(rd, Reading):
+        raise ValueError(f"reading must be a Reading, got {reading!r}")
+    lim = WorkLimits() if limits is None else limits
+    if not isinstance(lim, WorkLimits):
+        raise ValueError(f"limits must be a WorkLimits, got {limits!r}")
     fc = field or sc.field_config
     fit = fitness or FitnessConfig()
     pc = planner or PlannerConfig()
-    if lam is None:
-        lams = np.array([np.inf])
-        c_field, c_vo = lambda_weights(None)
-    else:
-        lams = check_lambdas(lam)
-        c_field, c_vo = lambda_weights(lams)
+    lams = np.array([np.inf]) if lam is None else check_lambdas(lam)
     B = lams.shape[0]
-    step = robot.step
-    R = robot.radius
-    band = fit.band_for(robot)
-    w, S_norm = fit.w, fit.S
-    budget = pc.budget(sc.distance, step)
-    centers, radii = sc.centers, sc.radii
-    n_obs = radii.shape[0]
-    goal = sc.goal
-    gx, gy = float(goal[0]), float(goal[1])
-    offset_safe = R + robot.margin
-    goal_safe = float(safe_values(goal[None], centers, radii, robot)[0])
-    goal_term = float(window_term(np.array([goal_safe]), band, w, S_norm)[0]) if n_obs else 0.0
+    if robot.step < lim.min_step_ratio * sc.distance:  # before computing a budget that may be huge
+        lim.check(B, 0, robot.step, sc.distance, record_paths)
+    budget = pc.budget(sc.distance, robot.step)
+    lim.check(B, budget, robot.step, sc.distance, record_paths)
+    c_field, c_vo = lambda_weights(None if lam is None else lams, rd.exponent)
+    run = _Rollout(sc, robot, fc, fit, pc, rd, record_paths, B, budget)
+    run.run(c_field, c_vo, lim.chunk)
+    return run.result(lams, fit)
 
-    # per-path outputs
-    out_reached = np.zeros(B, dtype=bool)
-    out_collided = np.zeros(B, dtype=bool)
-    out_stuck = np.zeros(B, dtype=bool)
-    out_steps = np.zeros(B, dtype=np.int64)
-    out_length = np.zeros(B)
-    out_min_safe = np.zeros(B)
-    out_alpha = np.zeros(B)
-    out_dband = np.zeros(B)
-    out_append = np.zeros(B, dtype=bool)
 
-    # The working set. State rows live in one array, so that dropping finished paths is one
-    # fancy-indexing pass; per-step geometry lives in another (obstacle-major rows), for the same
-    # reason. Rows: position, lam weights, previous direction, alpha, d-in-band, min over the path
-    # of min_i rho_i.
-    S = np.empty((9, B))
-    S[0], S[1] = sc.start
-    S[2] = c_field
-    S[3] = c_vo
-    S[4:8] = 0.0
-    S[8] = np.inf
-    idx = np.arange(B)
-    collided = np.zeros(B, dtype=bool)
-    record: list[tuple[np.ndarray | None, np.ndarray, np.ndarray]] = []
-    cx = centers[:, 0:1]
-    cy = centers[:, 1:2]
-    rad = radii[:, None]
-    has_radius = bool(np.any(radii > 0))
-    n_geo = 3 + (4 if has_radius else 3) * n_obs
-    goal_rho = goal_safe + offset_safe  # min_i rho_i at the goal
-    inband_rho = band + offset_safe  # safe <= band  <=>  rho_min <= band + R + margin
-    t = 0
+def reroll(res: RolloutResult, rows: np.ndarray | int) -> RolloutResult:
+    """Roll the rows ``rows`` of ``res`` out again, with their paths recorded.
 
-    def finish(mask: np.ndarray, reach: np.ndarray | None, rho_g: np.ndarray) -> None:
-        di = idx[mask]
-        if reach is not None:
-            r = reach[mask]
-            out_reached[di] = r
-            out_append[di] = r & (rho_g[mask] > 0)
-            out_length[di] = t * step + np.where(r, rho_g[mask], 0.0)
-        else:
-            out_stuck[di] = True
-            out_length[di] = t * step
-        out_collided[di] = collided[mask]
-        out_steps[di] = t
-        out_alpha[di] = S[6, mask]
-        out_dband[di] = S[7, mask]
-        out_min_safe[di] = S[8, mask] - offset_safe
-
-    while idx.size:
-        m = idx.size
-        px, py, cf, cv, prx, pry, alpha, dband, min_rho = S
-        # geometry at the current points q_t (each already a point of its path)
-        W = np.empty((n_geo, m))
-        dgx = np.subtract(gx, px, out=W[0])
-        dgy = np.subtract(gy, py, out=W[1])
-        rho_g = np.multiply(dgx, dgx, out=W[2])
-        rho_g += dgy * dgy
-        np.sqrt(rho_g, out=rho_g)
-        if n_obs:
-            ex = np.subtract(px, cx, out=W[3 : 3 + n_obs])
-            ey = np.subtract(py, cy, out=W[3 + n_obs : 3 + 2 * n_obs])
-            dist = np.multiply(ex, ex, out=W[3 + 2 * n_obs : 3 + 3 * n_obs])
-            dist += ey * ey
-            np.sqrt(dist, out=dist)
-            rho = np.subtract(dist, rad, out=W[3 + 3 * n_obs :]) if has_radius else dist
-            rho_min = rho[0] if n_obs == 1 else rho.min(axis=0)
-            np.minimum(min_rho, rho_min, out=min_rho)
-            inband = rho_min <= inband_rho  # the window; a collision (rho < R) always lies in it
-            if inband.any():
-                sb = rho_min[inband] - offset_safe
-                dband[inband] += window_term(sb, band, w, S_norm)
-                collided[inband] |= sb < -robot.margin
-        reach = rho_g <= step
-        done = (reach | (t >= budget)) if t >= budget else reach
-        if done.any():
-            ri = reach & (rho_g > 0)  # the goal is appended as the last point
-            if ri.any():
-                if t > 0:  # the final move onto the goal makes one more turn
-                    alpha[ri] += turn_term(np.stack((prx[ri], pry[ri]), 1), np.stack((dgx[ri], dgy[ri]), 1))
-                dband[ri] += goal_term
-                min_rho[ri] = np.minimum(min_rho[ri], goal_rho)
-                if goal_rho < R:
-                    collided[ri] = True
-            finish(done, reach, rho_g)
-            keep = ~done
-            idx = idx[keep]
-            if not idx.size:
-                break
-            S = S[:, keep]
-            W = W[:, keep]
-            collided = collided[keep]
-            px, py, cf, cv, prx, pry, alpha, dband, min_rho = S
-            dgx, dgy, rho_g = W[0], W[1], W[2]
-            if n_obs:
-                ex = W[3 : 3 + n_obs]
-                ey = W[3 + n_obs : 3 + 2 * n_obs]
-                dist = W[3 + 2 * n_obs : 3 + 3 * n_obs]
-                rho = W[3 + 3 * n_obs :] if has_radius else dist
-                rho_min = rho[0] if n_obs == 1 else rho.min(axis=0)
-        if n_obs:
-            if dist.min() > 0:
-                inv = 1.0 / dist
-            else:  # on an obstacle's centre: no direction, no push
-                with np.errstate(divide="ignore"):
-                    inv = np.where(dist > 0, 1.0 / dist, 0.0)
-            ex *= inv  # now the unit vectors from the obstacles to the robot
-            ey *= inv
-            dx, dy, stuck = direction_xy(dgx, dgy, rho_g, rho, ex, ey, cf, cv, fc, pc.rho_floor, rho_min=rho_min)
-        else:
-            no = np.empty((0, m))
-            dx, dy, stuck = direction_xy(dgx, dgy, rho_g, no, no, no, cf, cv, fc, pc.rho_floor)
-        if stuck.any():
-            finish(stuck, None, rho_g)
-            keep = ~stuck
-            idx = idx[keep]
-            if not idx.size:
-                break
-            S = S[:, keep]
-            collided = collided[keep]
-            dx, dy = dx[keep], dy[keep]
-            px, py, cf, cv, prx, pry, alpha, dband, min_rho = S
-        if t > 0:
-            cross = prx * dy
-            cross -= pry * dx
-            dot = prx * dx
-            dot += pry * dy
-            a = np.arctan2(cross, dot, out=cross)
-            a *= 1.0 / np.pi
-            a *= a
-            alpha += a
-        prx[:] = dx
-        pry[:] = dy
-        px += step * dx
-        py += step * dy
-        t += 1
-        if record_paths:
-            record.append((None if idx.size == B else idx, px.copy(), py.copy()))
-
-    d = out_dband + (closest_term(out_min_safe, band, w, S_norm) if n_obs else 0.0)
-    fitness_values = combine(out_alpha, d, out_reached, fit)
-
-    return RolloutResult(
-        scenario=sc,
-        robot=robot,
-        field=fc,
-        fitness_config=fit,
-        lam=lams,
-        reached=out_reached,
-        collided=out_collided,
-        stuck=out_stuck,
-        steps=out_steps,
-        length=out_length,
-        min_safe=out_min_safe,
-        alphapath=out_alpha,
-        d=np.asarray(d, dtype=np.float64) * np.ones(B),
-        fitness=np.asarray(fitness_values, dtype=np.float64),
-        n_points=out_steps + 1 + out_append,
-        _record=record if record_paths else None,
+    For a batch rolled out with ``record_paths=False`` (a large grid), this gives the paths of the
+    few rows that are printed or plotted (the best, say), with the same scenario, robot, gains,
+    fitness, planner and reading; the scores equal those of ``res`` at those rows.
+    """
+    rows = np.atleast_1d(np.asarray(rows, dtype=np.int64))
+    lam = None if np.isinf(res.lam[rows]).all() else res.lam[rows]
+    return rollout(
+        res.scenario, res.robot, lam, field=res.field, fitness=res.fitness_config, planner=res.planner,
+        reading=res.reading,
     )
