@@ -217,16 +217,8 @@ def lambda_weights(lam: np.ndarray | None, exponent: float = 3.0) -> tuple[np.nd
 
 
 def reference_direction(
-    q: np.ndarray,
-    goal: np.ndarray,
-    centers: np.ndarray,
-    radii: np.ndarray,
-    lam: np.ndarray | None,
-    field: FieldConfig | None = None,
-    rho_floor: float = 1e-6,
-    *,
-    push: str = "goal",
-    exponent: float = 3.0,
+    q: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray, lam: np.ndarray | None,
+    field: FieldConfig | None = None, rho_floor: float = 1e-6, *, push: str = "goal", exponent: float = 3.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The controller written from the equations: the unit direction of ``F_att + sum f_i + F_vo``.
 
@@ -422,16 +414,8 @@ def _add_repulsion(
 
 
 def direction_scalar(
-    dgx: float,
-    dgy: float,
-    rho_g: float,
-    rho: Sequence[float],
-    ux: Sequence[float],
-    uy: Sequence[float],
-    c_field: float,
-    c_vo: float,
-    fc: FieldConfig,
-    rho_floor: float,
+    dgx: float, dgy: float, rho_g: float, rho: Sequence[float], ux: Sequence[float], uy: Sequence[float],
+    c_field: float, c_vo: float, fc: FieldConfig, rho_floor: float,
 ) -> tuple[float, float, bool]:
     """:func:`direction_xy` for one robot (``push="goal"``), in the same order of operations, on floats.
 
