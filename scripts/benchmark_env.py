@@ -1,29 +1,43 @@
-"""Steps per second of ``vo_gym/VirtualObstacle-v0`` against Gymnasium's ``CartPole-v1``, in one run.
+"""Steps per second of ``vo_gym/VirtualObstacle-v0``, single and vectorised, beside Gymnasium's CartPole, in one run.
 
-Both envs are made with ``gym.make`` and stepped with random actions, resetting when an episode ends
-(resets are part of the cost, as in training). The VirtualObstacle env runs its default
-configuration on random scenarios (10 obstacles, the default lidar); ``--also-exact`` adds the
-exact-sensing variants. To share the machine's noise fairly, the envs are measured in alternating
-rounds and the median rate of each is reported.
+Printed side by side (each measured in alternating rounds, the median reported, random actions,
+episodes reset as they end, resets included as in training):
 
-    python scripts/benchmark_env.py              # about 20 s
-    python scripts/benchmark_env.py --rounds 3 --seconds 1
+- the native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) at
+  ``--num-envs`` (1,024) robots on random scenarios (10 obstacles, the 90-beam lidar), against
+  Gymnasium's ``CartPoleVectorEnv`` at the same size and ``SyncVectorEnv`` of the single env
+  (``--sync-envs`` envs, 64 by default: its rate hardly depends on the count);
+- the single env through ``gym.make`` against ``CartPole-v1`` through ``gym.make``.
+
+``--split`` also profiles where the time of a step goes (cProfile; the shares are scaled to the
+measured rate). Everything runs in one process on one thread (``--pin`` also pins it to one core).
+
+    python scripts/benchmark_env.py                      # about a minute
+    python scripts/benchmark_env.py --rounds 3 --seconds 1 --split
 """
 
 from __future__ import annotations
 
-import argparse
-import statistics
-import time
+import os
 
-import gymnasium as gym
-import numpy as np
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-import vo_gym  # noqa: F401  (registers the envs)
+import argparse  # noqa: E402
+import cProfile  # noqa: E402
+import pstats  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+
+import vo_gym  # noqa: E402,F401  (registers the envs)
+
+ID = "vo_gym/VirtualObstacle-v0"
 
 
 def rate(env: gym.Env, seconds: float, seed: int) -> float:
-    """Steps per second of ``env`` over about ``seconds`` of random actions."""
+    """Steps per second of a single ``env`` over about ``seconds`` of random actions."""
     env.reset(seed=seed)
     env.action_space.seed(seed)
     actions = [env.action_space.sample() for _ in range(1024)]
@@ -40,46 +54,161 @@ def rate(env: gym.Env, seconds: float, seed: int) -> float:
             return steps / elapsed
 
 
+def rate_vec(env: gym.vector.VectorEnv, seconds: float, seed: int) -> float:
+    """Steps per second (sub-env steps) of a vector ``env``, which resets its sub-envs itself."""
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(16)]
+    calls = 0
+    start = time.perf_counter()
+    while True:
+        for a in actions:
+            env.step(a)
+        calls += len(actions)
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds:
+            return calls * env.num_envs / elapsed
+
+
+def _groups(stats: pstats.Stats, groups: dict[str, tuple[str, ...]], total: str) -> dict[str, float]:
+    """Cumulative time of the functions (``"file.py:name"``) in each group, as shares of ``total``'s."""
+    cum: dict[str, float] = {}
+    for (path, _, name), row in stats.stats.items():  # type: ignore[attr-defined]
+        key = f"{os.path.basename(path)}:{name}"
+        cum[key] = cum.get(key, 0.0) + row[3]
+    whole = cum.get(total, 0.0) or 1.0
+    return {g: sum(cum.get(f, 0.0) for f in fns) / whole for g, fns in groups.items()}
+
+
+def split(make, loop, groups, measured: float, per_call: int, label: str) -> None:
+    """Profile ``loop(env, actions)`` and print each group's share of a step, in microseconds at the measured rate."""
+    env = make()
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(loop.calls)]
+    prof = cProfile.Profile()
+    prof.enable()
+    loop(env, actions)
+    prof.disable()
+    env.close()
+    shares = _groups(pstats.Stats(prof), groups, f"benchmark_env.py:{loop.__name__}")
+    us = 1e6 * per_call / measured
+    print(f"\nwhere the time of a step goes: {label} ({us:.1f} us per call at the measured rate)")
+    for g, s in shares.items():
+        print(f"  {g:42s} {100 * s:5.1f} %  {s * us:9.1f} us")
+    rest = max(0.0, 1.0 - sum(shares.values()))
+    print(f"  {'other (bookkeeping, wrappers, loop)':42s} {100 * rest:5.1f} %  {rest * us:9.1f} us")
+
+
+def _run_single(env, actions) -> None:
+    for a in actions:
+        _, _, te, tr, _ = env.step(a)
+        if te or tr:
+            env.reset()
+
+
+def _run_vec(env, actions) -> None:
+    for a in actions:
+        env.step(a)
+
+
+_run_single.calls = 3000  # type: ignore[attr-defined]
+_run_vec.calls = 30  # type: ignore[attr-defined]
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seconds", type=float, default=2.0, help="seconds per env per round (default 2)")
-    p.add_argument("--rounds", type=int, default=5, help="alternating rounds (default 5)")
-    p.add_argument(
-        "--n-obstacles", type=int, default=10, help="obstacles of the random scenarios (default 10)"
-    )
-    p.add_argument(
-        "--also-exact", action="store_true", help="also measure sensing='exact' (with and without the scan)"
-    )
+    p.add_argument("--rounds", type=int, default=3, help="alternating rounds (default 3)")
+    p.add_argument("--num-envs", type=int, default=1024, help="robots of the native vector env (default 1024)")
+    p.add_argument("--sync-envs", type=int, default=64, help="envs of the SyncVectorEnv (default 64)")
+    p.add_argument("--n-obstacles", type=int, default=10, help="obstacles of the random scenarios (default 10)")
+    p.add_argument("--split", action="store_true", help="also profile where the time of a step goes")
+    p.add_argument("--pin", action="store_true", help="pin the process to one core (numpy runs on one anyway)")
     args = p.parse_args(argv)
+    for name in ("seconds", "rounds", "num_envs", "sync_envs"):
+        if not getattr(args, name) > 0:
+            raise SystemExit(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)!r}")
+    if args.pin and hasattr(os, "sched_setaffinity"):
+        cpu = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+        print(f"pinned to core {cpu}")
 
-    configs = {"VirtualObstacle-v0 (random, lidar)": dict(scenario="random", n_obstacles=args.n_obstacles)}
-    if args.also_exact:
-        configs["VirtualObstacle-v0 (random, exact)"] = dict(
-            scenario="random", n_obstacles=args.n_obstacles, sensing="exact"
-        )
-        configs["VirtualObstacle-v0 (random, exact, no scan)"] = dict(
-            scenario="random", n_obstacles=args.n_obstacles, sensing="exact", lidar_beams=0
-        )
-    envs = {name: gym.make("vo_gym/VirtualObstacle-v0", **kw) for name, kw in configs.items()}
-    envs["CartPole-v1"] = gym.make("CartPole-v1")
-    rates: dict[str, list[float]] = {name: [] for name in envs}
+    kw = dict(scenario="random", n_obstacles=args.n_obstacles)  # the default 90-beam lidar
+    n = args.num_envs
+    vec = {
+        f"VirtualObstacle-v0 native vector env ({n})": gym.make_vec(
+            ID, num_envs=n, vectorization_mode="vector_entry_point", **kw
+        ),
+        f"CartPoleVectorEnv ({n})": gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point"),
+        f"VirtualObstacle-v0 SyncVectorEnv ({args.sync_envs})": gym.make_vec(
+            ID, num_envs=args.sync_envs, vectorization_mode="sync", **kw
+        ),
+    }
+    single = {"VirtualObstacle-v0 gym.make": gym.make(ID, **kw), "CartPole-v1 gym.make": gym.make("CartPole-v1")}
+    rates: dict[str, list[float]] = {name: [] for name in [*vec, *single]}
     for k in range(args.rounds):
-        for name, env in envs.items():
+        for name, env in vec.items():
+            rates[name].append(rate_vec(env, args.seconds, seed=k))
+        for name, env in single.items():
             rates[name].append(rate(env, args.seconds, seed=k))
     med = {name: statistics.median(v) for name, v in rates.items()}
-    cart = med["CartPole-v1"]
-    width = max(len(n) for n in med)
-    print(f"{'env':{width}s}  steps/s (median of {args.rounds})  ratio to CartPole-v1")
+    width = max(len(s) for s in med)
+    cart_vec = med[f"CartPoleVectorEnv ({n})"]
+    cart = med["CartPole-v1 gym.make"]
+    print(f"\n{'env':{width}s}  steps/s (median of {args.rounds})  [min .. max]            ratio")
     for name, v in med.items():
+        ref = cart if "gym.make" in name else cart_vec
+        what = "CartPole-v1" if "gym.make" in name else "CartPoleVectorEnv"
         spread = f"[{min(rates[name]):.0f} .. {max(rates[name]):.0f}]"
-        print(f"{name:{width}s}  {v:10.0f} {spread:>20s}  {v / cart:6.3f}")
-    lidar = med["VirtualObstacle-v0 (random, lidar)"]
-    print(f"\nratio VirtualObstacle-v0 / CartPole-v1 = {lidar / cart:.3f} (aim: >= 0.5)")
-    for env in envs.values():
+        print(f"{name:{width}s}  {v:12.0f}  {spread:>26s}  {v / ref:8.4f} x {what}")
+    native = med[f"VirtualObstacle-v0 native vector env ({n})"]
+    sync = med[f"VirtualObstacle-v0 SyncVectorEnv ({args.sync_envs})"]
+    print(f"\nnative vector env: {native:.0f} steps/s (aim >= 200,000; target 1,000,000), {native / sync:.1f} x SyncVectorEnv")
+    print(f"single env / CartPole-v1 (gym.make) = {med['VirtualObstacle-v0 gym.make'] / cart:.3f} (aim >= 0.15; target 0.25)")
+    for env in [*vec.values(), *single.values()]:
         env.close()
+
+    if args.split:
+        split(
+            lambda: gym.make(ID, **kw),
+            _run_single,
+            {
+                "world step (pymunk, World.move_to)": ("world.py:move_to",),
+                "lidar (walls + scan)": ("sensing.py:wall_ranges", "sensing.py:sense"),
+                "geometry (exact_geometry)": ("sensing.py:exact_geometry",),
+                "controller (Controller.direction)": ("world.py:direction",),
+                "fitness (FitnessTracker.add)": ("fitness.py:add",),
+                "observation": ("virtual_obstacle.py:_observation",),
+                "info dict": ("virtual_obstacle.py:_info",),
+                "reset (scenario, world)": ("virtual_obstacle.py:reset",),
+            },
+            med["VirtualObstacle-v0 gym.make"],
+            1,
+            "single env, gym.make",
+        )
+        split(
+            lambda: gym.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point", **kw),
+            _run_vec,
+            {
+                "lidar (walls + scan)": (
+                    "sensing.py:wall_ranges_batch", "sensing.py:scan_batch", "sensing.py:directions"
+                ),
+                "geometry (exact_geometry_batch)": ("sensing.py:exact_geometry_batch",),
+                "controller (direction_xy)": ("vector.py:_direction",),
+                "contacts (swept check + pymunk)": ("vector.py:_maybe_contact", "vector.py:_pymunk_move"),
+                "obstacle motion": ("vector.py:_centers",),
+                "fitness (turn, window terms)": ("vector.py:_add_points",),
+                "observation": ("vector.py:_observations",),
+                "info dicts": ("vector.py:_infos",),
+                "autoreset: new scenarios (core generator)": ("virtual_obstacle.py:_make_scenario",),
+            },
+            native,
+            n,
+            f"native vector env, {n} robots",
+        )
     return 0
 
 
 if __name__ == "__main__":
-    np.seterr(all="raise")
     raise SystemExit(main())

@@ -11,7 +11,14 @@ from vo_gym.core.forces import obstacle_geometry
 from vo_gym.core.generators import random_scenario
 from vo_gym.core.planner import rollout
 from vo_gym.core.scenarios import PAPER_SCENARIOS
-from vo_gym.sim.sensing import Lidar, exact_directions, exact_geometry, pymunk_scan
+from vo_gym.sim.sensing import (
+    Lidar,
+    exact_directions,
+    exact_directions_batch,
+    exact_geometry,
+    exact_geometry_batch,
+    pymunk_scan,
+)
 
 
 def _space(scenario):
@@ -262,3 +269,90 @@ def test_pymunk_scan_ignores_filtered_robot():
     space.add(robot, shape)
     out = pymunk_scan(space, 0.0, 0.0, lidar, shape_filter=pymunk.ShapeFilter(group=1))
     assert np.all(out == 3.0)
+
+
+# -- the batched kernel ------------------------------------------------------------------------------
+
+
+def test_lidar_sector_returns_by_hand():
+    """A circle at 2 m seen by 8 beams of 45 degrees: its centre sector reads rho, a neighbour the
+    first hit of the circle along the sector's nearest edge (22.5 degrees off), if that edge meets it."""
+    lidar = Lidar(8, 10.0)
+    ex, ey, dist, rho = exact_geometry(0.0, 0.0, [2.0], [0.0], [0.5])
+    reading = lidar.scan(ex, ey, dist, rho, [0.5])
+    assert reading.ranges.tolist() == [1.5] + [10.0] * 7  # 2 sin(22.5 deg) = 0.77 > 0.5: the edges miss
+    ex, ey, dist, rho = exact_geometry(0.0, 0.0, [2.0], [0.0], [0.9])
+    reading = lidar.scan(ex, ey, dist, rho, [0.9])
+    e = math.radians(22.5)
+    edge = 2.0 * math.cos(e) - math.sqrt(0.81 - (2.0 * math.sin(e)) ** 2)
+    assert reading.ranges[0] == pytest.approx(1.1)
+    assert reading.ranges[1] == pytest.approx(edge, abs=1e-12) and reading.ranges[7] == pytest.approx(edge, abs=1e-12)
+    assert reading.ranges[2:7].tolist() == [10.0] * 5
+    assert reading.obstacle_range == [pytest.approx(1.1)] and reading.obstacle_beam == [0]
+
+
+def test_exact_geometry_batch_is_bitwise_the_single_robot_arithmetic():
+    rng = np.random.default_rng(4)
+    c = rng.uniform(-3, 3, (6, 5, 2))
+    r = rng.uniform(0, 0.4, (6, 5))
+    p = rng.uniform(-3, 3, (6, 2))
+    ex, ey, dist, rho = exact_geometry_batch(p[:, 0], p[:, 1], c[..., 0], c[..., 1], r)
+    ux, uy = exact_directions_batch(ex, ey, dist)
+    for m in range(6):
+        one = exact_geometry(float(p[m, 0]), float(p[m, 1]), c[m, :, 0].tolist(), c[m, :, 1].tolist(), r[m].tolist())
+        assert [ex[m].tolist(), ey[m].tolist(), dist[m].tolist(), rho[m].tolist()] == list(one)
+        assert [ux[m].tolist(), uy[m].tolist()] == list(exact_directions(one[0], one[1], one[2]))
+    ux, uy = exact_directions_batch(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)))
+    assert ux.tolist() == [[0.0]] and uy.tolist() == [[0.0]]
+
+
+def test_scan_batch_equals_one_robot_at_a_time_with_padding():
+    """Robots among scenarios of different sizes (empty slots: rho = inf) scan as they do one by one."""
+    rng = np.random.default_rng(6)
+    lidar = Lidar(90, 4.0)
+    rows, n = [], 12
+    for k in range(8):
+        sc = random_scenario(rng, 4 + k)
+        for px, py in _free_points(sc, rng, 2, clearance=0.01 if k % 2 else 0.05):
+            rows.append((sc, px, py))
+    # one robot inside an obstacle, one with no walls
+    sc0 = rows[0][0]
+    rows.append((sc0, float(sc0.centers[0, 0]) + 0.01, float(sc0.centers[0, 1])))
+    M = len(rows)
+    cx, cy, radii = np.full((M, n), 1e6), np.full((M, n), 1e6), np.zeros((M, n))
+    pad = np.full((M, n), math.inf)
+    bounds = np.tile([-math.inf, -math.inf, math.inf, math.inf], (M, 1))
+    px, py = np.array([r[1] for r in rows]), np.array([r[2] for r in rows])
+    for m, (sc, _, _) in enumerate(rows):
+        k = sc.n_obstacles
+        cx[m, :k], cy[m, :k], radii[m, :k], pad[m, :k] = sc.centers[:, 0], sc.centers[:, 1], sc.radii, 0.0
+        if m != 3:
+            bounds[m] = sc.bounds
+    ex, ey, dist, rho = exact_geometry_batch(px, py, cx, cy, radii)
+    rho += pad
+    walls = lidar.wall_ranges_batch(px, py, bounds)
+    ranges, ob_range, ob_beam = lidar.scan_batch(ex, ey, dist, rho, radii, walls)
+    ux, uy = lidar.directions(ob_beam)
+    assert np.all(ranges[-1] == 0.0) and (ob_range[-1] == 0.0).sum() == 1  # inside: reads 0
+    assert walls[3].tolist() == [4.0] * 90 and np.all(ranges[3] <= 4.0)
+    for m, (sc, x, y) in enumerate(rows):
+        k = sc.n_obstacles
+        lidar.set_walls(None if m == 3 else sc.bounds)
+        assert walls[m].tolist() == lidar.wall_ranges(x, y)
+        g = exact_geometry(x, y, sc.centers[:, 0].tolist(), sc.centers[:, 1].tolist(), sc.radii.tolist())
+        reading, srho, sux, suy = lidar.sense(*g, sc.radii.tolist(), lidar.wall_ranges(x, y))
+        assert ranges[m].tolist() == reading.ranges.tolist()
+        assert ob_range[m, :k].tolist() == reading.obstacle_range and ob_beam[m, :k].tolist() == reading.obstacle_beam
+        assert np.all(ob_beam[m, k:] == -1) and np.all(ob_range[m, k:] == math.inf)
+        seen = ob_beam[m] >= 0
+        assert ob_range[m][seen].tolist() == srho and ux[m][seen].tolist() == sux and uy[m][seen].tolist() == suy
+        assert np.all(ux[m][~seen] == 0.0) and np.all(uy[m][~seen] == 0.0)
+
+
+def test_scan_batch_without_obstacles_reads_the_walls():
+    lidar = Lidar(16, 3.0)
+    e = np.zeros((2, 0))
+    walls = lidar.wall_ranges_batch(np.array([0.0, 0.5]), np.array([0.0, 0.0]), np.array([[-1.0, -1.0, 1.0, 1.0]] * 2))
+    ranges, ob_range, ob_beam = lidar.scan_batch(e, e, e, e, e, walls)
+    assert ranges.tolist() == walls.tolist() and ob_range.shape == (2, 0) and ob_beam.shape == (2, 0)
+    assert ranges[0, 0] == 1.0 and ranges[1, 0] == 0.5 and ranges[1, 8] == 1.5

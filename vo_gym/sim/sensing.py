@@ -164,6 +164,8 @@ class Lidar:
         self.width = 2.0 * math.pi / self.n_beams  #: angular width of a beam's sector, radians
         self._half = 0.5 * self.width
         self._per_rad = self.n_beams / (2.0 * math.pi)
+        self._cos_half = math.cos(self._half)
+        self._sin_half = math.sin(self._half)
         k = np.arange(self.n_beams)
         self.angles = k * self.width
         self.cos = np.cos(self.angles)
@@ -309,7 +311,9 @@ class Lidar:
             rh = rf[sel]
             d = dist.reshape(-1)[sel]
             r = radii.reshape(-1)[sel]
-            phi = np.arctan2(-ey.reshape(-1)[sel], -ex.reshape(-1)[sel])  # the centres' directions
+            gx = -ex.reshape(-1)[sel]  # from the robot to the centre
+            gy = -ey.reshape(-1)[sel]
+            phi = np.arctan2(gy, gx)  # the centres' directions
             t = phi * self._per_rad
             kc = np.rint(t).astype(np.intp)  # the central sector
             # the sectors closer than asin(r / d) + w / 2 to phi meet the circle
@@ -320,17 +324,25 @@ class Lidar:
             count = np.floor(t + a).astype(np.intp) - k0 + 1
             start = np.cumsum(count) - count
             p = np.repeat(np.arange(sel.size), count)  # one row per (robot, obstacle, sector)
-            off = np.arange(p.size) - start[p]  # the sector's offset from the pair's first
-            diff = (k0[p] + off) * self.width - phi[p]  # from phi to the sector's axis
-            de = np.abs(diff) - self._half  # ... and to its nearest edge
-            dp, rp = d[p], r[p]
-            sd = dp * np.sin(de)
-            h = rp * rp - sd * sd
-            v = dp * np.cos(de) - np.sqrt(np.maximum(h, 0.0))
-            v = np.where(h < 0.0, math.inf, v)  # the sector's nearest ray misses the circle
-            v = np.where(de <= 0.0, rh[p], v)  # the sectors that hold phi see the nearest point, at rho
-            kk = (k0 % n_beams)[p] + off
+            kk = np.arange(p.size) + (k0 % n_beams - start)[p]  # the sector (count <= n_beams / 2 + 2)
             kk -= n_beams * (kk >= n_beams)
+            cb, sb = self.cos[kk], self.sin[kk]  # the sector's axis
+            qx, qy = gx[p], gy[p]
+            # with alpha the angle from phi to the axis and de = |alpha| - w/2 the angle to the
+            # sector's nearest edge: d cos(alpha), d sin|alpha|, then d sin(de) and d cos(de)
+            dca = cb * qx
+            dca += sb * qy
+            dsa = sb * qx
+            dsa -= cb * qy
+            np.abs(dsa, out=dsa)
+            sd = dsa * self._cos_half
+            sd -= dca * self._sin_half
+            dc = dca * self._cos_half
+            dc += dsa * self._sin_half
+            h = (r * r)[p] - sd * sd
+            v = dc - np.sqrt(np.maximum(h, 0.0))  # along the nearest edge: the first hit of the circle
+            v = np.where(h < 0.0, math.inf, v)  # the sector's nearest ray misses the circle
+            v = np.where(sd <= 0.0, rh[p], v)  # the sectors that hold phi see the nearest point, at rho
             row = (sel // n) * n_beams
             idx = row[p] + kk
             np.minimum.at(flat_scan, idx, v)
