@@ -9,8 +9,10 @@ makes them, and answers with λ for all of them in one forward pass. Behind the 
 random configuration rule from a seed that training does not use) against the per-configuration
 optimum of the tuning harness (:func:`vo_gym.core.algorithm2.algorithm2` on a dense grid, 0.001 by default):
 
-- regret in F: ``F(λ_predicted) - F(λ*)`` (failures count as the env's finite penalty, see
-  :func:`vo_gym.core.algorithm2.penalised_fitness`; on the paper's test case every λ arrives),
+- regret in F: ``F(λ_predicted) - F(λ*)``, where a path that does not reach the goal or runs through an
+  obstacle counts as the harness' finite failure score (:func:`vo_gym.core.algorithm2.penalised_fitness`,
+  collision-aware by default, as the optimum ``λ*`` is),
+- success: the share of configurations whose λ reaches the goal without a collision,
 - regret in λ: ``|λ_predicted - λ*|``,
 
 and the same for baselines: a uniformly random λ (its *expected* regret, exactly: the mean over the
@@ -34,6 +36,7 @@ from vo_gym.agents.base import Recorder, Tuner
 from vo_gym.agents.objective import Objective
 from vo_gym.agents.stats import mean_ci
 
+from vo_gym.core.algorithm2 import acceptable
 from vo_gym.core.config import RobotConfig
 
 __all__ = [
@@ -215,8 +218,9 @@ def grid_fitness(
 class ConfigResult:
     """One held-out configuration: the optimum and what each method chose.
 
-    ``lam``, ``fitness``, ``reached``: per method, the λ, its penalised F and whether the goal was reached
-    (for ``random λ``: the expected F and the expected λ regret, ``reached`` the fraction of the grid).
+    ``lam``, ``fitness``, ``success``: per method, the λ, its penalised F and whether its path reached the
+    goal without running through an obstacle (for ``random λ``: the expected F and the expected λ
+    regret, ``success`` the fraction of the grid).
     """
 
     index: int
@@ -227,7 +231,8 @@ class ConfigResult:
     lam: dict[str, float]
     fitness: dict[str, float]
     regret_lam: dict[str, float]
-    reached: dict[str, float]
+    success: dict[str, float]
+    success_opt: bool = True
 
     def row(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -238,12 +243,14 @@ class ConfigResult:
             "scenario": self.scenario,
             "lam_opt": self.lam_opt,
             "fitness_opt": self.fitness_opt,
+            "success_opt": self.success_opt,
         }
         for m in self.fitness:
             out[f"lam[{m}]"] = self.lam.get(m)
             out[f"fitness[{m}]"] = self.fitness[m]
             out[f"regret_fitness[{m}]"] = self.fitness[m] - self.fitness_opt
             out[f"regret_lam[{m}]"] = self.regret_lam[m]
+            out[f"success[{m}]"] = self.success[m]
         return out
 
 
@@ -296,17 +303,21 @@ def evaluate_amortised(
             lam["static λ (training configs)"] = static_lam
         if paper_lam is not None:
             lam[f"paper λ = {paper_lam:g}"] = float(paper_lam)
-        fitness, regret_lam, reached = {}, {}, {}
+        fitness, regret_lam, success = {}, {}, {}
         chosen = np.array(list(lam.values()))
         _, f_chosen, res_chosen = _evaluate_lams(robot, sc, chosen)
         for k, (name, v) in enumerate(lam.items()):
             fitness[name] = float(f_chosen[k])
             regret_lam[name] = abs(v - lam_opt)
-            reached[name] = float(res_chosen.reached[k])
+            success[name] = float(acceptable(res_chosen)[k])
         fitness["uniform random λ"] = float(f.mean())
         regret_lam["uniform random λ"] = (lam_opt**2 + (1 - lam_opt) ** 2) / 2
-        reached["uniform random λ"] = float(res.reached.mean())
-        results.append(ConfigResult(i, robot, sc.name, lam_opt, f_opt, lam, fitness, regret_lam, reached))
+        success["uniform random λ"] = float(acceptable(res).mean())
+        results.append(
+            ConfigResult(
+                i, robot, sc.name, lam_opt, f_opt, lam, fitness, regret_lam, success, bool(acceptable(res)[j])
+            )
+        )
     info = {
         "static_lambda": static_lam,
         "static_seed": s_seed,
@@ -333,7 +344,7 @@ def summarise_regret(
 ) -> list[dict[str, Any]]:
     """Per method: mean regret in F and in λ with bootstrap 95 % intervals, the median regret in F,
     the mean F, the median of ``F / F*`` (the optimum's F is > 0 on every path), and the rate at
-    which the goal was reached."""
+    which the path reached the goal without running through an obstacle (``success``)."""
     if not results:
         raise ValueError("results must hold at least one ConfigResult, got none")
     methods = list(results[0].fitness)
@@ -349,7 +360,7 @@ def summarise_regret(
         row["regret_lam"], row["regret_lam_lo"], row["regret_lam_hi"] = mean_ci(rl, n_boot=n_boot, seed=seed)
         row["mean_F"] = float(f.mean())
         row["median_ratio"] = float(np.median(f / f_opt))
-        row["reached"] = float(np.mean([r.reached[m] for r in results]))
+        row["success"] = float(np.mean([r.success[m] for r in results]))
         rows.append(row)
     rows.append(
         {
@@ -364,7 +375,7 @@ def summarise_regret(
             "regret_lam_hi": None,
             "mean_F": float(f_opt.mean()),
             "median_ratio": 1.0,
-            "reached": None,
+            "success": float(np.mean([r.success_opt for r in results])),
         }
     )
     for r in rows:
@@ -386,13 +397,13 @@ def format_regret_table(rows: Sequence[Mapping[str, Any]]) -> str:
         return f"{fmt.format(v)} [{fmt.format(r[k + '_lo'])}, {fmt.format(r[k + '_hi'])}]"
 
     lines = [
-        "| method | configs | mean regret in F | median regret in F | mean regret in λ | mean F | median F / F* |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| method | configs | success | mean regret in F | median regret in F | mean regret in λ | mean F | median F / F* |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for r in rows:
         ratio = f"{r['median_ratio']:.2f}"
         lines.append(
-            f"| {r['method']} | {r['configs']} | {ci(r, 'regret_F', '{:.3f}')} | {r['median_regret_F']:.3f} | "
+            f"| {r['method']} | {r['configs']} | {r['success']:.1%} | {ci(r, 'regret_F', '{:.3f}')} | {r['median_regret_F']:.3f} | "
             f"{ci(r, 'regret_lam', '{:.3f}')} | {r['mean_F']:.3f} | {ratio} |"
         )
     return "\n".join(lines)

@@ -257,6 +257,15 @@ def test_an_amortised_policy_trained_from_scratch_beats_a_random_lambda(tmp_path
     assert ours["regret_F"] < 0.5 * rand["regret_F"]
     assert ours["regret_lam"] < rand["regret_lam"]
     assert info["held_out_seed"] not in (0, 10_000)
+    # success: the chosen lambda's path reaches the goal without running through an obstacle
+    from vo_gym.core.planner import rollout
+    from vo_gym.core.scenarios import get_scenario
+
+    pairs = held_out_configs(tuner.config, 40, info["held_out_seed"])
+    for r, (robot, sc) in zip(results, pairs):
+        res = rollout(get_scenario(sc), robot, np.array([r.lam["amortised"]]))
+        assert r.success["amortised"] == float(res.reached[0] and not res.collided[0])
+    assert ours["success"] == pytest.approx(np.mean([r.success["amortised"] for r in results]))
 
 
 def test_the_amortised_tuner_predicts_a_batch_in_one_pass_as_the_env_would(tmp_path):
