@@ -288,3 +288,12 @@ def test_infinite_safe_without_obstacles_matches():
     env = _native(2, scenario=sc, sensing="exact", lidar_beams=0)
     _, info = env.reset(seed=0)
     assert np.all(info["safe"] == math.inf)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["random", "moving", "paper-a2"])
+@pytest.mark.parametrize("sensing", ["lidar", "exact"])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_long_rollouts_equal_the_single_env(scenario, sensing, seed):
+    counts = _compare(16, 400, seed=seed, scenario=scenario, sensing=sensing)
+    assert counts["ended"] > 16
