@@ -5,8 +5,9 @@ episodes reset as they end, resets included as in training):
 
 - the native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) at
   ``--num-envs`` (1,024) robots on random scenarios (10 obstacles, the 90-beam lidar), against
-  Gymnasium's ``CartPoleVectorEnv`` at the same size and ``SyncVectorEnv`` of the single env
-  (``--sync-envs`` envs, 64 by default: its rate hardly depends on the count);
+  Gymnasium's ``CartPoleVectorEnv`` at the same size, ``SyncVectorEnv`` of the single env
+  (``--sync-envs`` envs, 64 by default: its rate hardly depends on the count) and
+  ``AsyncVectorEnv`` (``--async-envs`` worker processes, 2 by default);
 - the single env through ``gym.make`` against ``CartPole-v1`` through ``gym.make``.
 
 ``--split`` also profiles where the time of a step goes (cProfile; the shares are scaled to the
@@ -122,10 +123,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rounds", type=int, default=3, help="alternating rounds (default 3)")
     p.add_argument("--num-envs", type=int, default=1024, help="robots of the native vector env (default 1024)")
     p.add_argument("--sync-envs", type=int, default=64, help="envs of the SyncVectorEnv (default 64)")
+    p.add_argument("--async-envs", type=int, default=2, help="worker processes of the AsyncVectorEnv (default 2; 0: skip)")
     p.add_argument("--n-obstacles", type=int, default=10, help="obstacles of the random scenarios (default 10)")
     p.add_argument("--split", action="store_true", help="also profile where the time of a step goes")
     p.add_argument("--pin", action="store_true", help="pin the process to one core (numpy runs on one anyway)")
     args = p.parse_args(argv)
+    if args.async_envs < 0:
+        raise SystemExit(f"--async-envs must be >= 0, got {args.async_envs!r}")
     for name in ("seconds", "rounds", "num_envs", "sync_envs"):
         if not getattr(args, name) > 0:
             raise SystemExit(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)!r}")
@@ -145,6 +149,10 @@ def main(argv: list[str] | None = None) -> int:
             ID, num_envs=args.sync_envs, vectorization_mode="sync", **kw
         ),
     }
+    if args.async_envs:
+        vec[f"VirtualObstacle-v0 AsyncVectorEnv ({args.async_envs})"] = gym.make_vec(
+            ID, num_envs=args.async_envs, vectorization_mode="async", **kw
+        )
     single = {"VirtualObstacle-v0 gym.make": gym.make(ID, **kw), "CartPole-v1 gym.make": gym.make("CartPole-v1")}
     rates: dict[str, list[float]] = {name: [] for name in [*vec, *single]}
     for k in range(args.rounds):

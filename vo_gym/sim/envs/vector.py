@@ -129,7 +129,8 @@ class VirtualObstacleVectorEnv(VectorEnv):
             self.done = np.zeros(N, dtype=bool)
             self.bounds = np.tile(np.array([-math.inf, -math.inf, math.inf, math.inf]), (N, 1))
             self.ranges = np.full((N, self._n_beams), self.lidar.max_range if self.lidar else 0.0)
-            self._paths: list[list[tuple[float, float]]] = [[] for _ in range(N)]
+            self._pbuf = np.zeros((N, 64, 2))  # each robot's path so far: _plen points
+            self._plen = np.zeros(N, dtype=np.intp)
             self._n_moving = np.zeros(N, dtype=np.int64)
         old = self._slots
         if n <= old:
@@ -166,9 +167,11 @@ class VirtualObstacleVectorEnv(VectorEnv):
         else:
             raise ValueError(f"seed must be None, an int or a list of {N} seeds, got {seed!r}")
         spec = self._spec(options)
-        ids = np.arange(N)
-        infos = self._reset_ids(ids, seeds, spec)
+        self._reset_ids(np.arange(N), seeds, spec)
         self._started = True
+        no = np.zeros(N, dtype=bool)
+        zero = np.zeros(N)
+        infos = self._infos(no, {"progress": zero, "reach": zero, "collision": zero}, np.ones(N, dtype=bool), no)
         return self._observations(), infos
 
     def step(self, actions):
@@ -218,8 +221,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         ids = np.flatnonzero(moving)
         self._sense(ids)
         self._add_points(ids)
-        for i, x, y in zip(ids.tolist(), self.px[ids].tolist(), self.py[ids].tolist()):
-            self._paths[i].append((x, y))
+        self._append_points(ids)
         mx, my = self.px - px, self.py - py
         turned = moving & ((mx != 0.0) | (my != 0.0))
         self.heading = np.where(turned, np.arctan2(my, mx), self.heading)
@@ -238,28 +240,32 @@ class VirtualObstacleVectorEnv(VectorEnv):
         truncated = active & ~terminated & over
         ended = terminated | truncated
         self.done = np.where(active, ended, self.done)
-        terms = {"progress": progress, "reach": reach, "collision": collision}
-        infos = self._infos(contact, terms, active, ended)
-        obs = self._observations()
         rewards = np.where(active, rewards, 0.0)
-        if resetting.any():  # next-step autoreset: these robots start a new episode, their action ignored
-            rinfo = self._reset_ids(np.flatnonzero(resetting), None, self.env.scenario_spec)
-            obs = self._observations()
-            _merge(infos, rinfo, resetting)
-        elif self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
-            done_ids = np.flatnonzero(ended)
-            final_obs = np.full(N, None, dtype=object)
-            for i in done_ids.tolist():
-                final_obs[i] = obs[i].copy()
-            final_info = _select(infos, ended)
-            infos.pop("path", None)  # the ended episodes' paths are in final_info only
-            infos.pop("_path", None)
-            rinfo = self._reset_ids(done_ids, None, self.env.scenario_spec)
-            obs = self._observations()
-            _merge(infos, rinfo, ended)
-            infos["final_obs"], infos["_final_obs"] = final_obs, ended.copy()
-            infos["final_info"], infos["_final_info"] = final_info, ended.copy()
-        return obs, rewards, terminated, truncated, infos
+        everyone = np.ones(N, dtype=bool)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            if ended.any():  # same-step autoreset: the ended episodes' last step goes to final_obs/final_info
+                terms = {"progress": progress, "reach": reach, "collision": collision}
+                final_obs = np.full(N, None, dtype=object)
+                last = self._observations()
+                done_ids = np.flatnonzero(ended)
+                for i in done_ids.tolist():
+                    final_obs[i] = last[i]
+                final_info = self._infos(contact, terms, ended, ended)
+                self._reset_ids(done_ids, None, env.scenario_spec)
+                contact = contact & ~ended
+                progress, reach, collision = (np.where(ended, 0.0, x) for x in (progress, reach, collision))
+            terms = {"progress": progress, "reach": reach, "collision": collision}
+            infos = self._infos(contact, terms, everyone, np.zeros(N, dtype=bool))
+            if ended.any():
+                infos["final_obs"], infos["_final_obs"] = final_obs, ended.copy()
+                infos["final_info"], infos["_final_info"] = final_info, ended.copy()
+        else:
+            if resetting.any():  # next-step autoreset: these robots start a new episode, their action ignored
+                self._reset_ids(np.flatnonzero(resetting), None, env.scenario_spec)
+                progress, reach, collision = (np.where(resetting, 0.0, x) for x in (progress, reach, collision))
+            terms = {"progress": progress, "reach": reach, "collision": collision}
+            infos = self._infos(contact, terms, everyone, ended)
+        return self._observations(), rewards, terminated, truncated, infos
 
     def close_extras(self, **kwargs: Any) -> None:
         self.env.close()
@@ -277,7 +283,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
                 spec = self.env._check_scenario_spec(options["scenario"], "options['scenario']")
         return spec
 
-    def _reset_ids(self, ids: np.ndarray, seeds: list[int | None] | None, spec: str | Scenario) -> dict[str, Any]:
+    def _reset_ids(self, ids: np.ndarray, seeds: list[int | None] | None, spec: str | Scenario) -> None:
         env = self.env
         robot = env.robot
         R = robot.radius
@@ -292,42 +298,43 @@ class VirtualObstacleVectorEnv(VectorEnv):
             _check_start(sc, R)
             scs.append(sc)
         self._alloc(max(sc.n_obstacles for sc in scs) if scs else 0)
-        n = self._slots
-        for i, sc in zip(ids.tolist(), scs):
+        n, K = self._slots, len(scs)
+        C, V = np.zeros((K, n, 2)), np.zeros((K, n, 2))
+        radii, pad = np.zeros((K, n)), np.full((K, n), math.inf)
+        bounds = np.tile(np.array([-math.inf, -math.inf, math.inf, math.inf]), (K, 1))
+        start, goal = np.zeros((K, 2)), np.zeros((K, 2))
+        budget = np.zeros(K, dtype=np.int64)
+        for j, (i, sc) in enumerate(zip(ids.tolist(), scs)):
             k = sc.n_obstacles
             self._scenarios[i] = sc
             self._field_of[i] = self._field_index(env.field or sc.field_config)
-            c = sc.centers
-            self.c0x[i, :k], self.c0y[i, :k] = c[:, 0], c[:, 1]
-            self.c0x[i, k:] = self.c0y[i, k:] = 0.0
-            self.cx[i], self.cy[i] = self.c0x[i], self.c0y[i]
-            self.radii[i, :k], self.radii[i, k:] = sc.radii, 0.0
-            self.pad[i, :k], self.pad[i, k:] = 0.0, math.inf
-            v = sc.velocities
-            self.vx[i, :k], self.vy[i, :k] = v[:, 0], v[:, 1]
-            self.vx[i, k:] = self.vy[i, k:] = 0.0
-            line = np.zeros(n, dtype=bool)
-            line[:k] = np.hypot(v[:, 0], v[:, 1]) > 0
-            self.line[i] = line
-            self._n_moving[i] = int(line.sum())
-            self.fold[i] = False
+            C[j, :k], V[j, :k], radii[j, :k], pad[j, :k] = sc.centers, sc.velocities, sc.radii, 0.0
+            start[j], goal[j] = sc.start, sc.goal
             if sc.bounds is not None:
-                self.bounds[i] = sc.bounds
-                if line.any():
-                    ObstacleMotion(sc.centers, sc.radii, sc.velocities, sc.bounds)  # checks they fit
-                    xmin, ymin, xmax, ymax = sc.bounds
-                    r = self.radii[i]
-                    self.lox[i], self.loy[i] = xmin + r, ymin + r
-                    self.spx[i], self.spy[i] = (xmax - r) - self.lox[i], (ymax - r) - self.loy[i]
-                    self.fold[i] = line
-            else:
-                self.bounds[i] = (-math.inf, -math.inf, math.inf, math.inf)
-            self.budget[i] = env._check_budget(sc) if hasattr(env, "_check_budget") else env.planner.budget(
+                bounds[j] = sc.bounds
+                if not sc.is_static:
+                    ObstacleMotion(sc.centers, sc.radii, sc.velocities, sc.bounds)  # checks that they fit
+            budget[j] = env._check_budget(sc) if hasattr(env, "_check_budget") else env.planner.budget(
                 sc.distance, robot.step
             )
-            self.px[i], self.py[i] = float(sc.start[0]), float(sc.start[1])
-            self.gx[i], self.gy[i] = float(sc.goal[0]), float(sc.goal[1])
-            self._paths[i] = [(float(sc.start[0]), float(sc.start[1]))]
+        line = np.hypot(V[..., 0], V[..., 1]) > 0  # moving in a straight line
+        self.c0x[ids], self.c0y[ids] = C[..., 0], C[..., 1]
+        self.cx[ids], self.cy[ids] = C[..., 0], C[..., 1]
+        self.vx[ids], self.vy[ids] = V[..., 0], V[..., 1]
+        self.radii[ids], self.pad[ids] = radii, pad
+        self.line[ids] = line
+        self.fold[ids] = line & np.isfinite(bounds[:, :1])  # ... bouncing off the walls
+        self._n_moving[ids] = line.sum(axis=1)
+        with np.errstate(invalid="ignore"):  # (infinite bounds: never folded)
+            lox, loy = bounds[:, :1] + radii, bounds[:, 1:2] + radii
+            self.lox[ids], self.loy[ids] = lox, loy
+            self.spx[ids], self.spy[ids] = (bounds[:, 2:3] - radii) - lox, (bounds[:, 3:4] - radii) - loy
+        self.bounds[ids] = bounds
+        self.budget[ids] = budget
+        self.px[ids], self.py[ids] = start[:, 0], start[:, 1]
+        self.gx[ids], self.gy[ids] = goal[:, 0], goal[:, 1]
+        self._plen[ids] = 0
+        self._append_points(ids)
         self.time[ids] = 0.0
         self.steps[ids] = 0
         self.env_steps[ids] = 0
@@ -346,15 +353,6 @@ class VirtualObstacleVectorEnv(VectorEnv):
         dgx, dgy = self.gx[ids] - self.px[ids], self.gy[ids] - self.py[ids]
         self.heading[ids] = np.arctan2(dgy, dgx)
         self.rho_g[ids] = np.sqrt(dgx * dgx + dgy * dgy)
-        mask = np.zeros(self.num_envs, dtype=bool)
-        mask[ids] = True
-        zero = np.zeros(self.num_envs)
-        return self._infos(
-            np.zeros(self.num_envs, dtype=bool),
-            {"progress": zero, "reach": zero.copy(), "collision": zero.copy()},
-            mask,
-            np.zeros(self.num_envs, dtype=bool),
-        )
 
     # -- the pieces of a step ----------------------------------------------------------------------
     def _lam(self, actions: Any, active: np.ndarray) -> np.ndarray:
@@ -475,6 +473,20 @@ class VirtualObstacleVectorEnv(VectorEnv):
             ux, uy = lidar.directions(ob_beam)
             self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = ob_range, ux, uy
 
+    def _append_points(self, ids: np.ndarray) -> None:
+        """Append the robots' positions to their paths."""
+        if ids.size == 0:
+            return
+        at = self._plen[ids]
+        cap = self._pbuf.shape[1]
+        if int(at.max()) >= cap:
+            grown = np.zeros((self.num_envs, 2 * cap, 2))
+            grown[:, :cap] = self._pbuf
+            self._pbuf = grown
+        self._pbuf[ids, at, 0] = self.px[ids]
+        self._pbuf[ids, at, 1] = self.py[ids]
+        self._plen[ids] = at + 1
+
     def _window(self, ids: np.ndarray) -> None:
         """The new points' share of the fitness term ``d`` and the closest approach so far."""
         cfg = self.env.fitness_config
@@ -537,18 +549,20 @@ class VirtualObstacleVectorEnv(VectorEnv):
             "time": self.time.copy(),
         }
         infos: dict[str, Any] = {}
+        full = bool(mask.all())
+        zero = np.zeros(())
         for key, v in values.items():
-            infos[key] = np.where(mask, v, np.zeros((), dtype=v.dtype))
+            infos[key] = v if full else np.where(mask, v, zero.astype(v.dtype))
             infos["_" + key] = mask.copy()
         rt: dict[str, Any] = {}
         for key, v in terms.items():
-            rt[key] = np.where(mask, v, 0.0)
+            rt[key] = np.array(v, dtype=np.float64) if full else np.where(mask, v, 0.0)
             rt["_" + key] = mask.copy()
         infos["reward_terms"], infos["_reward_terms"] = rt, mask.copy()
         if ended.any():
             path = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(ended).tolist():
-                path[i] = tuple(self._paths[i])
+                path[i] = tuple(map(tuple, self._pbuf[i, : self._plen[i]].tolist()))
             infos["path"], infos["_path"] = path, ended.copy()
         return infos
 
@@ -559,7 +573,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
 
     def paths(self) -> list[np.ndarray]:
         """Each robot's positions so far in its episode, arrays of shape ``(n, 2)`` (metres)."""
-        return [np.array(p, dtype=np.float64).reshape(-1, 2) for p in self._paths]
+        return [self._pbuf[i, : self._plen[i]].copy() for i in range(self.num_envs)]
 
 
 def _check_start(sc: Scenario, R: float) -> None:
@@ -580,42 +594,3 @@ def _check_start(sc: Scenario, R: float) -> None:
                 f"scenario {sc.name!r}: the robot (radius {R} m) at the start {sc.start.tolist()} does "
                 f"not fit inside the bounds {sc.bounds}"
             )
-
-
-def _merge(infos: dict[str, Any], new: dict[str, Any], mask: np.ndarray) -> None:
-    """Put ``new``'s entries of the robots in ``mask`` into ``infos`` (both dicts of masked arrays)."""
-    for key, v in new.items():
-        if key.startswith("_"):
-            continue
-        if isinstance(v, dict):
-            _merge(infos.setdefault(key, {}), v, mask)
-            infos["_" + key] = infos.get("_" + key, np.zeros_like(mask)) | mask
-            continue
-        m = mask & new["_" + key]
-        if key in infos:
-            infos[key] = np.where(m, v, infos[key]) if v.dtype != object else _obj_where(m, v, infos[key])
-            infos["_" + key] = infos["_" + key] | m
-        else:
-            infos[key] = np.where(m, v, np.zeros((), dtype=v.dtype)) if v.dtype != object else _obj_where(m, v, None)
-            infos["_" + key] = m.copy()
-
-
-def _obj_where(m: np.ndarray, v: np.ndarray, old: np.ndarray | None) -> np.ndarray:
-    out = np.full(m.shape[0], None, dtype=object) if old is None else old.copy()
-    out[m] = v[m]
-    return out
-
-
-def _select(infos: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
-    """The entries of the robots in ``mask`` (the others zero, their masks False), as Gymnasium's final_info."""
-    out: dict[str, Any] = {}
-    for key, v in infos.items():
-        if key.startswith("_"):
-            continue
-        if isinstance(v, dict):
-            out[key], out["_" + key] = _select(v, mask), infos["_" + key] & mask
-            continue
-        m = infos["_" + key] & mask
-        out[key] = _obj_where(m, v, None) if v.dtype == object else np.where(m, v, np.zeros((), dtype=v.dtype))
-        out["_" + key] = m
-    return out
