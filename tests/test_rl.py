@@ -17,7 +17,6 @@ from vo_gym.agents.training import latest_checkpoint, make_vec, train
 import vo_gym  # noqa: F401  (registers the envs)
 from vo_gym.app.cli import main
 from vo_gym.core.config import RobotConfig
-from vo_gym.sim.wrappers import CollisionPenalty, ResidualLambda
 
 
 def tiny_ppo(**changes):
@@ -210,35 +209,6 @@ def test_overrides_parse_yaml_values():
         validate_config({**cfg, "eval_seed": 1.5})
     with pytest.raises(ValueError, match="torch_threads"):
         validate_config({**cfg, "torch_threads": -1})
-
-
-def test_residual_lambda_and_collision_penalty_wrappers():
-    env = ResidualLambda(gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3"), base=0.2, scale=0.5)
-    assert env.action_space.low[0] == -1 and env.action_space.high[0] == 1
-    assert env.action(np.array([0.0]))[0] == pytest.approx(0.2)
-    assert env.action(np.array([1.0]))[0] == pytest.approx(0.7)
-    assert env.action(np.array([-1.0]))[0] == 0.0  # clipped at 0
-    assert env.action(np.array([5.0]))[0] == pytest.approx(0.7)
-    with pytest.raises(ValueError, match="finite"):
-        env.action(np.array([np.nan]))
-    env.reset(seed=0)
-    _, _, _, _, info = env.step(np.array([0.6], dtype=np.float32))
-    assert info["lam"] == pytest.approx(0.5)
-    # a robot driven straight into the paper's obstacle collides; the penalty is charged on that step
-    plain = gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3", lam=0.0, sensing="exact")
-    pen = CollisionPenalty(
-        gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3", lam=0.0, sensing="exact"), 50.0
-    )
-    plain.reset(seed=0)
-    pen.reset(seed=0)
-    while True:
-        _, r0, t0, tr0, i0 = plain.step(None)
-        _, r1, t1, tr1, _ = pen.step(None)
-        assert r1 == pytest.approx(r0 - (50.0 if i0["collided"] else 0.0))
-        if t0 or tr0:
-            break
-    with pytest.raises(ValueError, match="penalty"):
-        CollisionPenalty(plain, -1.0)
 
 
 def amortised_cfg(steps):

@@ -13,7 +13,7 @@ from vo_gym.core.fitness import path_fitness
 from vo_gym.core.planner import rollout
 from vo_gym.core.scenarios import PAPER_SCENARIOS
 from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
-from vo_gym.sim.wrappers import FitnessReward, RescaleLambda
+from vo_gym.sim.wrappers import CollisionPenalty, FitnessReward, RescaleLambda, ResidualLambda, SuccessInfo
 
 A3 = PAPER_SCENARIOS["paper-a3"]
 
@@ -164,3 +164,55 @@ def test_wrappers_in_gymnasium_checker():
 
     env = RescaleLambda(FitnessReward(VirtualObstacleEnv("random")))
     check_env(env, skip_render_check=True)
+
+
+def test_residual_lambda_and_collision_penalty_wrappers():
+    env = ResidualLambda(gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3"), base=0.2, scale=0.5)
+    assert env.action_space.low[0] == -1 and env.action_space.high[0] == 1
+    assert env.action(np.array([0.0]))[0] == pytest.approx(0.2)
+    assert env.action(np.array([1.0]))[0] == pytest.approx(0.7)
+    assert env.action(np.array([-1.0]))[0] == 0.0  # clipped at 0
+    assert env.action(np.array([5.0]))[0] == pytest.approx(0.7)
+    with pytest.raises(ValueError, match="finite"):
+        env.action(np.array([np.nan]))
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.6], dtype=np.float32))
+    assert info["lam"] == pytest.approx(0.5)
+    # a robot driven straight into the paper's obstacle collides; the penalty is charged on that step
+    plain = gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3", lam=0.0, sensing="exact")
+    pen = CollisionPenalty(
+        gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3", lam=0.0, sensing="exact"), 50.0
+    )
+    plain.reset(seed=0)
+    pen.reset(seed=0)
+    while True:
+        _, r0, t0, tr0, i0 = plain.step(None)
+        _, r1, t1, tr1, _ = pen.step(None)
+        assert r1 == pytest.approx(r0 - (50.0 if i0["collided"] else 0.0))
+        if t0 or tr0:
+            break
+    with pytest.raises(ValueError, match="penalty"):
+        CollisionPenalty(plain, -1.0)
+
+
+def test_success_info_marks_the_last_step_only():
+    env = SuccessInfo(gym.make("vo_gym/VirtualObstacle-v0", scenario="paper-a3", lam=0.48, sensing="exact"))
+    env.reset(seed=0)
+    while True:
+        _, _, term, trunc, info = env.step(None)
+        if term or trunc:
+            break
+        assert "is_success" not in info
+    assert info["is_success"] is info["reached"] is True
+
+
+def test_the_wrapper_names_of_run_configurations_are_the_classes_of_this_module():
+    from vo_gym.agents.run_config import WRAPPERS
+
+    import vo_gym.sim.wrappers as wrappers
+
+    assert WRAPPERS["fitness_reward"] is wrappers.FitnessReward
+    assert WRAPPERS["rescale_action"] is wrappers.RescaleLambda
+    assert WRAPPERS["collision_penalty"] is wrappers.CollisionPenalty
+    assert WRAPPERS["residual_lambda"] is wrappers.ResidualLambda
+    assert set(WRAPPERS) == {"fitness_reward", "rescale_action", "collision_penalty", "residual_lambda", "flatten"}
