@@ -11,6 +11,8 @@
   around a static ``base``.
 - :class:`SuccessInfo`: ``info["is_success"]`` from ``info["reached"]`` on an episode's last step (read
   by stable-baselines3's ``EvalCallback`` and ``Monitor``).
+- :class:`FitnessRewardVector`, :class:`RescaleLambdaVector`: the same as the first two for gymnasium
+  vector envs (below).
 
 The training configurations name them (``fitness_reward``, ``rescale_action``, ``collision_penalty``,
 ``residual_lambda``); the name registry is :data:`vo_gym.agents.run_config.WRAPPERS`.
