@@ -603,6 +603,8 @@ def lambda_report(
     scs = list(scenarios)
     if not scs:
         raise ValueError("scenarios must hold at least one scenario, got none")
+    for sc in scs:
+        check_start_clear(sc, robot)
     S, L = len(scs), len(lam_arr)
     F = np.empty((S, L))
     reached = np.zeros((S, L), dtype=bool)

@@ -1,4 +1,5 @@
-"""The lam table (issue 4, item 6): rows, files, resume after a kill, local processes vs Ray."""
+"""The lam table: rows, files, resume after a kill, the lock, workers that die with their parent,
+local processes vs Ray, corrupt journals."""
 
 from __future__ import annotations
 
@@ -178,6 +179,13 @@ def test_parse_values():
             parse_values(text, "diameters")
     with pytest.raises(ValueError, match="margins must be >= 0"):
         parse_values("-0.1", "margins")
+    # bounded work: a range is counted before it is expanded; duplicates go in one pass
+    with pytest.raises(ValueError, match="has 2e\\+08 values, more than the cap of 10000 per axis"):
+        parse_values("0.1:0.3:1e-9", "diameters")
+    assert len(parse_values("0.1:1.0999:0.0001", "diameters")) == 10000
+    assert parse_values(",".join(["0.3"] * 5000 + ["0.4"] * 5000), "diameters") == [0.3, 0.4]
+    with pytest.raises(ValueError, match="combinations .* more than the cap of 1000000"):
+        _spec(diameters=tuple(range(1, 201)), steps=tuple(range(1, 101)), margins=tuple(range(1, 101))).combos()
 
 
 def test_concurrent_writer_is_refused(tmp_path):
@@ -193,3 +201,96 @@ def test_concurrent_writer_is_refused(tmp_path):
     finally:
         os.close(fd)
     assert Path(out.with_suffix(".csv")).exists()
+
+
+def test_the_lock_is_taken_before_the_settings_are_checked_or_written(tmp_path):
+    import fcntl
+
+    out = tmp_path / "race"
+    csv = out.with_suffix(".csv")
+    csv.touch()
+    fd = os.open(csv, os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)  # another run holds the journal, before its first row
+        with pytest.raises(ValueError, match="being written by another"):
+            make_table(_spec(margins=(0.3,)), out, workers=1, log=lambda m: None)
+        assert not (tmp_path / "race.meta.json").exists()  # the loser wrote no settings
+    finally:
+        os.close(fd)
+    make_table(_spec(), out, workers=1, log=lambda m: None, plot=False)
+    with pytest.raises(ValueError, match="other settings"):
+        make_table(_spec(margins=(0.3,)), out, workers=1, log=lambda m: None)
+
+
+def test_rows_of_another_method_in_the_journal_are_refused(tmp_path):
+    out = tmp_path / "mixed"
+    make_table(_spec(), out, workers=1, log=lambda m: None, plot=False)
+    csv = out.with_suffix(".csv")
+    lines = csv.read_text().splitlines()
+    csv.write_text("\n".join([lines[0], lines[1].replace(",grid,", ",ga,")]) + "\n")
+    with pytest.raises(ValueError, match="computed with method 'ga'"):
+        make_table(_spec(), out, workers=1, log=lambda m: None)
+
+
+def test_read_rows_names_the_file_and_line_of_a_corrupt_cell(tmp_path):
+    out = tmp_path / "c"
+    make_table(_spec(), out, workers=1, log=lambda m: None, plot=False)
+    csv = out.with_suffix(".csv")
+    lines = csv.read_text().splitlines()
+    csv.write_text("\n".join([lines[0], lines[1].replace("true", "maybe", 1)]) + "\n")
+    with pytest.raises(ValueError, match=r"c\.csv', line 2: column '\w+' must be true or false, got 'maybe'"):
+        read_rows(csv)
+
+
+def _children(pid: int) -> list[int]:
+    """Live processes whose parent is ``pid`` and that run a multiprocessing worker."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            cmd = (d / "cmdline").read_bytes()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split()
+        if int(fields[1]) == pid and fields[0] != "Z" and b"spawn_main" in cmd:
+            out.append(int(d.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return state[state.rindex(")") + 2] != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_workers_exit_when_their_parent_dies(tmp_path, sig):
+    args = [sys.executable, "-m", "vo_gym.app.cli", "table", "--diameters", "0.3:0.8:0.01", "--steps", "0.1",
+            "--margins", "0.1", "--method", "tpe", "--budget", "1000", "--workers", "2", "--no-progress",
+            "--no-plot", "--out", str(tmp_path / "orphans")]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers: list[int] = []
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and len(workers) < 2:
+            assert proc.poll() is None, "the table run ended before it could be killed"
+            workers = _children(proc.pid)
+            time.sleep(0.05)
+        assert len(workers) == 2
+        os.kill(proc.pid, sig)
+        proc.wait(timeout=30)
+        deadline = time.time() + 10  # a row of the table takes far longer: the workers did not finish it
+        while time.time() < deadline and any(_alive(w) for w in workers):
+            time.sleep(0.05)
+        assert not any(_alive(w) for w in workers), "workers outlived their parent"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for w in workers:
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)

@@ -372,6 +372,38 @@ def test_interrupted_optuna_study_resumes(a3, tmp_path, monkeypatch):
     assert abs(res.lam - 0.46) < 0.05
 
 
+def test_trials_left_running_by_a_killed_worker_are_failed_on_resume(a3, tmp_path):
+    import subprocess
+    import sys
+
+    import optuna
+
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    code = (
+        "import os, signal\n"
+        "from vo_gym.agents import Objective, get_tuner\n"
+        "from vo_gym.core.config import RobotConfig\n"
+        "calls = {'n': 0}\n"
+        "real = Objective.evaluate\n"
+        "def dying(self, X):\n"
+        "    calls['n'] += 1\n"
+        "    if calls['n'] == 5:\n"
+        "        os.kill(os.getpid(), signal.SIGKILL)  # killed inside its fifth trial\n"
+        "    return real(self, X)\n"
+        "Objective.evaluate = dying\n"
+        f"get_tuner('tpe', seed=0, storage={url!r}).tune(Objective(('paper-a3',), RobotConfig(0.3, 0.1, 0.113)), 20)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=300)
+    assert proc.returncode == -9, proc.stderr
+    name = f"vo-gym-tpe-{a3.fingerprint()}"
+    states = [t.state.name for t in optuna.load_study(study_name=name, storage=url).trials]
+    assert states == ["COMPLETE"] * 4 + ["RUNNING"]
+    res = get_tuner("tpe", seed=0, storage=url).tune(a3, budget=10)
+    states = [t.state.name for t in optuna.load_study(study_name=name, storage=url).trials]
+    assert states[4] == "FAIL" and states.count("COMPLETE") == 10 and "RUNNING" not in states
+    assert res.n_evaluations == 10 and res.extra["resumed_from"] == 4
+
+
 def test_study_refuses_another_objective(a3, tmp_path):
     url = f"sqlite:///{tmp_path / 'study.db'}"
     get_tuner("tpe", storage=url, study_name="s").tune(a3, budget=3)

@@ -6,6 +6,7 @@ The whole grid is rolled out in one batched planner call (:func:`vo_gym.core.pla
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,11 +25,16 @@ __all__ = [
     "check_collisions",
     "COLLISIONS",
     "DEFAULT_FAILURE_PENALTY",
+    "MAX_GRID_POINTS",
 ]
 
 #: The fitness charged for a path that does not reach the goal (see :func:`penalised_fitness`).
 DEFAULT_FAILURE_PENALTY: float = 1000.0
 
+
+#: The most points :func:`lambda_grid` makes: resolution 1e-6 on [0, 1]. The grid is rolled out in
+#: chunks, but every point's score is kept (about 100 bytes each). Raise it to go beyond.
+MAX_GRID_POINTS: int = 1_000_001
 
 #: How a path that overlaps an obstacle (``RolloutResult.collided``) is scored: ``"fail"`` (the
 #: default: it is a failure, like a path that does not arrive) or ``"allow"`` (the paper's
@@ -109,7 +115,8 @@ def penalised_fitness(
 
 
 def lambda_grid(resolution: float = 0.01, low: float = 0.0, high: float = 1.0) -> np.ndarray:
-    """Grid points ``low, low + resolution, ..., high`` (``high`` included; rounded to the resolution)."""
+    """Grid points ``low, low + resolution, ..., high`` (``high`` included; rounded to the resolution);
+    at most :data:`MAX_GRID_POINTS`."""
     r = check_real("resolution", resolution, positive=True)
     lo = check_real("low", low, nonnegative=True)
     hi = check_real("high", high, nonnegative=True)
@@ -117,7 +124,14 @@ def lambda_grid(resolution: float = 0.01, low: float = 0.0, high: float = 1.0) -
         raise ValueError(f"high must be > low, got low={lo} and high={hi}")
     if r > hi - lo:
         raise ValueError(f"resolution must be at most high - low = {hi - lo}, got {r}")
-    n = int(np.floor((hi - lo) / r + 1e-9)) + 1
+    count = (hi - lo) / r + 1e-9
+    if count >= MAX_GRID_POINTS:
+        raise ValueError(
+            f"a grid of resolution {r:g} over [{lo:g}, {hi:g}] has {math.floor(count) + 1:.4g} points, more than the "
+            f"cap of {MAX_GRID_POINTS} (vo_gym.core.algorithm2.MAX_GRID_POINTS; resolution 1e-6 on [0, 1]): "
+            "coarsen the resolution, or raise the cap to go beyond it"
+        )
+    n = int(math.floor(count)) + 1
     grid = lo + r * np.arange(n)
     # keep the printed values exact: 0.48, not 0.48000000000000004
     decimals = max(0, int(np.ceil(-np.log10(r))) + 2)
