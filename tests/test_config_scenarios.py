@@ -166,3 +166,37 @@ def test_scenario_file_errors(tmp_path):
     bad.write_text("{not json")
     with pytest.raises(ValueError, match="malformed"):
         load_scenario(bad)
+
+
+def test_robot_lengths_are_capped():
+    assert RobotConfig(10.0, 0.1, 10.0).diameter == 10.0  # the cap itself is allowed
+    for kwargs, name in (({"diameter": 1e6}, "diameter"), ({"margin": 1e300}, "margin"), ({"step": 11.0}, "step")):
+        with pytest.raises(ValueError, match=f"{name} must be at most 10 m"):
+            RobotConfig(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "data, match",
+    [
+        ({"name": 17}, "name must be a string, got 17"),
+        ({"description": ["x"]}, "description must be a string"),
+        ({"bounds": 5}, "bounds must be a list of four numbers"),
+        ({"bounds": [0, 0, 1]}, "bounds must be a list of four numbers"),
+        ({"bounds": [0, 0, True, 1]}, "bounds must be a list of four numbers"),
+        ({"start": [1e308, 0]}, "start must lie within 1e\\+06 m"),
+        ({"bounds": [-1e7, -1, 1e7, 1]}, "bounds must lie within"),
+    ],
+)
+def test_scenario_files_refuse_wrong_types_and_sizes(tmp_path, data, match):
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps({"start": [0, 0], "goal": [1, 0], **data}))
+    with pytest.raises(ValueError, match=match):
+        load_scenario(p)
+
+
+def test_a_directory_is_not_a_scenario_file(tmp_path):
+    with pytest.raises(ValueError, match="is a directory"):
+        get_scenario(str(tmp_path))
+    (tmp_path / "x.toml").mkdir()
+    with pytest.raises(ValueError, match="is a directory"):
+        load_scenario(tmp_path / "x.toml")
