@@ -10,8 +10,9 @@ episodes reset as they end, resets included as in training):
   ``AsyncVectorEnv`` (``--async-envs`` worker processes, 2 by default);
 - the single env through ``gym.make`` against ``CartPole-v1`` through ``gym.make``.
 
-``--split`` also profiles where the time of a step goes (cProfile; the shares are scaled to the
-measured rate). Everything runs in one process on one thread (``--pin`` also pins it to one core).
+``--split`` also profiles where the time of a step goes (cProfile, after a warm-up past the first
+episodes; the shares are scaled to the measured rate; cProfile inflates the parts made of many
+Python calls, pymunk's in particular). Everything runs in one process on one thread (``--pin`` also pins it to one core).
 
     python scripts/benchmark_env.py                      # about a minute
     python scripts/benchmark_env.py --rounds 3 --seconds 1 --split
@@ -86,10 +87,11 @@ def split(make, loop, groups, measured: float, per_call: int, label: str) -> Non
     env = make()
     env.reset(seed=0)
     env.action_space.seed(0)
-    actions = [env.action_space.sample() for _ in range(loop.calls)]
+    actions = [env.action_space.sample() for _ in range(max(loop.calls, loop.warmup))]
+    loop(env, actions[: loop.warmup])  # past the first episodes: the steady state of autoresets
     prof = cProfile.Profile()
     prof.enable()
-    loop(env, actions)
+    loop(env, actions[: loop.calls])
     prof.disable()
     env.close()
     shares = _groups(pstats.Stats(prof), groups, f"benchmark_env.py:{loop.__name__}")
@@ -113,8 +115,8 @@ def _run_vec(env, actions) -> None:
         env.step(a)
 
 
-_run_single.calls = 3000  # type: ignore[attr-defined]
-_run_vec.calls = 30  # type: ignore[attr-defined]
+_run_single.calls, _run_single.warmup = 3000, 0  # type: ignore[attr-defined]
+_run_vec.calls, _run_vec.warmup = 60, 150  # type: ignore[attr-defined]
 
 
 def main(argv: list[str] | None = None) -> int:
