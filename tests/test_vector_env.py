@@ -265,10 +265,15 @@ def test_sb3_adapter_follows_the_vecenv_api_and_trains_ppo():
     assert seen_end
     assert venv.get_attr("num_envs") == [4] * 4
     assert venv.env_is_wrapped(FitnessRewardVector) == [True] * 4
-    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    # SB3's own VecEnv wrappers run on it, and PPO learns from it
+    from stable_baselines3.common.vec_env import VecCheckNan, VecMonitor, VecNormalize
+
+    wrapped = VecNormalize(VecCheckNan(VecMonitor(venv), raise_exception=True), norm_obs=False)
+    model = PPO("MlpPolicy", wrapped, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
     model.learn(256)
     assert model.num_timesteps >= 256
-    venv.close()
+    assert len(model.ep_info_buffer) > 0  # VecMonitor saw episodes end
+    wrapped.close()
 
 
 def test_sb3_adapter_refuses_next_step_envs_and_unknown_wrappers():
