@@ -107,14 +107,15 @@ def soak(
 
     import vo_gym  # noqa: F401  (registers the envs)
 
-    rng = np.random.default_rng(seed)
     counts = Counter({k: 0 for k in COUNTS})
     checked_episodes = steps = 0
     errors: list[str] = []
+    events: list[tuple[int, str, int]] = []  # (episode, count, step) of the first few counted events
     envs: dict[tuple, Any] = {}
     t0 = time.perf_counter()
     for k in range(episodes):
         kind = kinds[k % len(kinds)]
+        rng = np.random.default_rng((seed, k))  # one stream per episode: any episode can be replayed alone
         kwargs = _variant(rng, kind)
         key = tuple(sorted(kwargs.items()))
         try:
@@ -124,7 +125,7 @@ def soak(
                     envs[key] = gym.make("vo_gym/VirtualObstacle-v0", **kwargs)
             env = envs[key]
             base = env.unwrapped
-            obs, info = env.reset(seed=seed * 1_000_003 + k)
+            obs, info = env.reset(seed=int(rng.integers(2**31)))
             if not env.observation_space.contains(obs):
                 counts["outside_space"] += 1
             check = base.robot.step <= base.robot.radius
@@ -137,7 +138,10 @@ def soak(
             if base.scenario.bounds is not None:
                 b = base.scenario.bounds
                 box = (b[0] + R - TOL, b[1] + R - TOL, b[2] - R + TOL, b[3] - R + TOL)
+            before = dict(counts)
+            n = 0
             while True:
+                n += 1
                 if "lam" in kwargs:
                     action = None
                 else:
@@ -159,6 +163,9 @@ def soak(
                         counts["through_obstacles"] += 1
                     if box is not None and not (box[0] <= p1[0] <= box[2] and box[1] <= p1[1] <= box[3]):
                         counts["through_walls"] += 1
+                if len(events) < 20:
+                    events.extend((k, name, n) for name in COUNTS if counts[name] > before[name])
+                    before = dict(counts)
                 if terminated or truncated:
                     break
         except Exception:  # noqa: BLE001 - counting every failure is the point
@@ -180,6 +187,7 @@ def soak(
         "episodes_per_second": episodes / elapsed if elapsed > 0 else math.inf,
         "steps_per_second": steps / elapsed if elapsed > 0 else math.inf,
         "errors": errors,
+        "events": events[:20],
     }
 
 
@@ -209,6 +217,11 @@ def _geometry_check(p0, p1, world, t_start, reach, radii, box) -> tuple[bool, bo
     return missed, inside
 
 
+def _describe(k: int, seed: int, kinds: tuple[str, ...] = KINDS) -> dict[str, Any]:
+    """The env arguments of episode ``k`` (to replay it)."""
+    return _variant(np.random.default_rng((seed, k)), kinds[k % len(kinds)])
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=10_000, help="number of episodes (default 10000)")
@@ -225,6 +238,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     for name in COUNTS:
         print(f"{name:>18}: {res['counts'][name]}")
+    for k, name, n in res["events"]:
+        print(f"  {name} in episode {k}, step {n}: {_describe(k, args.seed)}")
     for err in res["errors"]:
         print(err, file=sys.stderr)
     return 1 if any(res["counts"].values()) else 0

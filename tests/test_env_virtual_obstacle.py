@@ -935,3 +935,23 @@ def test_step_equal_to_the_radius_never_leaves_the_arena_nor_enters_an_obstacle(
             assert np.all(np.hypot(*(q - centres).T) >= env.scenario.radii), seed
             if terminated or truncated:
                 break
+
+
+def test_a_robot_squeezed_against_a_wall_by_a_moving_obstacle_is_moved_clear():
+    """A moving scenario where an obstacle presses the robot (diameter 0.5) against the wall x = 3 with a
+    second obstacle below it: the robot used to be run over (its centre inside the obstacle). Now it
+    ends every step clear of every obstacle and inside the arena."""
+    env = VirtualObstacleEnv("moving", diameter=0.5, step=0.1, terminate_on_collision=False, lam=0.0578)
+    env.reset(seed=7079)
+    R = env.robot.radius
+    lo, hi = np.array(env.scenario.bounds[:2]) + R, np.array(env.scenario.bounds[2:]) - R
+    contacts = 0
+    while True:
+        _, _, terminated, truncated, info = env.step(None)
+        contacts += info["collided"]
+        q = np.array(env.world.position)
+        assert np.all(q >= lo) and np.all(q <= hi)
+        assert np.all(np.hypot(*(q - env.world.centers).T) >= env.scenario.radii + R)
+        if terminated or truncated:
+            break
+    assert contacts > 20

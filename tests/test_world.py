@@ -169,6 +169,17 @@ def test_resolution_against_an_obstacle_pressing_on_a_wall_keeps_the_wall():
         assert -0.85 <= w.px <= 0.85 and -0.85 <= w.py <= 0.85
 
 
+def test_a_robot_squeezed_between_two_obstacles_goes_to_the_nearest_free_position():
+    """Circles of radius 0.1 at (0, 0.2) and (0, -0.2), robot R = 0.15 at (0, 0): pushing it out of one
+    pushes it into the other. The nearest free positions are where the inflated circles (radius 0.25)
+    meet: (+-0.15, 0)."""
+    sc = _scenario([[0.0, 0.2], [0.0, -0.2]], [0.1, 0.1], start=(-0.5, 0.0), goal=(3.0, 0.0))
+    w = World(sc, ROBOT_CFG)
+    x, y = w._resolve(0.0, 0.0, 0.1, 0.0)
+    assert x == pytest.approx(0.15, abs=1e-8) and y == pytest.approx(0.0, abs=1e-12)
+    assert not w._overlaps(x, y)
+
+
 def test_moving_obstacle_hits_a_robot_at_rest():
     sc = _scenario([[1.0, 0.0]], [0.2], velocities=[[-1.0, 0.0]], goal=(0.0, 3.0))
     w = World(sc, ROBOT_CFG, dt=0.1, substeps=2)

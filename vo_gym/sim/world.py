@@ -398,38 +398,122 @@ class World:
         wall or an obstacle sinks in a little more at every control step until its centre crosses the
         wall or the obstacle (and pymunk pushes it out on the far side). So every overlap left at the
         end of a step is removed in closed form: the robot is moved radially out of each obstacle it
-        overlaps (to ``r + R_r`` plus ``CLEARANCE``; against its move ``(mx, my)`` if it stands on the
-        centre), then clamped into the arena shrunk by ``R_r`` (the walls win where an obstacle presses
-        the robot against one). With ``step <= R_r`` the robot's centre therefore never reaches an
-        obstacle's interior nor leaves the arena.
+        overlaps, to ``r + R_r`` plus ``CLEARANCE`` (against its move ``(mx, my)`` if it stands on the
+        centre). Where that would take it through a wall (an obstacle pressing it against the wall)
+        it slides along the wall instead, out of the obstacle's way; in a corner it stays in the
+        arena (the walls win). Passes repeat until nothing moves (at most eight). With
+        ``step <= R_r`` the robot's centre therefore never enters an obstacle nor leaves the arena.
         """
         eps = self.CLEARANCE
-        radii = self._radii_list
+        R = self.radius
         box = self._box
-        for _ in range(4):
+        if box is not None:
+            lo_x, lo_y, hi_x, hi_y = box[0] + eps, box[1] + eps, box[2] - eps, box[3] - eps
+        for _ in range(8):
             moved = False
-            for ox, oy, r in zip(self.cx, self.cy, radii):
+            for ox, oy, r in zip(self.cx, self.cy, self._radii_list):
                 dx, dy = x - ox, y - oy
-                reach = r + self.radius
+                reach = r + R
                 d2 = dx * dx + dy * dy
                 if d2 >= reach * reach:
                     continue
+                moved = True
+                out = reach + eps
                 dist = math.sqrt(d2)
                 if dist > 0.0:
                     ux, uy = dx / dist, dy / dist
                 else:
                     norm = math.hypot(mx, my)
                     ux, uy = (-mx / norm, -my / norm) if norm > 0 else (1.0, 0.0)
-                x, y = ox + (reach + eps) * ux, oy + (reach + eps) * uy
-                moved = True
+                nx, ny = ox + out * ux, oy + out * uy
+                if box is not None:
+                    if not lo_x <= nx <= hi_x:  # through a side wall: along it, out of the obstacle
+                        nx = min(max(nx, lo_x), hi_x)
+                        h = out * out - (nx - ox) ** 2
+                        if h > 0.0:
+                            ny = oy + math.copysign(math.sqrt(h), dy if dy != 0.0 else uy or 1.0)
+                    elif not lo_y <= ny <= hi_y:  # through the top or the bottom wall
+                        ny = min(max(ny, lo_y), hi_y)
+                        h = out * out - (ny - oy) ** 2
+                        if h > 0.0:
+                            nx = ox + math.copysign(math.sqrt(h), dx if dx != 0.0 else ux or 1.0)
+                x, y = nx, ny
             if box is not None:
-                cx = min(max(x, box[0] + eps), box[2] - eps)
-                cy = min(max(y, box[1] + eps), box[3] - eps)
-                moved = moved and (cx != x or cy != y)
-                x, y = cx, cy
+                cx = min(max(x, lo_x), hi_x)
+                cy = min(max(y, lo_y), hi_y)
+                if cx != x or cy != y:
+                    moved = True
+                    x, y = cx, cy
             if not moved:
-                break
-        return x, y
+                return x, y
+        # squeezed (between obstacles, or an obstacle and a wall): the passes undo each other
+        return self._nearest_free(x, y)
+
+    def _overlaps(self, x: float, y: float) -> bool:
+        """Whether a robot centred at ``(x, y)`` overlaps an obstacle (at the current centres) or a wall."""
+        box = self._box
+        if box is not None and not (box[0] <= x <= box[2] and box[1] <= y <= box[3]):
+            return True
+        R = self.radius
+        for ox, oy, r in zip(self.cx, self.cy, self._radii_list):
+            dx, dy = x - ox, y - oy
+            if dx * dx + dy * dy < (r + R) * (r + R):
+                return True
+        return False
+
+    def _nearest_free(self, x: float, y: float) -> tuple[float, float]:
+        """The free position nearest to ``(x, y)``: the robot clear of every obstacle and inside the arena.
+
+        The free region is the arena shrunk by ``R_r`` less the discs of radius ``r + R_r`` round the
+        obstacles; its point nearest to ``(x, y)`` lies on its boundary: the projection onto a circle
+        or a side of the box, or a vertex (two circles, a circle and a side, a corner). Every such
+        candidate of the obstacles near ``(x, y)`` is tried; the nearest free one wins. If none is
+        free (a robot walled in), ``(x, y)`` is kept.
+        """
+        eps = self.CLEARANCE
+        R = self.radius
+        box = self._box
+        near = []
+        reach_max = R + (max(self._radii_list) if self._radii_list else 0.0)
+        for ox, oy, r in zip(self.cx, self.cy, self._radii_list):
+            if math.hypot(x - ox, y - oy) < r + R + 4.0 * reach_max:
+                near.append((ox, oy, r + R + eps))
+        cands: list[tuple[float, float]] = []
+        lines: list[tuple[int, float]] = []  # (axis, value): x = value (axis 0) or y = value (axis 1)
+        if box is not None:
+            lo_x, lo_y, hi_x, hi_y = box[0] + eps, box[1] + eps, box[2] - eps, box[3] - eps
+            cx, cy = min(max(x, lo_x), hi_x), min(max(y, lo_y), hi_y)
+            cands += [(cx, cy), (lo_x, cy), (hi_x, cy), (cx, lo_y), (cx, hi_y)]
+            cands += [(lo_x, lo_y), (lo_x, hi_y), (hi_x, lo_y), (hi_x, hi_y)]
+            lines = [(0, lo_x), (0, hi_x), (1, lo_y), (1, hi_y)]
+        for k, (ox, oy, rho) in enumerate(near):
+            d = math.hypot(x - ox, y - oy)
+            ux, uy = ((x - ox) / d, (y - oy) / d) if d > 0 else (1.0, 0.0)
+            cands.append((ox + rho * ux, oy + rho * uy))
+            for axis, v in lines:  # the circle against a side of the box
+                off = v - (ox if axis == 0 else oy)
+                h = rho * rho - off * off
+                if h > 0:
+                    h = math.sqrt(h)
+                    c = oy if axis == 0 else ox
+                    for w in (c - h, c + h):
+                        cands.append((v, w) if axis == 0 else (w, v))
+            for px2, py2, rho2 in near[k + 1 :]:  # two circles
+                dx, dy = px2 - ox, py2 - oy
+                dd = math.hypot(dx, dy)
+                if dd == 0 or dd >= rho + rho2 or dd <= abs(rho - rho2):
+                    continue
+                a = (rho * rho - rho2 * rho2 + dd * dd) / (2 * dd)
+                h = math.sqrt(max(rho * rho - a * a, 0.0))
+                mx, my = ox + a * dx / dd, oy + a * dy / dd
+                cands.append((mx - h * dy / dd, my + h * dx / dd))
+                cands.append((mx + h * dy / dd, my - h * dx / dd))
+        best, best_d = (x, y), math.inf
+        for qx, qy in cands:
+            d = (qx - x) ** 2 + (qy - y) ** 2
+            if d < best_d and not self._overlaps(qx, qy):
+                best, best_d = (qx, qy), d
+        return best
 
     def touching(self) -> bool:
         """Whether the robot overlaps an obstacle or a wall now (pymunk shape query)."""
