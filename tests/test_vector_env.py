@@ -54,13 +54,13 @@ def _same(a, b, where, skip=()):
         np.testing.assert_array_equal(a, b, err_msg=where)
 
 
-def _compare(n, steps, seed=3, native=None, sync=None, policy=None, skip=(), **kwargs):
+def _compare(n, steps, seed=3, native=None, sync=None, policy=None, skip=(), options=None, **kwargs):
     """Step the native and the sync vector env side by side with the same actions; return event counts."""
     native = native or _native(n, **kwargs)
     sync = sync or _sync(n, **kwargs)
     rng = np.random.default_rng(seed)
-    o1, i1 = native.reset(seed=seed)
-    o2, i2 = sync.reset(seed=seed)
+    o1, i1 = native.reset(seed=seed, options=options)
+    o2, i2 = sync.reset(seed=seed, options=options)
     _same(o1, o2, "reset obs")
     _same(i1, i2, "reset info", skip)
     counts = {"ended": 0, "collided": 0, "reached": 0, "truncated": 0, "stuck": 0, "autoreset": 0}
@@ -302,3 +302,14 @@ def test_infinite_safe_without_obstacles_matches():
 def test_long_rollouts_equal_the_single_env(scenario, sensing, seed):
     counts = _compare(16, 400, seed=seed, scenario=scenario, sensing=sensing)
     assert counts["ended"] > 16
+
+
+def test_time_limit_and_growing_scenarios_equal_the_single_env():
+    # gym.make's TimeLimit (sync) against the env's own max_episode_steps (native): the same episodes,
+    # without info["path"] on the time limit's steps in the sync env
+    counts = _compare(3, 40, scenario="random", max_episode_steps=9, skip=("path",))
+    assert counts["truncated"] >= 3
+    # an episode with more obstacles than the env was made for (paper-a3 has one)
+    native = _native(2, scenario="paper-a3")
+    counts = _compare(2, 150, seed=1, native=native, options={"scenario": "random"}, scenario="paper-a3")
+    assert counts["ended"] > 0 and native.unwrapped._slots == 10
