@@ -181,7 +181,7 @@ class TuneResult:
         scenario), the other tuned parameters under their names, ``success_rate``, ``collisions``
         (``fail`` or ``allow``), ``method, evaluations, seconds``. With ``details`` and one scenario,
         also ``min_clearance, steps, length`` of its path; with several, ``collision_rate`` and
-        ``length_ratio``.
+        ``length_ratio`` (and ``reached`` says whether every scenario's path arrived).
         """
         b = self.best
         out: dict[str, Any] = {
@@ -204,6 +204,7 @@ class TuneResult:
                 for k in ("reached", "min_clearance", "collided", "steps", "length"):
                     out[k] = r[k]
             else:
+                out["reached"] = bool(all(r["reached"] for r in rows))
                 out["collision_rate"] = float(np.mean([r["collided"] for r in rows]))
                 out["length_ratio"] = float(
                     np.mean(
