@@ -109,22 +109,21 @@ def turn_term(prev_x: np.ndarray, prev_y: np.ndarray, new_x: np.ndarray, new_y: 
     return a
 
 
-def _share(safe: np.ndarray, w: float, S: float) -> np.ndarray:
-    """A point's share of ``d`` (3.6): ``(algorithm1(safe) / S)^2``, the array kernel's arithmetic."""
-    s = safe * ((1.0 / S) + ((w - 1.0) / S) * (safe < 0))
-    return s * s
-
-
 def window_term(safe: np.ndarray, band: float, w: float, S: float) -> np.ndarray:
-    """A point's share of ``d`` if it lies in the band ``safe <= band`` of the window A..B, else 0."""
-    return _share(safe, w, S) * (safe <= band)
+    """A point's share of ``d`` (3.6) if it lies in the window's band ``safe <= band``, else 0.
+
+    The share is ``(algorithm1(safe) / S)^2``: the array kernel of :func:`algorithm1` and the sum in
+    :func:`path_fitness`.
+    """
+    s = safe * ((1.0 / S) + ((w - 1.0) / S) * (safe < 0))
+    return (s * s) * (safe <= band)
 
 
 def closest_term(min_safe: np.ndarray, band: float, w: float, S: float) -> np.ndarray:
     """The closest approach's share of ``d`` when it lies outside the band (else 0: counted there)."""
     min_safe = np.asarray(min_safe, dtype=np.float64)
     outside = (min_safe > band) & np.isfinite(min_safe)
-    return np.where(outside, _share(np.where(outside, min_safe, 0.0), w, S), 0.0)
+    return np.where(outside, window_term(np.where(outside, min_safe, 0.0), math.inf, w, S), 0.0)
 
 
 def window_mask(safe: np.ndarray, band: float) -> np.ndarray:

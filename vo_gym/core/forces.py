@@ -320,7 +320,7 @@ def direction_xy(
         k *= fc.eta
     # c_field * F = c_field * (zeta dg + sum f_i) + k u
     coef = c_field * fc.zeta if fc.zeta != 1.0 else c_field
-    if _check_push(push) == "goal":  # u = dg / rho_g
+    if push == "goal" or _check_push(push) == "goal":  # u = dg / rho_g
         k /= rho_g
         coef = coef + k
         dx = coef * dgx
@@ -336,7 +336,7 @@ def direction_xy(
     norm = dx * dx
     norm += dy * dy
     stuck = norm == 0
-    if stuck.any():
+    if np.logical_or.reduce(stuck):  # stuck.any() without its Python wrapper (the hot path)
         # lam = 0 with the virtual obstacle out of range: the limit is the plain field.
         lim = stuck & (c_field == 0)
         if lim.any():

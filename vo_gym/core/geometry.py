@@ -16,6 +16,8 @@ import numpy as np
 
 __all__ = ["segment_distance_sq", "segment_hits_circle", "outside_box"]
 
+_TINY = np.finfo(np.float64).tiny
+
 
 def segment_distance_sq(ax, ay, bx, by, cx, cy):
     """Squared distance from the point ``c`` to the segment ``a b`` (arrays broadcast, or floats).
@@ -27,9 +29,14 @@ def segment_distance_sq(ax, ay, bx, by, cx, cy):
     ex, ey = ax - cx, ay - cy
     ww = wx * wx + wy * wy
     # ww = 0 (a point): then e.w = 0 too and s = 0; the floor only avoids 0 / 0
-    s = np.clip(-(ex * wx + ey * wy) / np.maximum(ww, np.finfo(np.float64).tiny), 0.0, 1.0)
-    qx, qy = ex + s * wx, ey + s * wy
-    return qx * qx + qy * qy
+    s = ex * wx + ey * wy
+    s /= -np.maximum(ww, _TINY)
+    s = np.minimum(np.maximum(s, 0.0), 1.0)
+    qx = ex + s * wx
+    qx *= qx
+    qy = ey + s * wy
+    qy *= qy
+    return qx + qy
 
 
 def segment_hits_circle(ax, ay, bx, by, cx, cy, reach):

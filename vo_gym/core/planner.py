@@ -42,6 +42,11 @@ from vo_gym.core.scenarios import Scenario, get_scenario
 
 __all__ = ["Reading", "MODEL_READING", "WorkLimits", "RolloutResult", "rollout", "reroll"]
 
+_NO_ROWS = np.empty(0, dtype=np.intp)
+# the reductions of the loop without the Python wrappers of ndarray.any / .min (a call per step each)
+_any = np.logical_or.reduce
+_min = np.minimum.reduce
+
 
 @dataclass(frozen=True)
 class Reading:
@@ -283,6 +288,7 @@ class _WorkingSet:
         self.idx = idx  # the rows of the batch (ascending)
         self.size = idx.size
         self.collided = np.zeros(idx.size, dtype=bool)
+        self.near: np.ndarray | None = None  # positions of the rows near an obstacle (None: not known)
         self.n_obs = n_obs
         self.has_radius = has_radius  # else rho is dist: no subtraction
         self.geo = np.empty((0, idx.size))
@@ -296,29 +302,34 @@ class _WorkingSet:
         n, g = self.n_obs, self.geo
         self.dgx, self.dgy, self.rho_g = g[0], g[1], g[2]
         if n:
-            self.ex, self.ey = g[4 : 4 + n], g[4 + n : 4 + 2 * n]  # centre -> robot, then unit
-            self.dist = g[4 + 2 * n : 4 + 3 * n]  # centre distances
-            self.rho = g[4 + 3 * n :] if self.has_radius else self.dist  # surface distances
-            self.rho_min = self.rho[0] if n == 1 else g[3]
+            self.ex, self.ey = g[3 : 3 + n], g[3 + n : 3 + 2 * n]  # centre -> robot, then unit
+            self.dist = g[3 + 2 * n : 3 + 3 * n]  # centre distances
+            self.rho = g[3 + 3 * n : 3 + 4 * n] if self.has_radius else self.dist  # surface distances
+            self.rho_min = self.rho[0] if n == 1 else g[-1]
 
     def locate(self, goal_x: float, goal_y: float, cx: np.ndarray, cy: np.ndarray, radii: np.ndarray) -> None:
         """The geometry at the current points (``cx, cy, radii``: the obstacles as ``(n, 1)`` columns)."""
-        self.geo = np.empty((4 + (4 if self.has_radius else 3) * self.n_obs, self.size))
-        self._bind_geo()
-        np.subtract(goal_x, self.x, out=self.dgx)
-        np.subtract(goal_y, self.y, out=self.dgy)
-        np.multiply(self.dgx, self.dgx, out=self.rho_g)
-        self.rho_g += self.dgy * self.dgy
-        np.sqrt(self.rho_g, out=self.rho_g)
-        if self.n_obs:
-            np.subtract(self.x, cx, out=self.ex)
-            np.subtract(self.y, cy, out=self.ey)
-            np.multiply(self.ex, self.ex, out=self.dist)
-            self.dist += self.ey * self.ey
-            np.sqrt(self.dist, out=self.dist)
+        n = self.n_obs
+        if self.geo.shape[1] != self.size or not self.geo.shape[0]:  # else rewrite the last step's rows
+            rows = 3 + (4 if self.has_radius else 3) * n + (n > 1)  # the last: rho_min when n > 1
+            self.geo = np.empty((rows, self.size))
+            self._bind_geo()
+        x, y, dgx, dgy, rho_g = self.x, self.y, self.dgx, self.dgy, self.rho_g
+        np.subtract(goal_x, x, out=dgx)
+        np.subtract(goal_y, y, out=dgy)
+        np.multiply(dgx, dgx, out=rho_g)
+        rho_g += dgy * dgy
+        np.sqrt(rho_g, out=rho_g)
+        if n:
+            ex, ey, dist = self.ex, self.ey, self.dist
+            np.subtract(x, cx, out=ex)
+            np.subtract(y, cy, out=ey)
+            np.multiply(ex, ex, out=dist)
+            dist += ey * ey
+            np.sqrt(dist, out=dist)
             if self.has_radius:
-                np.subtract(self.dist, radii, out=self.rho)
-            if self.n_obs > 1:
+                np.subtract(dist, radii, out=self.rho)
+            if n > 1:
                 self.rho.min(axis=0, out=self.rho_min)
 
     def drop(self, done: np.ndarray, *extra: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -329,6 +340,7 @@ class _WorkingSet:
         self.idx = self.idx[keep]
         self.size = self.idx.size
         self.collided = self.collided[keep]
+        self.near = None
         self._bind_state()
         self._bind_geo()
         return tuple(a[keep] for a in extra)
@@ -355,7 +367,6 @@ class _Rollout:
         self.inband_rho = self.band + self.offset_safe  # safe <= band  <=>  rho_min <= band + R + margin
         self.near_rho = self.R + self.step  # a move can touch an obstacle only from closer than this
         self.near_in_band = self.near_rho <= self.inband_rho  # then the near rows are found in the window
-        self._near: np.ndarray | None = None  # the batch rows near an obstacle at the current point
         b = sc.bounds
         self.box = None if b is None else (b[0] + self.R, b[1] + self.R, b[2] - self.R, b[3] - self.R)
         self.goal_outside = self.box is not None and bool(outside_box(sc.goal[0], sc.goal[1], self.box))
@@ -375,16 +386,17 @@ class _Rollout:
         if reach is None:
             o.stuck[di] = True
             o.length[di] = t * self.step
-            failed = done
+            lost = None  # all of them
         else:
             r = reach[done]
             rho_g = ws.rho_g[done]
             o.reached[di] = r
             o.appended[di] = r & (rho_g > 0)
             o.length[di] = t * self.step + np.where(r, rho_g, 0.0)
-            failed = done & ~reach
-        if failed.any():  # the last point of a path that ends at the goal is the goal
-            o.end[ws.idx[failed]] = np.stack((ws.x[failed], ws.y[failed]), axis=1)
+            lost = ~r
+        if lost is None or _any(lost):  # the end of a path that reaches the goal is the goal (see result)
+            rows = done if lost is None else np.flatnonzero(done)[lost]
+            o.end[ws.idx[rows]] = np.stack((ws.x[rows], ws.y[rows]), axis=1)
         o.collided[di] = ws.collided[done]
         o.steps[di] = t
         o.alpha[di] = ws.alpha[done]
@@ -398,17 +410,16 @@ class _Rollout:
             rho_min = ws.rho_min
             np.minimum(ws.min_rho, rho_min, out=ws.min_rho)
             inband = rho_min <= self.inband_rho  # the window; a collision (rho < R) always lies in it
-            self._near = None
-            if inband.any():
+            near_in_band = self.near_in_band
+            ws.near = _NO_ROWS if near_in_band else None
+            if _any(inband):
                 ib = np.flatnonzero(inband)
                 rin = rho_min[ib]
                 sb = rin - self.offset_safe
                 ws.d_band[ib] += window_term(sb, self.band, self.w, self.S)
                 ws.collided[ib] |= sb < -self.robot.margin
-                if self.near_in_band:
-                    self._near = ws.idx[ib[rin < self.near_rho]]
-            if not self.near_in_band:
-                self._near = ws.idx[rho_min < self.near_rho]
+                if near_in_band:
+                    ws.near = ib[rin < self.near_rho]
         if self.box is not None:
             ws.collided |= outside_box(ws.x, ws.y, self.box)
 
@@ -419,12 +430,12 @@ class _Rollout:
         near an obstacle at this point (``rho_min < R_r + step``) are checked: the others cannot
         reach one within a step. ``rows``: a mask restricting the rows further.
         """
-        near = self._near
-        if near is None or not near.size:
+        near = ws.near
+        if near is None:  # rows were dropped since the point was scored (or no window to find them in)
+            near = ws.near = np.flatnonzero(ws.rho_min < self.near_rho)
+        if not near.size:
             return
-        pos = np.minimum(np.searchsorted(ws.idx, near), ws.size - 1)  # ws.idx is sorted
-        sel = pos[ws.idx[pos] == near]  # the near rows still in the working set
-        sel = sel[~ws.collided[sel]] if rows is None else sel[~ws.collided[sel] & rows[sel]]
+        sel = near[~ws.collided[near]] if rows is None else near[~ws.collided[near] & rows[near]]
         if sel.size:
             x, y = ws.x[sel], ws.y[sel]
             if dx is None:
@@ -432,12 +443,12 @@ class _Rollout:
             else:  # the same arithmetic as the move itself
                 to_x, to_y = x + self.step * dx[sel], y + self.step * dy[sel]
             hit = segment_hits_circle(x, y, to_x, to_y, self.cx, self.cy, self.reach)
-            ws.collided[sel[hit.any(axis=0)]] = True
+            ws.collided[sel[hit[0] if self.n_obs == 1 else np.logical_or.reduce(hit, axis=0)]] = True
 
     def _arrive(self, ws: _WorkingSet, reach: np.ndarray, t: int) -> None:
         """The final move onto the goal of the rows ``reach``: one more turn, the goal point's terms."""
         ri = reach & (ws.rho_g > 0)  # the goal is appended as the last point
-        if not ri.any():
+        if not _any(ri):
             return
         if t > 0:
             ws.alpha[ri] += turn_term(ws.dir_x[ri], ws.dir_y[ri], ws.dgx[ri], ws.dgy[ri])
@@ -453,7 +464,7 @@ class _Rollout:
     def _direction(self, ws: _WorkingSet):
         if self.n_obs:
             dist = ws.dist
-            if dist.min() > 0:
+            if _min(dist, axis=None) > 0:
                 inv = 1.0 / dist
             else:  # on an obstacle's centre: no direction, no push
                 with np.errstate(divide="ignore"):
@@ -475,7 +486,7 @@ class _Rollout:
             ws.alpha += turn_term(ws.dir_x, ws.dir_y, dx, dy)
         ws.dir_x[:] = dx
         ws.dir_y[:] = dy
-        if self.n_obs:
+        if self.n_obs and (ws.near is None or ws.near.size):
             self._swept(ws, None, dx, dy)
         ws.x += self.step * dx
         ws.y += self.step * dy
@@ -484,24 +495,26 @@ class _Rollout:
             self.record.append((t + 1, None if full else ws.idx, ws.x.copy(), ws.y.copy()))
 
     def _chunk(self, ws: _WorkingSet) -> None:
-        gx, gy = float(self.sc.goal[0]), float(self.sc.goal[1])
+        goal_x, goal_y = float(self.sc.goal[0]), float(self.sc.goal[1])
+        cx, cy, rad, step, budget = self.cx, self.cy, self.rad, self.step, self.budget
+        locate, score, direction, move = ws.locate, self._score_point, self._direction, self._move
         t = 0
         while ws.size:
-            ws.locate(gx, gy, self.cx, self.cy, self.rad)
-            self._score_point(ws)
-            reach = ws.rho_g <= self.step
-            done = (reach | (t >= self.budget)) if t >= self.budget else reach
-            if done.any():
+            locate(goal_x, goal_y, cx, cy, rad)
+            score(ws)
+            reach = ws.rho_g <= step
+            done = (reach | (t >= budget)) if t >= budget else reach
+            if _any(done):
                 self._arrive(ws, reach & done, t)
                 self._retire(ws, done, reach, t)
                 if not ws.size:
                     break
-            dx, dy, stuck = self._direction(ws)
-            if stuck.any():
+            dx, dy, stuck = direction(ws)
+            if _any(stuck):
                 dx, dy = self._retire(ws, stuck, None, t, dx, dy)
                 if not ws.size:
                     break
-            self._move(ws, dx, dy, t)
+            move(ws, dx, dy, t)
             t += 1
 
     def result(self, lams: np.ndarray, fit: FitnessConfig) -> RolloutResult:
