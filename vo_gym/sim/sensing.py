@@ -212,13 +212,11 @@ class Lidar:
         for a robot without walls). Returns the ranges, shape ``(m, n_beams)``, in ``[0, max_range]``.
         """
         # a wall at perpendicular distance d ahead is d / (the sector's largest component along it)
-        # away; the fifth row of _inv_wall clips the ranges to max_range
-        inv = self._inv_wall
-        out = np.tile(inv[4], (px.shape[0], 1))
-        for j, d in enumerate((bounds[:, 2] - px, px - bounds[:, 0], bounds[:, 3] - py, py - bounds[:, 1])):
-            np.maximum(d, 0.0, out=d)
-            np.minimum(out, d[:, None] * inv[j], out=out)
-        return out
+        # away (or nowhere in the sector); the fifth row of _inv_wall clips the ranges to max_range
+        d = np.stack((bounds[:, 2] - px, px - bounds[:, 0], bounds[:, 3] - py, py - bounds[:, 1]), axis=1)
+        np.maximum(d, 0.0, out=d)
+        out = (self._inv_wall[:4] * d[:, :, None]).min(axis=1)
+        return np.minimum(out, self._inv_wall[4], out=out)
 
     # -- the scan ----------------------------------------------------------------------------------
     def scan(
@@ -250,9 +248,9 @@ class Lidar:
 
         One robot: :meth:`scan_batch` with a batch of one.
         """
-        row = lambda v: np.array(v, dtype=np.float64).reshape(1, -1)  # noqa: E731
+        g = np.array((ex, ey, dist, rho, radii), dtype=np.float64).reshape(5, 1, len(rho))
         ranges, ob_range, ob_beam = self.scan_batch(
-            row(ex), row(ey), row(dist), row(rho), row(radii), None if walls is None else row(walls)
+            g[0], g[1], g[2], g[3], g[4], None if walls is None else np.array(walls, dtype=np.float64).reshape(1, -1)
         )
         obr = ob_range[0].tolist()
         obb = ob_beam[0].tolist()
@@ -366,8 +364,8 @@ class Lidar:
                 pb[hid[ok]] = kk[th[last[ok]]]
             ob_range.reshape(-1)[sel] = pr
             ob_beam.reshape(-1)[sel] = pb
-        inside = (near & (rf <= 0.0)).reshape(m, n)
-        if inside.any():
+        if rf.min() <= 0.0:
+            inside = (near & (rf <= 0.0)).reshape(m, n)
             # a sensor inside an obstacle: every beam reads 0 and only that obstacle (the first) is seen
             rows = np.flatnonzero(inside.any(axis=1))
             i0 = np.argmax(inside[rows], axis=1)
