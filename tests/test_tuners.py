@@ -471,3 +471,11 @@ def test_a_robot_overlapping_an_obstacle_at_its_start_is_refused():
     Objective((sc,), RobotConfig(0.3, 0.1, 0.0))  # radius 0.15 < 0.2: clear
     with pytest.raises(ValueError, match="overlaps obstacle 0"):
         Objective((sc,), RobotConfig(0.5, 0.1, 0.0))
+
+
+def test_algorithm2_without_paths_keeps_the_scores_and_rerolls_the_best():
+    full = algorithm2(ROBOT, "paper-a3", resolution=0.01)
+    lean = algorithm2(ROBOT, "paper-a3", resolution=0.01, record_paths=False)
+    assert lean.lam == full.lam and not lean.rollout.has_paths
+    assert np.array_equal(lean.rollout.fitness, full.rollout.fitness)
+    assert np.array_equal(lean.best_path, full.best_path)

@@ -164,7 +164,12 @@ class GridResult:
 
     @property
     def best_path(self) -> np.ndarray:
-        return self.rollout.path(self.index)
+        """The best lam's path (rolled out again when the grid was rolled out without paths)."""
+        if self.rollout.has_paths:
+            return self.rollout.path(self.index)
+        from vo_gym.core.planner import reroll
+
+        return reroll(self.rollout, self.index).path(0)
 
 
 def algorithm2(
@@ -176,6 +181,7 @@ def algorithm2(
     fitness: FitnessConfig | None = None,
     planner: PlannerConfig | None = None,
     collision_blind: bool = False,
+    record_paths: bool = True,
 ) -> GridResult:
     """Algorithm 2: roll out every lam of :func:`lambda_grid` on ``scenario``, keep the minimum F.
 
@@ -183,10 +189,15 @@ def algorithm2(
     lowest F among the paths that reach the goal without a collision. ``collision_blind=True`` is the
     paper's own choice, the lowest F among every path that reaches the goal.
 
+    ``record_paths=False`` keeps only the scores of the grid (a fine grid's paths need far more memory
+    than its scores); :attr:`GridResult.best_path` then rolls the best lam out again.
+
     Raises ``ValueError`` when no lam of the grid qualifies.
     """
     grid = lambda_grid(resolution)
-    res = rollout(get_scenario(scenario), robot, grid, field=field, fitness=fitness, planner=planner)
+    res = rollout(
+        get_scenario(scenario), robot, grid, field=field, fitness=fitness, planner=planner, record_paths=record_paths
+    )
     ok = acceptable(res, "allow" if collision_blind else "fail")
     if not ok.any():
         if res.reached.any():
