@@ -272,6 +272,11 @@ def test_a_huge_budget_is_refused():
         rollout("paper-a3", ROBOT, [0.5], planner=PlannerConfig(max_steps=10**8))
     res = rollout("paper-a3", ROBOT, [0.5], planner=PlannerConfig(max_steps=10**8), limits=WorkLimits(max_budget=10**8))
     assert res.reached[0]
+    # a budget factor whose budget overflows a float is refused in the same way
+    with pytest.raises(ValueError, match=r"budget of inf steps exceeds the cap"):
+        rollout("paper-a3", ROBOT, [0.5], planner=PlannerConfig(budget_factor=1e308))
+    with pytest.raises(ValueError, match=r"budget of 2.5e\+08 steps exceeds the cap"):
+        rollout("paper-a3", ROBOT, [0.5], planner=PlannerConfig(budget_factor=1e7))
 
 
 def test_recording_too_many_points_is_refused_but_scores_alone_are_not():

@@ -102,18 +102,27 @@ class WorkLimits:
             self, "min_step_ratio", check_real("min_step_ratio", self.min_step_ratio, nonnegative=True)
         )
 
+    def budget(self, planner: PlannerConfig, step: float, distance: float) -> int:
+        """``planner``'s step budget for ``step`` and ``distance``, refused (one line) beyond :attr:`max_budget`.
+
+        Checked before the budget is computed, so that a budget too large for a float is refused too.
+        """
+        raw = planner.max_steps if planner.max_steps is not None else planner.budget_factor * distance / step
+        if not raw <= self.max_budget:  # also inf
+            shown = raw if isinstance(raw, int) else f"{raw:.3g}"
+            raise ValueError(
+                f"a step budget of {shown} steps exceeds the cap of {self.max_budget}; "
+                "pass limits=WorkLimits(max_budget=...) to rollout to go beyond it"
+            )
+        return planner.budget(distance, step)
+
     def check(self, batch: int, budget: int, step: float, distance: float, record_paths: bool) -> None:
-        """Raise a one-line ``ValueError`` if a rollout of this size exceeds a cap."""
+        """Raise a one-line ``ValueError`` if a rollout of this size exceeds a cap (the budget: see :meth:`budget`)."""
         beyond = "pass limits=WorkLimits({}=...) to rollout to go beyond it"
         if step < self.min_step_ratio * distance:
             raise ValueError(
                 f"step must be >= {self.min_step_ratio:g} x the start-goal distance {distance:g} m = "
                 f"{self.min_step_ratio * distance:g} m, got {step:g}; " + beyond.format("min_step_ratio")
-            )
-        if budget > self.max_budget:
-            raise ValueError(
-                f"a step budget of {budget} steps exceeds the cap of {self.max_budget}; "
-                + beyond.format("max_budget")
             )
         need = 200.0 * batch + (40.0 * batch * (budget + 2) if record_paths else 0.0)
         if need > self.max_bytes:
@@ -591,7 +600,7 @@ def rollout(
     B = lams.shape[0]
     if robot.step < lim.min_step_ratio * sc.distance:  # before computing a budget that may be huge
         lim.check(B, 0, robot.step, sc.distance, record_paths)
-    budget = pc.budget(sc.distance, robot.step)
+    budget = lim.budget(pc, robot.step, sc.distance)
     lim.check(B, budget, robot.step, sc.distance, record_paths)
     c_field, c_vo = lambda_weights(None if lam is None else lams, rd.exponent)
     run = _Rollout(sc, robot, fc, fit, pc, rd, record_paths, B, budget)
