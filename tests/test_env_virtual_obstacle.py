@@ -955,3 +955,23 @@ def test_a_robot_squeezed_against_a_wall_by_a_moving_obstacle_is_moved_clear():
         if terminated or truncated:
             break
     assert contacts > 20
+
+
+def test_env_and_core_planner_agree_on_collided():
+    """Exact sensing on static random scenarios: the env's contact (its first one ends the episode) is
+    flagged exactly when the core planner flags its path as colliding (both use vo_gym.core.geometry)."""
+    from vo_gym.core.generators import random_scenario
+
+    agree = collided = 0
+    for seed in range(8):
+        sc = random_scenario(np.random.default_rng(seed), 10, clearance=0.5)
+        lams = [0.0, 0.2, 0.5, 1.0]
+        res = rollout(sc, RobotConfig(), np.array(lams))
+        for i, lam in enumerate(lams):
+            env = VirtualObstacleEnv(sc, sensing="exact", lam=lam)
+            _, _, infos, _, _ = run_episode(env)
+            env_collided = any(info["collided"] for info in infos)
+            assert env_collided == bool(res.collided[i]), (seed, lam)
+            agree += 1
+            collided += env_collided
+    assert agree == 32 and 0 < collided < 32

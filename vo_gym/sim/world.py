@@ -19,10 +19,11 @@ removed in closed form (:meth:`World._resolve`: out of the obstacles, inside the
 robot the field keeps pushing into a wall or an obstacle never sinks through it.
 
 No tunnelling. Besides pymunk's contacts (detected at the end of each sub-step), every control step
-is checked in closed form: the smallest distance between the robot's straight move and each
-obstacle's (straight, over one step) move, and the robot against the walls. A robot that grazes an
-obstacle between two sub-steps is therefore still reported in contact; with ``step <= R_r`` (the
-paper's assumption) no obstacle can be crossed unseen.
+is checked in closed form with the core's :mod:`vo_gym.core.geometry` (the planner's own test, so that
+the env and the planner agree on ``collided``): the smallest distance between the robot's straight
+move and each obstacle's (straight, over one step) move, and the robot against the walls. A robot
+that grazes an obstacle between two sub-steps is therefore still reported in contact; with
+``step <= R_r`` (the paper's assumption) no obstacle can be crossed unseen.
 
 The controller. :meth:`Controller.direction` is :func:`vo_gym.core.forces.direction_xy` for one robot.
 With ``kernel="core"`` it calls that function itself (bit for bit the planner's arithmetic); with
@@ -47,6 +48,7 @@ import pymunk
 
 from vo_gym.core.config import FieldConfig, RobotConfig, check_real
 from vo_gym.core.forces import direction_scalar, direction_xy, lambda_weights
+from vo_gym.core.geometry import outside_box, segment_hits_circle
 from vo_gym.core.scenarios import Scenario
 
 __all__ = ["ObstacleMotion", "World", "Controller", "ROBOT", "OBSTACLE", "WALL"]
@@ -360,7 +362,7 @@ class World:
     ) -> bool:
         """Closed-form check: does the robot's move overlap an obstacle (or leave the arena) on the way?"""
         box = self._box
-        if box is not None and not (box[0] <= tx <= box[2] and box[1] <= ty <= box[3]):
+        if box is not None and outside_box(tx, ty, box):
             return True  # the arena is convex: a move between two points inside it stays inside
         if not self._reach:
             return False
@@ -380,13 +382,9 @@ class World:
                 vx, vy = float(new_centers[i, 0]) - ox, float(new_centers[i, 1]) - oy
             else:
                 vx = vy = 0.0
-            # the relative position e(s) = (p - o) + s (m - v), s in [0, 1], against the sum of radii
-            ex, ey = px - ox, py - oy
-            wx, wy = mx - vx, my - vy
-            ww = wx * wx + wy * wy
-            s = 0.0 if ww == 0 else min(1.0, max(0.0, -(ex * wx + ey * wy) / ww))
-            qx, qy = ex + s * wx, ey + s * wy
-            if qx * qx + qy * qy < reach[i] * reach[i]:
+            # relative to the obstacle the robot moves from p to p + m - v: the core's swept test (for
+            # a static obstacle the very segment the planner tests, so that both agree on contacts)
+            if segment_hits_circle(px, py, tx - vx, ty - vy, ox, oy, reach[i]):
                 return True
         return False
 
