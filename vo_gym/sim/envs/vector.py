@@ -167,6 +167,8 @@ class VirtualObstacleVectorEnv(VectorEnv):
         else:
             raise ValueError(f"seed must be None, an int or a list of {N} seeds, got {seed!r}")
         spec = self._spec(options)
+        if seeds[0] is not None and isinstance(seed, (int, np.integer)):
+            super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's envs seed it
         self._reset_ids(np.arange(N), seeds, spec)
         self._started = True
         no = np.zeros(N, dtype=bool)
