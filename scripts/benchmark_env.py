@@ -16,6 +16,8 @@ Python calls, pymunk's in particular). Everything runs in one process on one thr
 
     python scripts/benchmark_env.py                      # about a minute
     python scripts/benchmark_env.py --rounds 3 --seconds 1 --split
+    git show c8bbdfc:vo_gym/sim/sensing.py > /tmp/sensing_before.py   # the lidar before the numpy kernel
+    python scripts/benchmark_env.py --compare-sensing /tmp/sensing_before.py
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ import statistics  # noqa: E402
 import time  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
 
 import vo_gym  # noqa: E402,F401  (registers the envs)
 
@@ -119,6 +122,70 @@ _run_single.calls, _run_single.warmup = 3000, 0  # type: ignore[attr-defined]
 _run_vec.calls, _run_vec.warmup = 60, 150  # type: ignore[attr-defined]
 
 
+def _lidar_states(count: int, n_obstacles: int, seed: int = 0) -> list[tuple]:
+    """Robots at random free points of random scenarios: ``(px, py, cx, cy, radii, bounds)``."""
+    from vo_gym.core.generators import random_scenario
+
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < count:
+        sc = random_scenario(rng, n_obstacles)
+        p = rng.uniform(-2.7, 2.7, 2)
+        if sc.n_obstacles and (np.hypot(*(sc.centers - p).T) - sc.radii).min() <= 0.2:
+            continue
+        out.append((float(p[0]), float(p[1]), sc.centers[:, 0].tolist(), sc.centers[:, 1].tolist(), sc.radii.tolist(), sc.bounds))
+    return out
+
+
+def lidar_per_call(module, states, repeats: int = 5) -> float:
+    """Microseconds of ``wall_ranges`` + ``sense`` (one robot) of ``module``'s Lidar, the best of ``repeats``."""
+    lidar = module.Lidar(90, 4.0)
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for px, py, cx, cy, r, b in states:
+            lidar.set_walls(b)
+            ex, ey, dist, rho = module.exact_geometry(px, py, cx, cy, r)
+            lidar.sense(ex, ey, dist, rho, r, lidar.wall_ranges(px, py))
+        best = min(best, (time.perf_counter() - t) / len(states))
+    return 1e6 * best
+
+
+def compare_sensing(path: str, kw: dict, seconds: float, rounds: int, n_obstacles: int) -> None:
+    """The lidar of this tree against the sensing module in ``path`` (e.g. an older version), and the
+    single env's steps/s with each (the other module's ``Lidar`` put into the env)."""
+    import importlib.util
+
+    import vo_gym.sim.envs.virtual_obstacle as vo
+    from vo_gym.sim import sensing
+
+    spec = importlib.util.spec_from_file_location("_other_sensing", path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"--compare-sensing: cannot load {path!r}")
+    other = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(other)
+    states = _lidar_states(200, n_obstacles)
+    here, there = lidar_per_call(sensing, states), lidar_per_call(other, states)
+    print(f"\nlidar, one robot (wall_ranges + sense, 90 beams, {n_obstacles} obstacles, 200 states, best of 5):")
+    print(f"  this tree  {here:8.1f} us per call")
+    print(f"  {path}  {there:8.1f} us per call")
+    mine = vo.Lidar
+    envs = {"single env, this tree's lidar": gym.make(ID, **kw)}
+    vo.Lidar = other.Lidar
+    try:
+        envs[f"single env, the lidar of {path}"] = gym.make(ID, **kw)
+    finally:
+        vo.Lidar = mine
+    envs["CartPole-v1 gym.make"] = gym.make("CartPole-v1")
+    rates: dict[str, list[float]] = {name: [] for name in envs}
+    for k in range(rounds):
+        for name, env in envs.items():
+            rates[name].append(rate(env, seconds, seed=k))
+    cart = statistics.median(rates["CartPole-v1 gym.make"])
+    for name, v in rates.items():
+        print(f"  {name:60s} {statistics.median(v):10.0f} steps/s  {statistics.median(v) / cart:6.3f} x CartPole-v1")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seconds", type=float, default=2.0, help="seconds per env per round (default 2)")
@@ -128,6 +195,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--async-envs", type=int, default=2, help="worker processes of the AsyncVectorEnv (default 2; 0: skip)")
     p.add_argument("--n-obstacles", type=int, default=10, help="obstacles of the random scenarios (default 10)")
     p.add_argument("--split", action="store_true", help="also profile where the time of a step goes")
+    p.add_argument(
+        "--compare-sensing",
+        metavar="FILE",
+        help="also compare the lidar and the single env with the sensing module in FILE (e.g. an older "
+        "vo_gym/sim/sensing.py from git show)",
+    )
     p.add_argument("--pin", action="store_true", help="pin the process to one core (numpy runs on one anyway)")
     args = p.parse_args(argv)
     if args.async_envs < 0:
@@ -179,6 +252,8 @@ def main(argv: list[str] | None = None) -> int:
     for env in [*vec.values(), *single.values()]:
         env.close()
 
+    if args.compare_sensing:
+        compare_sensing(args.compare_sensing, kw, args.seconds, args.rounds, args.n_obstacles)
     if args.split:
         split(
             lambda: gym.make(ID, **kw),
