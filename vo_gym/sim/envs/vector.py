@@ -16,9 +16,9 @@ arrays: the obstacles' bounces, the controller (:func:`vo_gym.core.forces.direct
 array kernel), the sensing (:func:`vo_gym.sim.sensing.exact_geometry_batch` and
 :meth:`vo_gym.sim.sensing.Lidar.scan_batch`, the kernel the single env runs with a batch of one) and
 the fitness terms (:func:`vo_gym.core.fitness.turn_term`, :func:`~vo_gym.core.fitness.window_term`,
-:func:`~vo_gym.core.fitness.closest_term`). A move that may touch (the swept distance between the
-robot's move and an obstacle's, or the target against the arena's walls, within ``CONTACT_TOLERANCE``
-of contact) is handed to a pymunk :class:`vo_gym.sim.world.World` rebuilt in the same state, which
+:func:`~vo_gym.core.fitness.closest_term`). A move that may touch (the world's swept tests of
+:mod:`vo_gym.core.geometry`, the robot's move against each obstacle's and the target against the
+arena's walls, within ``CONTACT_TOLERANCE`` of contact) is handed to a pymunk :class:`vo_gym.sim.world.World` rebuilt in the same state, which
 resolves it exactly as the single env does. Contacts end episodes here, so this happens at most once
 per episode; ``terminate_on_collision=False`` (pymunk resolving contact after contact over an
 episode) is refused, as are waypoint ``loops`` and rendering: use
@@ -39,6 +39,7 @@ from gymnasium.vector.utils import batch_space
 from vo_gym.core.config import FieldConfig, check_real
 from vo_gym.core.fitness import closest_term, turn_term, window_term
 from vo_gym.core.forces import direction_xy, lambda_weights
+from vo_gym.core.geometry import outside_box, segment_hits_circle
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
 from vo_gym.sim.sensing import exact_directions_batch, exact_geometry_batch
@@ -419,22 +420,20 @@ class VirtualObstacleVectorEnv(VectorEnv):
         return out[0], out[1]
 
     def _maybe_contact(self, px, py, tx, ty, ncx, ncy) -> np.ndarray:
-        """Robots whose move may touch an obstacle or a wall (conservatively, by ``CONTACT_TOLERANCE``)."""
+        """Robots whose move may touch an obstacle or a wall: the world's closed-form tests
+        (:mod:`vo_gym.core.geometry`) with the obstacles and walls grown by ``CONTACT_TOLERANCE``."""
         R = self.env.robot.radius
         tol = self.CONTACT_TOLERANCE
         b = self.bounds
-        out = (tx < b[:, 0] + R + tol) | (tx > b[:, 2] - R - tol) | (ty < b[:, 1] + R + tol) | (ty > b[:, 3] - R - tol)
+        grow = R + tol
+        out = outside_box(tx, ty, (b[:, 0] + grow, b[:, 1] + grow, b[:, 2] - grow, b[:, 3] - grow))
         if self._slots:
-            ex, ey = px[:, None] - self.cx, py[:, None] - self.cy
-            wx = (tx - px)[:, None] - (ncx - self.cx)
-            wy = (ty - py)[:, None] - (ncy - self.cy)
-            ww = wx * wx + wy * wy
-            with np.errstate(invalid="ignore", divide="ignore"):
-                s = np.clip(-(ex * wx + ey * wy) / ww, 0.0, 1.0)
-            s = np.where(ww > 0, s, 0.0)
-            qx, qy = ex + s * wx, ey + s * wy
-            reach = self.radii + (R + tol) + self.pad
-            out |= (qx * qx + qy * qy < reach * reach).any(axis=1)
+            # relative to each obstacle (moving from its centre now to the next) the robot moves from
+            # p to p + m - v: the swept test of World._swept_contact, on every robot and obstacle at once
+            bx = tx[:, None] - (ncx - self.cx)
+            by = ty[:, None] - (ncy - self.cy)
+            reach = np.where(self.pad == 0.0, self.radii + grow, 0.0)  # empty slots: never closer than 0
+            out |= segment_hits_circle(px[:, None], py[:, None], bx, by, self.cx, self.cy, reach).any(axis=1)
         return out
 
     def _pymunk_move(self, i: int, tx: float, ty: float) -> tuple[bool, float, float, int]:
