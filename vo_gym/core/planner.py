@@ -532,24 +532,11 @@ class _Rollout:
         min_safe = o.min_rho - self.offset_safe
         d = o.d_band + (closest_term(min_safe, self.band, self.w, self.S) if self.n_obs else 0.0)
         res = RolloutResult(
-            scenario=self.sc,
-            robot=self.robot,
-            field=self.fc,
-            fitness_config=fit,
-            lam=lams,
-            reached=o.reached,
-            collided=o.collided,
-            stuck=o.stuck,
-            steps=o.steps,
-            length=o.length,
-            end=o.end,
-            min_safe=min_safe,
-            alphapath=o.alpha,
-            d=np.asarray(d, dtype=np.float64) * np.ones(self.B),
+            scenario=self.sc, robot=self.robot, field=self.fc, fitness_config=fit, planner=self.pc,
+            reading=self.reading, lam=lams, reached=o.reached, collided=o.collided, stuck=o.stuck,
+            steps=o.steps, length=o.length, end=o.end, n_points=o.steps + 1 + o.appended,
+            min_safe=min_safe, alphapath=o.alpha, d=np.asarray(d, dtype=np.float64) * np.ones(self.B),
             fitness=np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),
-            n_points=o.steps + 1 + o.appended,
-            planner=self.pc,
-            reading=self.reading,
         )
         object.__setattr__(res, "_record", self.record)
         return res
