@@ -353,3 +353,19 @@ def test_time_limit_and_growing_scenarios_equal_the_single_env():
     native = _native(2, scenario="paper-a3")
     counts = _compare(2, 150, seed=1, native=native, options={"scenario": "random"}, scenario="paper-a3")
     assert counts["ended"] > 0 and native.unwrapped._slots == 10
+
+
+def test_pymunk_resolves_only_the_moves_that_touch(monkeypatch):
+    """The closed-form screen hands pymunk the contact moves only, also with empty obstacle slots."""
+    calls = []
+    original = VirtualObstacleVectorEnv._pymunk_move
+
+    def counting(self, i, tx, ty):
+        out = original(self, i, tx, ty)
+        calls.append(out[0])
+        return out
+
+    monkeypatch.setattr(VirtualObstacleVectorEnv, "_pymunk_move", counting)
+    counts = _compare(6, 120, scenario="paper-a3", options={"scenario": "moving"})
+    assert counts["collided"] > 0
+    assert len(calls) == counts["collided"] and all(calls)
