@@ -49,7 +49,6 @@ __all__ = ["VirtualObstacleVectorEnv"]
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
-_INFO_FLOATS = ("safe", "min_safe", "alphapath", "d", "partial_fitness", "fitness", "lam", "distance_to_goal", "time")
 
 
 class VirtualObstacleVectorEnv(VectorEnv):
@@ -91,7 +90,8 @@ class VirtualObstacleVectorEnv(VectorEnv):
                 "gym.make_vec(..., vectorization_mode='sync')"
             )
         self.kwargs = dict(kwargs)
-        self.env = env = VirtualObstacleEnv(**kwargs)  # checks every argument; the configuration
+        # one single env holds the configuration (and checks every argument); it is never stepped
+        self.single_env = env = VirtualObstacleEnv(**kwargs)
         self.num_envs = int(n_envs)
         self.autoreset_mode = mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
@@ -181,7 +181,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         N = self.num_envs
-        env = self.env
+        env = self.single_env
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             resetting = self.done.copy()
         else:
@@ -271,11 +271,11 @@ class VirtualObstacleVectorEnv(VectorEnv):
         return self._observations(), rewards, terminated, truncated, infos
 
     def close_extras(self, **kwargs: Any) -> None:
-        self.env.close()
+        self.single_env.close()
 
     # -- reset -------------------------------------------------------------------------------------
     def _spec(self, options: Mapping[str, Any] | None) -> str | Scenario:
-        spec = self.env.scenario_spec
+        spec = self.single_env.scenario_spec
         if options:
             if not isinstance(options, Mapping):
                 raise ValueError(f"options must be a dict, got {options!r}")
@@ -283,11 +283,11 @@ class VirtualObstacleVectorEnv(VectorEnv):
             if unknown:
                 raise ValueError(f"reset options: unknown key(s) {unknown}; expected 'scenario'")
             if "scenario" in options:
-                spec = self.env._check_scenario_spec(options["scenario"], "options['scenario']")
+                spec = self.single_env._check_scenario_spec(options["scenario"], "options['scenario']")
         return spec
 
     def _reset_ids(self, ids: np.ndarray, seeds: list[int | None] | None, spec: str | Scenario) -> None:
-        env = self.env
+        env = self.single_env
         robot = env.robot
         R = robot.radius
         scs = []
@@ -359,7 +359,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
 
     # -- the pieces of a step ----------------------------------------------------------------------
     def _lam(self, actions: Any, active: np.ndarray) -> np.ndarray:
-        env = self.env
+        env = self.single_env
         if env.lam is not None:
             return np.full(self.num_envs, float(env.lam))
         try:
@@ -377,7 +377,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
 
     def _direction(self, dgx, dgy, rho_g, lam):
         """The controller (:func:`vo_gym.core.forces.direction_xy`) for every robot; ``rho_g = 0`` is harmless."""
-        env = self.env
+        env = self.single_env
         if env.use_virtual_obstacle:
             c_field, c_vo = lambda_weights(lam)
         else:
@@ -422,7 +422,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
     def _maybe_contact(self, px, py, tx, ty, ncx, ncy) -> np.ndarray:
         """Robots whose move may touch an obstacle or a wall: the world's closed-form tests
         (:mod:`vo_gym.core.geometry`) with the obstacles and walls grown by ``CONTACT_TOLERANCE``."""
-        R = self.env.robot.radius
+        R = self.single_env.robot.radius
         tol = self.CONTACT_TOLERANCE
         b = self.bounds
         grow = R + tol
@@ -438,7 +438,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
 
     def _pymunk_move(self, i: int, tx: float, ty: float) -> tuple[bool, float, float, int]:
         """The move of robot ``i`` in a pymunk world rebuilt in its state: ``(contact, x, y, contacts)``."""
-        env = self.env
+        env = self.single_env
         world = World(self._scenarios[i], env.robot, dt=env.dt, substeps=env.substeps, loop_speed=env.loop_speed)
         world.time = float(self.time[i])
         world.px, world.py = float(self.px[i]), float(self.py[i])
@@ -452,7 +452,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         """Geometry, ``safe`` and the sensors' readings (the controller's input) at the robots' positions."""
         if ids.size == 0:
             return
-        env = self.env
+        env = self.single_env
         all_ = ids.size == self.num_envs
         sl = slice(None) if all_ else ids
         px, py = self.px[sl], self.py[sl]
@@ -490,10 +490,10 @@ class VirtualObstacleVectorEnv(VectorEnv):
 
     def _window(self, ids: np.ndarray) -> None:
         """The new points' share of the fitness term ``d`` and the closest approach so far."""
-        cfg = self.env.fitness_config
+        cfg = self.single_env.fitness_config
         safe = self.safe[ids]
         finite = np.isfinite(safe)
-        band = cfg.band_for(self.env.robot)
+        band = cfg.band_for(self.single_env.robot)
         self.d_band[ids] += np.where(finite, window_term(np.where(finite, safe, 0.0), band, cfg.w, cfg.S), 0.0)
         self.min_safe[ids] = np.minimum(self.min_safe[ids], safe)
 
@@ -512,7 +512,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self._window(ids)
 
     def _observations(self) -> np.ndarray:
-        env = self.env
+        env = self.single_env
         n = self._n_beams
         obs = np.empty((self.num_envs, n + 4), dtype=np.float32)
         if n:
@@ -529,8 +529,8 @@ class VirtualObstacleVectorEnv(VectorEnv):
 
     def _infos(self, contact, terms, mask, ended) -> dict[str, Any]:
         """The single env's info entries as arrays, each with its mask ``_key`` (``mask``)."""
-        cfg = self.env.fitness_config
-        band = cfg.band_for(self.env.robot)
+        cfg = self.single_env.fitness_config
+        band = cfg.band_for(self.single_env.robot)
         d = self.d_band + closest_term(self.min_safe, band, cfg.w, cfg.S)
         partial = cfg.w1 * self.alphapath + cfg.w2 * d
         values = {
