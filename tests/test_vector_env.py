@@ -12,16 +12,7 @@ from gymnasium.vector.utils import batch_space
 import vo_gym  # noqa: F401  (registers the envs)
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.vector import VirtualObstacleVectorEnv
-from vo_gym.sim.wrappers import (
-    CollisionPenalty,
-    CollisionPenaltyVector,
-    FitnessReward,
-    FitnessRewardVector,
-    RescaleLambda,
-    RescaleLambdaVector,
-    ResidualLambda,
-    ResidualLambdaVector,
-)
+from vo_gym.sim.wrappers import FitnessReward, FitnessRewardVector, RescaleLambda, RescaleLambdaVector
 
 ID = "vo_gym/VirtualObstacle-v0"
 
@@ -216,25 +207,13 @@ def test_vector_wrappers_equal_the_single_env_wrappers():
 
 
 @pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
-def test_the_training_configurations_wrapper_chain_equals_the_single_envs(mode):
-    """fitness_reward, collision_penalty, residual_lambda (the default PPO configuration's), in both modes."""
+def test_vector_wrappers_equal_the_single_env_wrappers_in_both_autoreset_modes(mode):
     kw = dict(scenario="moving")
-    native = ResidualLambdaVector(
-        CollisionPenaltyVector(FitnessRewardVector(_native(4, autoreset_mode=mode, **kw)), penalty=200.0),
-        base=0.2,
-        scale=0.5,
-    )
-    sync = _sync(
-        4,
-        wrappers=[FitnessReward, lambda e: CollisionPenalty(e, penalty=200.0), lambda e: ResidualLambda(e, 0.2, 0.5)],
-        autoreset_mode=AutoresetMode(mode),
-        **kw,
-    )
+    native = RescaleLambdaVector(FitnessRewardVector(_native(4, autoreset_mode=mode, **kw)))
+    sync = _sync(4, wrappers=[FitnessReward, RescaleLambda], autoreset_mode=AutoresetMode(mode), **kw)
     assert native.single_action_space == sync.single_action_space == gym.spaces.Box(-1, 1, (1,), np.float32)
-    counts = _compare(4, 150, native=native, sync=sync, policy=lambda rng, n: rng.uniform(-1.5, 0.0, (n, 1)).astype(np.float32))
+    counts = _compare(4, 150, native=native, sync=sync, policy=lambda rng, n: rng.uniform(-1.5, -0.5, (n, 1)).astype(np.float32))
     assert counts["collided"] > 0 and counts["ended"] > 0
-    with pytest.raises(ValueError, match="finite"):
-        native.step(np.full((4, 1), np.nan, dtype=np.float32))
 
 
 def test_fitness_reward_vector_same_step_matches_and_returns_minus_the_fitness():
@@ -261,12 +240,6 @@ def test_vector_wrappers_refuse_bad_input():
     cart = gym.make_vec("CartPole-v1", num_envs=2, vectorization_mode="sync")
     with pytest.raises(ValueError, match="RescaleLambdaVector"):
         RescaleLambdaVector(cart)
-    with pytest.raises(ValueError, match="ResidualLambdaVector"):
-        ResidualLambdaVector(cart)
-    with pytest.raises(ValueError, match="penalty"):
-        CollisionPenaltyVector(_native(2), penalty=float("nan"))
-    with pytest.raises(ValueError, match="scale"):
-        ResidualLambdaVector(_native(2), scale=0.0)
     wrapped = FitnessRewardVector(cart)
     wrapped.reset(seed=0)
     with pytest.raises(ValueError, match="partial_fitness"):
@@ -283,7 +256,7 @@ def test_sb3_adapter_follows_the_vecenv_api_and_trains_ppo():
 
     from vo_gym.sim.sb3 import native_vec_env
 
-    wrappers = [{"fitness_reward": {"unreached_penalty": 100.0}}, {"collision_penalty": {"penalty": 200.0}}, "rescale_action"]
+    wrappers = [{"fitness_reward": {"unreached_penalty": 100.0}}, "rescale_action"]
     venv = native_vec_env(4, {"scenario": "random"}, wrappers, seed=11)
     assert isinstance(venv, VecEnv) and venv.num_envs == 4
     assert venv.action_space == gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
@@ -323,7 +296,7 @@ def test_sb3_adapter_refuses_next_step_envs_and_unknown_wrappers():
     with pytest.raises(ValueError, match="same-step"):
         GymVectorToSB3(_native(2))
     with pytest.raises(ValueError, match="no vector version"):
-        native_vec_env(2, {}, ["flatten"])
+        native_vec_env(2, {}, ["residual_lambda"])
 
 
 def test_infinite_safe_without_obstacles_matches():

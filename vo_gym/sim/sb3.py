@@ -2,9 +2,9 @@
 
 :func:`native_vec_env` makes the native vector env (:mod:`vo_gym.sim.envs.vector`) in Gymnasium's
 same-step autoreset mode, applies the vector wrappers named as in a training configuration
-(``fitness_reward``, ``rescale_action``, ``collision_penalty``, ``residual_lambda``:
-:class:`vo_gym.sim.wrappers.FitnessRewardVector`, :class:`~vo_gym.sim.wrappers.RescaleLambdaVector`,
-:class:`~vo_gym.sim.wrappers.CollisionPenaltyVector`, :class:`~vo_gym.sim.wrappers.ResidualLambdaVector`) and returns a :class:`GymVectorToSB3` (built on first
+(``fitness_reward``, ``rescale_action``: :class:`vo_gym.sim.wrappers.FitnessRewardVector` and
+:class:`~vo_gym.sim.wrappers.RescaleLambdaVector`; the training code applies the others to the SB3
+``VecEnv``, see :func:`vo_gym.agents.training.native_vec`) and returns a :class:`GymVectorToSB3` (built on first
 use, since stable-baselines3 is an optional dependency, the ``rl`` extra). SB3's conventions:
 
 - ``reset()`` returns the observations only; the seeds of :meth:`seed` (``seed + i``) and the
@@ -31,7 +31,7 @@ from vo_gym.core.extras import require
 __all__ = ["native_vec_env", "GymVectorToSB3", "VECTOR_WRAPPERS"]
 
 #: the training configurations' wrapper names that have a vector version
-VECTOR_WRAPPERS = ("fitness_reward", "rescale_action", "collision_penalty", "residual_lambda")
+VECTOR_WRAPPERS = ("fitness_reward", "rescale_action")
 
 _CLASS: Any = None
 
@@ -168,19 +168,9 @@ def native_vec_env(
         seed: env ``k`` is seeded ``seed + k`` at the first reset (None: random).
         env_id: a registered id with a ``vector_entry_point`` (the default's is the native env).
     """
-    from vo_gym.sim.wrappers import (
-        CollisionPenaltyVector,
-        FitnessRewardVector,
-        RescaleLambdaVector,
-        ResidualLambdaVector,
-    )
+    from vo_gym.sim.wrappers import FitnessRewardVector, RescaleLambdaVector
 
-    classes = {
-        "fitness_reward": FitnessRewardVector,
-        "rescale_action": RescaleLambdaVector,
-        "collision_penalty": CollisionPenaltyVector,
-        "residual_lambda": ResidualLambdaVector,
-    }
+    classes = {"fitness_reward": FitnessRewardVector, "rescale_action": RescaleLambdaVector}
     specs = []
     for w in wrappers:
         if isinstance(w, str):

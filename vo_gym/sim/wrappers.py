@@ -158,8 +158,7 @@ class SuccessInfo(gym.Wrapper):
 # vo_gym.sim.envs.vector, or any VectorEnv of VirtualObstacle envs): each sub-env's reward, action and
 # info are what the single-env wrapper gives it inside Gymnasium's SyncVectorEnv (the tests compare).
 
-from gymnasium.vector import AutoresetMode, VectorActionWrapper, VectorEnv, VectorWrapper  # noqa: E402
-from gymnasium.vector.utils import batch_space  # noqa: E402
+from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper  # noqa: E402
 from gymnasium.wrappers.vector import RescaleAction as _RescaleActionVector  # noqa: E402
 
 __all__ += ["FitnessRewardVector", "RescaleLambdaVector"]
@@ -245,48 +244,3 @@ class RescaleLambdaVector(_RescaleActionVector):
         if not isinstance(space, gym.spaces.Box) or space.shape != (1,):
             raise ValueError(f"RescaleLambdaVector expects a Box single action space of shape (1,), got {space!r}")
         super().__init__(env, np.float32(-1.0), np.float32(1.0))
-
-
-__all__ += ["CollisionPenaltyVector", "ResidualLambdaVector"]
-
-
-class CollisionPenaltyVector(VectorWrapper):
-    """:class:`CollisionPenalty` for a vector env: ``penalty`` off the reward of each sub-env's step with a contact.
-
-    In same-step autoreset mode the ended episodes' contacts are read from ``info["final_info"]``.
-    """
-
-    def __init__(self, env: VectorEnv, penalty: float = 100.0) -> None:
-        super().__init__(env)
-        self.penalty = check_real("penalty", penalty, nonnegative=True)
-
-    def step(self, actions: Any):
-        obs, reward, terminated, truncated, info = self.env.step(actions)
-        if "collided" not in info:
-            raise ValueError("CollisionPenaltyVector needs info['collided']: wrap a vector env of vo_gym VirtualObstacle envs")
-        collided = np.asarray(info["collided"], dtype=bool) & np.asarray(info.get("_collided", True), dtype=bool)
-        if self.env.metadata.get("autoreset_mode") == AutoresetMode.SAME_STEP and "final_info" in info:
-            ended = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
-            final = info["final_info"]
-            collided = np.where(ended, np.asarray(final["collided"], dtype=bool), collided)
-        return obs, np.asarray(reward, dtype=np.float64) - self.penalty * collided, terminated, truncated, info
-
-
-class ResidualLambdaVector(VectorActionWrapper):
-    """:class:`ResidualLambda` for a vector env: actions ``a`` in [-1, 1] for ``lam = clip(base + scale * a, 0, 1)``."""
-
-    def __init__(self, env: VectorEnv, base: float = 0.2, scale: float = 0.5) -> None:
-        super().__init__(env)
-        space = env.single_action_space
-        if not isinstance(space, gym.spaces.Box) or space.shape != (1,):
-            raise ValueError(f"ResidualLambdaVector expects a Box single action space of shape (1,), got {space!r}")
-        self.base = check_real("base", base, nonnegative=True)
-        self.scale = check_real("scale", scale, positive=True)
-        self.single_action_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-
-    def actions(self, actions: Any) -> np.ndarray:
-        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 1)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"actions must be finite numbers in [-1, 1], got {actions!r}")
-        return np.clip(self.base + self.scale * np.clip(a, -1.0, 1.0), 0.0, 1.0).astype(np.float32)
