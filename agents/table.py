@@ -401,6 +401,10 @@ def make_table(
     tuner_class(spec.method)  # a clear error for an unknown method, before anything is written
     if spec.budget is not None:
         check_budget(spec.budget)
+    # the tuner's own checks (options, the grid's size) before anything is written, too
+    probe = get_tuner(spec.method, progress=False, **dict(spec.tuner_options))
+    if spec.method == "grid":
+        probe.points(spec.objective, probe.default_budget(spec.objective.dim) if spec.budget is None else spec.budget)
     combos = spec.combos()
     if not combos:
         raise ValueError(

@@ -96,6 +96,12 @@ def test_work_beyond_the_caps_is_refused_in_one_line(capsys, tmp_path):
         ["table", "--diameters", "0.1:0.3:1e-9", "--steps", "0.1", "--margins", "0.1", "--out", str(tmp_path / "t")],
         "more than the cap of 10000 per axis",
     )
+    _fails(
+        capsys,
+        ["table", "--diameters", "0.3", "--steps", "0.1", "--margins", "0.1", "--resolution", "1e-9",
+         "--out", str(tmp_path / "t")],
+        "more than the cap of 1000001",
+    )
     assert not list(tmp_path.iterdir())  # refused before anything was written
 
 
