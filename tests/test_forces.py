@@ -246,3 +246,13 @@ def test_virtual_obstacle_magnitude_is_the_repulsion_at_its_distance():
     assert repulsion_magnitude(np.array([-1.0]), rho_floor=0.5)[0] == pytest.approx((2.0 - 0.5) * 4.0)
     with pytest.raises(ValueError, match="rho_vo"):
         virtual_obstacle_magnitude(np.array([0.0]))
+
+
+def test_the_direction_is_not_asked_for_on_the_goal():
+    with pytest.raises(ValueError, match="q must not be on the goal"):
+        reference_direction(np.array([[0.0, 0.0], GOAL]), GOAL, CENTERS, RADII, np.array([0.5, 0.5]))
+    # a robot a hair from the goal: the kernels and the reference agree, with no NaN
+    q = GOAL - np.array([[1e-9, 0.0], [0.0, -1e-12]])
+    for lam in (0.0, 0.5, None):
+        d = _assert_kernels_equal_reference(q, GOAL, CENTERS, RADII, None if lam is None else np.full(2, lam), atol=1e-9)
+        assert np.all(np.isfinite(d))

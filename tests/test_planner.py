@@ -414,3 +414,11 @@ def test_result_fields_are_declared_once_and_private_state_is_not_an_argument():
     with pytest.raises(TypeError):
         RolloutResult(**kwargs, _record=[])
     assert not RolloutResult(**kwargs).has_paths
+
+
+def test_the_planner_stops_before_the_goal_and_never_steers_there():
+    sc = Scenario(name="hair", start=[0.5 - 1e-12, 0.0], goal=[0.5, 0.0], centers=[[0.0, 0.1]], radii=[0.0])
+    res = rollout(sc, ROBOT, [0.0, 0.5, 2.0])
+    assert res.reached.all() and np.all(res.steps == 0) and np.all(res.n_points == 2)
+    assert np.all(np.isfinite(res.fitness)) and np.all(np.isfinite(res.d))
+    np.testing.assert_array_equal(res.end, np.tile(sc.goal, (3, 1)))

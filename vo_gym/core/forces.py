@@ -222,8 +222,9 @@ def reference_direction(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The controller written from the equations: the unit direction of ``F_att + sum f_i + F_vo``.
 
-    ``q`` has shape ``(m, 2)`` (no position on the goal); ``lam`` shape ``(m,)`` or ``None`` (the
-    classic APF). The force is scaled by the positive factor of :func:`lambda_weights`, which does
+    ``q`` has shape ``(m, 2)``; no position may be on the goal, where the direction to the goal
+    is undefined (the planner stops within a step of it). ``lam`` has shape ``(m,)`` or is ``None``
+    (the classic APF). The force is scaled by the positive factor of :func:`lambda_weights`, which does
     not change its direction; at ``lam = 0`` with the virtual obstacle out of range (``rho_vo >
     rho0``) the limit is the plain field ``G``. The virtual obstacle's distance is floored at
     ``rho_floor`` like the obstacles'. Returns ``(direction (m, 2), stuck (m,))``; ``stuck`` marks an
@@ -234,6 +235,8 @@ def reference_direction(
     rho, grad = obstacle_geometry(q, centers, radii)
     dg = np.asarray(goal, dtype=np.float64) - q
     rho_g = np.hypot(dg[:, 0], dg[:, 1])
+    if np.any(rho_g == 0):
+        raise ValueError(f"q must not be on the goal {np.asarray(goal).tolist()}, got it at index {int(np.argmin(rho_g))}")
     g = attraction(q, goal, fc.zeta) + repulsion(rho, grad, fc.eta, fc.rho0, rho_floor)
     c_field, c_vo = lambda_weights(lam, exponent)
     if rho.shape[1]:
@@ -298,7 +301,7 @@ def direction_xy(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`reference_direction` on split components, obstacle-major: the planner's hot path.
 
-    ``dgx, dgy, rho_g`` (``q_g - q_r`` and its norm, > 0) have shape ``(m,)``; ``rho, ux, uy``
+    ``dgx, dgy, rho_g`` (``q_g - q_r`` and its norm, > 0: never on the goal) have shape ``(m,)``; ``rho, ux, uy``
     shape ``(n, m)`` (obstacle first, so that sums and minima over obstacles are element-wise);
     ``rho_min`` may be passed when the caller has it. ``c_field, c_vo`` come from
     :func:`lambda_weights`; ``push`` is one of :data:`PUSHES`. Returns ``(dx, dy, stuck)``.
@@ -419,7 +422,7 @@ def direction_scalar(
 ) -> tuple[float, float, bool]:
     """:func:`direction_xy` for one robot (``push="goal"``), in the same order of operations, on floats.
 
-    ``rho, ux, uy`` are sequences of the ``n`` sensed obstacles. Per call it is several times faster
+    ``rho, ux, uy`` are sequences of the ``n`` sensed obstacles; ``rho_g > 0`` (never on the goal). Per call it is several times faster
     than the array version for one robot (the pymunk world's hot path); tests check that both give
     the same directions.
     """
