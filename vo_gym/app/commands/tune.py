@@ -1,6 +1,6 @@
 """``vo-gym tune``: the optimal robot size factor lam (and optionally eta, rho0) for a robot.
 
-The paper's Algorithm 2 (``--method grid``, the default) or another tuner of :mod:`agents`
+The paper's Algorithm 2 (``--method grid``, the default) or another tuner of :mod:`vo_gym.agents`
 (``ga, tpe, gp, cma, nsga2``) on one scenario or on a set (``--scenario`` repeated, ``--random N``),
 aggregated by mean or worst case. The argument helpers here are shared by ``vo-gym table`` and
 ``vo-gym check-lambda``.
