@@ -22,7 +22,8 @@ anything is allocated.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field  # RolloutResult has a field named "field"
 from functools import cached_property
 
 import numpy as np
@@ -173,7 +174,7 @@ class RolloutResult:
     planner: PlannerConfig = PlannerConfig()
     reading: Reading = MODEL_READING
     # the points in the order the rollout made them: (step, rows or None for all, xs, ys)
-    _record: list | None = field(default=None, init=False, repr=False)
+    _record: list | None = dataclass_field(default=None, init=False, repr=False)
 
     @property
     def has_paths(self) -> bool:
