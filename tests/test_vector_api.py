@@ -153,13 +153,14 @@ def _sb3_run(vec_env, n_steps, seed=0):
 )
 def test_sb3_dummy_and_subproc_vec_envs_with_vec_monitor_give_the_same_episodes(start_method, n_envs, n_steps):
     pytest.importorskip("stable_baselines3")
-    from stable_baselines3.common.env_util import make_vec_env
+    from functools import partial
+
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
     kwargs = dict(scenario="random", terminate_on_collision=False, max_steps=80)
+    fns = [partial(gym.make, "vo_gym:" + ENV_ID, **kwargs) for _ in range(n_envs)]  # picklable for spawn
     runs = []
-    for cls, extra in ((DummyVecEnv, {}), (SubprocVecEnv, {"start_method": start_method})):
-        venv = make_vec_env("vo_gym:" + ENV_ID, n_envs=n_envs, env_kwargs=kwargs, vec_env_cls=cls, vec_env_kwargs=extra)
+    for venv in (DummyVecEnv(fns), SubprocVecEnv(fns, start_method=start_method)):
         runs.append(_sb3_run(VecMonitor(venv), n_steps))
     (ep_a, paths_a), (ep_b, paths_b) = runs
     assert len(ep_a) >= 8 and [e["l"] for e in ep_a] == [e["l"] for e in ep_b]
