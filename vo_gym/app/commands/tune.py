@@ -338,16 +338,29 @@ def _plot(res, path: str) -> None:
 
         plot_pareto(res, path)
     elif res.method == "grid" and obj.dim == 1 and len(obj.scenarios) == 1:
-
-        from vo_gym.core.planner import rollout
+        from vo_gym.core.planner import reroll, rollout
         from vo_gym.sim.plotting import plot_tuning
 
-        lam = res.column("lam")
+        # the scores of the whole grid, the path of the best lam only
         ro = rollout(
-            obj.scenarios[0], obj.robot, lam, field=obj.field, fitness=obj.fitness, planner=obj.planner
+            obj.scenarios[0], obj.robot, res.column("lam"), field=obj.field, fitness=obj.fitness,
+            planner=obj.planner, record_paths=False,
         )
-        plot_tuning(ro, res.best_index, path)
+        plot_tuning(_BestPath(ro, res.best_index, reroll(ro, res.best_index).path(0)), res.best_index, path)
     else:
         from vo_gym.agents.plots import plot_history
 
         plot_history(res, path)
+
+
+class _BestPath:
+    """A rollout without paths that answers ``path(best)`` (all a Figure A6 draws) from a re-roll."""
+
+    def __init__(self, rollout, best: int, points) -> None:
+        self._rollout, self._best, self._points = rollout, best, points
+
+    def __getattr__(self, name: str):
+        return getattr(self._rollout, name)
+
+    def path(self, i: int):
+        return self._points if i == self._best else self._rollout.path(i)
