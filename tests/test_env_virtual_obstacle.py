@@ -737,7 +737,7 @@ def test_requests_beyond_a_cap_are_refused_at_construction_in_one_line(kwargs, c
 
 def test_the_budget_cap_names_the_smallest_step():
     """paper-a3's start-goal distance is 2.5 m: budget 10 * 2.5 / step <= 1e6 needs step >= 2.5e-5 m."""
-    with pytest.raises(ValueError, match=r"the step must be >= 2\.5e-05 m for a start-goal distance of 2\.5 m"):
+    with pytest.raises(ValueError, match=r"the step must be >= 2\.5e-05 m for a start-goal distance of 2\.5 m;"):
         VirtualObstacleEnv("paper-a3", step=2e-5)
     env = VirtualObstacleEnv("paper-a3", step=2.5e-5)  # exactly at the cap
     env.reset(seed=0)

@@ -224,3 +224,10 @@ def test_play_missing_render_extra_is_one_line(capsys, tmp_path, monkeypatch):
     err = capsys.readouterr().err.strip()
     assert "pip install 'vo-gym[render]'" in err and "imageio" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "x.gif").exists()
+
+
+def test_play_lists_the_scenarios_the_env_accepts():
+    from vo_gym.app.commands.play import SCENARIOS
+    from vo_gym.sim.envs.virtual_obstacle import scenario_choices
+
+    assert SCENARIOS == scenario_choices() == ["paper-a1", "paper-a2", "paper-a3", "random", "moving"]

@@ -18,7 +18,8 @@ from vo_gym.core.extras import require
 from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.scenarios import scenario_names
 
-#: the scenarios --scenario accepts besides a file (the env's generated ones included)
+#: the scenarios --scenario accepts besides a file (as the env's ``scenario_choices()``; the env module
+#: itself, which imports gymnasium and pymunk, is imported only when the command runs)
 SCENARIOS = [*scenario_names(), "random", "moving"]
 
 

@@ -100,7 +100,9 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
     The robot at the scenario's start, at rest, heading for the goal. ``scenario="random"`` draws a
     new scenario at each reset from the env's random generator (``n_obstacles`` circles of radius
     0.1 to 0.4 m in a 6 m square arena with walls; start and goal free and at least 3 m apart);
-    ``"moving"`` does the same with half of the obstacles moving (bouncing off the walls). Both are
+    ``"moving"`` does the same with half of the obstacles moving (bouncing off the walls). Start and goal
+    keep at least ``max(0.25, R_r)`` metres from the walls (``scenario_options["wall_clearance"]``), so
+    that every robot fits. Both are
     reproducible from ``reset(seed=...)``. ``reset(options={"scenario": s})`` uses ``s`` (a name, a
     ``.toml``/``.json`` file or a :class:`vo_gym.core.scenarios.Scenario`) for that episode only.
 
@@ -340,14 +342,19 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         if budget > self.MAX_BUDGET:
             where = f"scenario {sc.name!r}" if sc is not None else f"{self.scenario_spec!r} scenarios"
             need = self.planner.budget_factor * dist / self.MAX_BUDGET
+            span = (
+                f"a start-goal distance of {dist:.4g} m"
+                if sc is not None
+                else f"start-goal distances up to {dist:.4g} m (the arena's diagonal)"
+            )
             how = (
-                f"max_steps must be <= {self.MAX_BUDGET:g}"
+                f"max_steps must be <= {self.MAX_BUDGET:,}"
                 if self.planner.max_steps is not None
-                else f"the step must be >= {need:.3g} m for a start-goal distance of {dist:.4g} m"
+                else f"the step must be >= {need:.3g} m for {span}"
             )
             raise ValueError(
                 f"step={step!r} m with max_steps={self.planner.max_steps!r} gives a budget of {budget:.3g} "
-                f"control steps on {where}, above the cap of {self.MAX_BUDGET:g} "
+                f"control steps on {where}, above the cap of {self.MAX_BUDGET:,} "
                 f"(VirtualObstacleEnv.MAX_BUDGET): {how}; to go beyond, raise VirtualObstacleEnv.MAX_BUDGET"
             )
         return budget
