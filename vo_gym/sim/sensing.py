@@ -322,7 +322,8 @@ class Lidar:
             count = np.floor(t + a).astype(np.intp) - k0 + 1
             start = np.cumsum(count) - count
             p = np.repeat(np.arange(sel.size), count)  # one row per (robot, obstacle, sector)
-            kk = np.arange(p.size) + (k0 % n_beams - start)[p]  # the sector (count <= n_beams / 2 + 2)
+            # the sector, wrapped into [0, n_beams) (k0 >= -n_beams and count <= n_beams / 2 + 2)
+            kk = np.arange(p.size) + (k0 + n_beams * (k0 < 0) - start)[p]
             kk -= n_beams * (kk >= n_beams)
             cb, sb = self.cos[kk], self.sin[kk]  # the sector's axis
             qx, qy = gx[p], gy[p]
@@ -339,14 +340,16 @@ class Lidar:
             dc += dsa * self._sin_half
             h = (r * r)[p] - sd * sd
             v = dc - np.sqrt(np.maximum(h, 0.0))  # along the nearest edge: the first hit of the circle
-            v = np.where(h < 0.0, math.inf, v)  # the sector's nearest ray misses the circle
-            v = np.where(sd <= 0.0, rh[p], v)  # the sectors that hold phi see the nearest point, at rho
+            v[h < 0.0] = math.inf  # the sector's nearest ray misses the circle
+            # the central sector holds phi: it sees the nearest point, at rho (a sector whose edge is
+            # phi gets the same from the formula)
+            v[start + (kc - k0)] = rh
             row = (sel // n) * n_beams
             idx = row[p] + kk
             np.minimum.at(flat_scan, idx, v)
             # an obstacle is seen where it is the first echo: at its centre direction if unhidden,
             # else at its smallest return among the sectors where it comes first
-            kcn = kc % n_beams
+            kcn = kc + n_beams * (kc < 0)
             central = rh <= flat_scan[row + kcn]
             pr = np.where(central, rh, math.inf)
             pb = np.where(central, kcn, -1)
