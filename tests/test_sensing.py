@@ -356,3 +356,20 @@ def test_scan_batch_without_obstacles_reads_the_walls():
     ranges, ob_range, ob_beam = lidar.scan_batch(e, e, e, e, e, walls)
     assert ranges.tolist() == walls.tolist() and ob_range.shape == (2, 0) and ob_beam.shape == (2, 0)
     assert ranges[0, 0] == 1.0 and ranges[1, 0] == 0.5 and ranges[1, 8] == 1.5
+
+
+@pytest.mark.parametrize("n_beams", [4, 5, 7, 12])
+def test_lidar_with_few_wide_beams_matches_pymunk(n_beams):
+    """Wide sectors (the wrap-around of sector indices): still the limit of many thin rays."""
+    rng = np.random.default_rng(n_beams)
+    lidar = Lidar(n_beams, 3.0)
+    sc = random_scenario(rng, 8)
+    lidar.set_walls(sc.bounds)
+    space = _space(sc)
+    cx, cy, r = _lists(sc)
+    for px, py in _free_points(sc, rng, 4):
+        ex, ey, dist, rho = exact_geometry(px, py, cx, cy, r)
+        reading = lidar.scan(ex, ey, dist, rho, r, lidar.wall_ranges(px, py))
+        ref = pymunk_scan(space, px, py, lidar, rays_per_beam=401)
+        assert np.all(reading.ranges <= ref + 1e-9)
+        np.testing.assert_allclose(reading.ranges, ref, atol=2e-3)
