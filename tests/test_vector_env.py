@@ -342,3 +342,16 @@ def test_pymunk_resolves_only_the_moves_that_touch(monkeypatch):
     counts = _compare(6, 120, scenario="paper-a3", options={"scenario": "moving"})
     assert counts["collided"] > 0
     assert len(calls) == counts["collided"] and all(calls)
+
+
+def test_obstacles_moving_without_walls_equal_the_single_env():
+    sc = Scenario(
+        name="drift",
+        start=(0.0, 0.0),
+        goal=(4.0, 0.5),
+        centers=[(2.0, -1.0), (3.0, 1.5)],
+        radii=[0.3, 0.2],
+        velocities=[(0.0, 0.5), (0.1, -0.6)],
+    )
+    counts = _compare(3, 80, scenario=sc, policy=lambda rng, n: rng.uniform(0.0, 0.3, (n, 1)).astype(np.float32))
+    assert counts["ended"] > 0
