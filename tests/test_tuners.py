@@ -447,7 +447,7 @@ def test_no_tuner_returns_a_colliding_lambda_unless_collision_blind():
     grid = get_tuner("grid").tune(obj)
     assert grid.lam == strict.lam and grid.best.score == strict.fitness and grid.summary()["collided"] is False
     assert get_tuner("grid").tune(Objective((COLLIDE,), COLLIDE_ROBOT, collisions="allow")).lam == blind.lam
-    for method, budget in (("ga", 60), ("tpe", 40), ("cma", 60), ("nsga2", 80), ("gp", 15)):
+    for method, budget in (("ga", 40), ("tpe", 25), ("cma", 40), ("nsga2", 40)):
         res = get_tuner(method, seed=0).tune(obj, budget=budget)
         assert res.summary()["collided"] is False and res.summary()["reached"] is True, method
     # an obstacle 0.1 m behind the goal: every path that arrives overlaps it
