@@ -16,7 +16,13 @@ one-key mapping ``{name: {kwarg: value}}`` (:data:`WRAPPERS`; the classes are in
 - ``rescale_action``: :class:`~vo_gym.sim.wrappers.RescaleLambda`, λ in [0, 1] as an action in [-1, 1],
 - ``collision_penalty``: :class:`~vo_gym.sim.wrappers.CollisionPenalty` (``penalty``),
 - ``residual_lambda``: :class:`~vo_gym.sim.wrappers.ResidualLambda` (``base``, ``scale``),
-- ``flatten``: gymnasium's ``FlattenObservation``.
+- ``flatten``: gymnasium's ``FlattenObservation``;
+- ``frame_stack``: :class:`~vo_gym.agents.rl_wrappers.FrameStack` (``n``), the last ``n`` observations;
+- ``discrete_lambda``: :class:`~vo_gym.agents.rl_wrappers.DiscreteLambda` (``values``), λ from a list.
+
+``vec_env`` is ``dummy`` (SB3's ``DummyVecEnv``), ``subproc`` (``SubprocVecEnv``) or ``native`` (the
+native vector env of ``VirtualObstacle-v0``, :func:`vo_gym.sim.sb3.native_vec_env`, whose wrappers are
+vector versions of the same ones, see :mod:`vo_gym.agents.rl_wrappers`).
 
 Needs pyyaml (the ``rl`` extra); a missing one is reported in one line by
 :func:`vo_gym.core.extras.require`.
@@ -35,6 +41,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from vo_gym.agents.rl_wrappers import DiscreteLambda, FrameStack
 
 from vo_gym.core.extras import require
 from vo_gym.sim.wrappers import CollisionPenalty, FitnessReward, RescaleLambda, ResidualLambda
@@ -44,6 +51,7 @@ __all__ = [
     "OFF_POLICY",
     "DEFAULTS",
     "WRAPPERS",
+    "VEC_ENVS",
     "SAFE_ON_RESUME",
     "config_names",
     "zoo_file",
@@ -65,7 +73,7 @@ DEFAULTS: dict[str, Any] = {
     "env_kwargs": {},  # keyword arguments of gym.make
     "wrappers": [],  # names (or {name: kwargs}) from WRAPPERS, applied in order
     "n_envs": 1,  # vectorised training envs
-    "vec_env": "dummy",  # dummy (one process) or subproc (SubprocVecEnv, spawn)
+    "vec_env": "dummy",  # dummy (one process), subproc (SubprocVecEnv, spawn) or native (VirtualObstacle-v0's vector env)
     "policy": "MlpPolicy",
     "total_timesteps": 10_000,  # env steps over all vectorised envs
     "hyperparams": {},  # keyword arguments of the SB3 algorithm
@@ -103,7 +111,11 @@ WRAPPERS: dict[str, Callable[..., gym.Env]] = {
     "collision_penalty": CollisionPenalty,
     "residual_lambda": ResidualLambda,
     "flatten": _flatten,
+    "frame_stack": FrameStack,
+    "discrete_lambda": DiscreteLambda,
 }
+
+VEC_ENVS = ("dummy", "subproc", "native")
 
 
 # -- the files ---------------------------------------------------------------------------------------
@@ -242,8 +254,8 @@ def validate_config(cfg: dict[str, Any], source: str = "config") -> dict[str, An
             raise ValueError(f"{source}: {key} must be a whole number >= {low}, got {v!r}")
     _check_seed("seed", cfg["seed"], source, room=int(cfg["n_envs"]))
     _check_seed("eval_seed", cfg["eval_seed"], source)
-    if cfg["vec_env"] not in ("dummy", "subproc"):
-        raise ValueError(f"{source}: vec_env must be 'dummy' or 'subproc', got {cfg['vec_env']!r}")
+    if cfg["vec_env"] not in VEC_ENVS:
+        raise ValueError(f"{source}: vec_env must be one of {list(VEC_ENVS)}, got {cfg['vec_env']!r}")
     for key in ("env_kwargs", "hyperparams"):
         if not isinstance(cfg[key], dict):
             raise ValueError(f"{source}: {key} must be a mapping, got {cfg[key]!r}")

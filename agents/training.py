@@ -64,6 +64,7 @@ from vo_gym.sim.wrappers import SuccessInfo
 __all__ = [
     "make_env",
     "make_vec",
+    "native_vec",
     "train",
     "TrainResult",
     "latest_checkpoint",
@@ -106,12 +107,15 @@ def make_vec(
     cfg: Mapping[str, Any], n_envs: int | None = None, seed: int | None = None, vec_env: str | None = None
 ):
     """The vectorised env of a configuration (``SubprocVecEnv`` with ``vec_env: subproc`` and more than
-    one env; spawned workers). Env ``k`` is seeded ``seed + k`` at its first reset."""
+    one env; spawned workers; ``native``: :func:`native_vec`). Env ``k`` is seeded ``seed + k`` at its
+    first reset."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     n = int(n_envs or cfg["n_envs"])
-    fn = partial(make_env, _qualified(cfg["env_id"]), dict(cfg["env_kwargs"]), list(cfg["wrappers"]))
     kind = vec_env or cfg["vec_env"]
+    if kind == "native":
+        return native_vec(cfg, n, int(cfg["seed"] if seed is None else seed))
+    fn = partial(make_env, _qualified(cfg["env_id"]), dict(cfg["env_kwargs"]), list(cfg["wrappers"]))
     if kind == "subproc" and n > 1:
         fn().close()  # fail here, with the env's own message, rather than in a worker
         venv = SubprocVecEnv([fn] * n, start_method="spawn")
@@ -119,6 +123,42 @@ def make_vec(
         venv = DummyVecEnv([fn] * n)
     venv.seed(int(cfg["seed"] if seed is None else seed))
     return venv
+
+
+def native_vec(cfg: Mapping[str, Any], n_envs: int, seed: int):
+    """The native vector env of ``VirtualObstacle-v0`` (:func:`vo_gym.sim.sb3.native_vec_env`) with the
+    configuration's wrappers, as an SB3 ``VecEnv`` with a ``VecMonitor``.
+
+    ``fitness_reward`` and ``rescale_action`` are the native env's vector wrappers; ``collision_penalty``,
+    ``residual_lambda``, ``discrete_lambda`` and ``frame_stack`` are applied to the SB3 ``VecEnv``
+    (:func:`vo_gym.agents.rl_wrappers.sb3_vec_wrapper`): the same rewards, actions and observations per
+    sub-env as the single-env wrappers in a ``DummyVecEnv`` (tested). The rewards are additive and
+    the observation wrapper acts on observations only, so they commute with the rest; the list may
+    hold one action wrapper at most (``rescale_action``, ``residual_lambda`` or ``discrete_lambda``)."""
+    from stable_baselines3.common.vec_env import VecMonitor
+    from vo_gym.agents.rl_wrappers import VEC_LEVEL_WRAPPERS, sb3_vec_wrapper
+    from vo_gym.agents.run_config import wrapper_spec
+
+    from vo_gym.sim.sb3 import VECTOR_WRAPPERS, native_vec_env
+
+    env_id = cfg["env_id"].split(":")[-1]
+    if env_id != "vo_gym/VirtualObstacle-v0":
+        raise ValueError(f"vec_env: native is only for vo_gym/VirtualObstacle-v0, got env_id {cfg['env_id']!r}")
+    specs = [wrapper_spec(w) for w in cfg["wrappers"]]
+    actions = [name for name, _ in specs if name in ("rescale_action", "residual_lambda", "discrete_lambda")]
+    if len(actions) > 1:
+        raise ValueError(f"vec_env: native takes at most one action wrapper, got {actions}")
+    inner = [{name: kw} for name, kw in specs if name in VECTOR_WRAPPERS]
+    outer = [(name, kw) for name, kw in specs if name not in VECTOR_WRAPPERS]
+    bad = [name for name, _ in outer if name not in VEC_LEVEL_WRAPPERS]
+    if bad:
+        raise ValueError(
+            f"vec_env: native has no vector version of the wrapper(s) {bad}; use vec_env: dummy or subproc"
+        )
+    venv = native_vec_env(int(n_envs), dict(cfg["env_kwargs"]), inner, seed=int(seed))
+    for name, kw in outer:
+        venv = sb3_vec_wrapper(venv, name, kw)
+    return VecMonitor(venv)
 
 
 # -- checkpoints ------------------------------------------------------------------------------------
@@ -424,7 +464,9 @@ def train(
 
         torch.set_num_threads(int(cfg["torch_threads"]))
     venv = make_vec(cfg)
-    eval_env = make_vec(cfg, n_envs=1, seed=cfg["eval_seed"], vec_env="dummy") if cfg["eval_freq"] else None
+    # the evaluation env is wrapped as the training env (SB3 syncs VecNormalize through the same layers)
+    eval_kind = "native" if cfg["vec_env"] == "native" else "dummy"
+    eval_env = make_vec(cfg, n_envs=1, seed=cfg["eval_seed"], vec_env=eval_kind) if cfg["eval_freq"] else None
     if cfg["normalize_reward"]:
         from stable_baselines3.common.vec_env import VecNormalize
 

@@ -11,8 +11,9 @@
 # depart from it. The plain [0, 1] range: --set 'wrappers=[{fitness_reward: {unreached_penalty: 100}},
 # {collision_penalty: {penalty: 200}}, rescale_action]'.
 #
-# vec_env: dummy measured faster than subproc here (2 cores, env ~5000 steps/s: 2600 against 1900
-# steps/s with 8 envs); subproc works the same (--set vec_env=subproc).
+# vec_env: native, the env's own vector env (one process, the 8 robots stepped as arrays; PPO
+# measured 2060 against 1160 steps/s for dummy on a loaded 2-core machine); dummy and subproc give
+# the same episodes (--set vec_env=dummy).
 algo: ppo
 env_id: vo_gym/VirtualObstacle-v0
 env_kwargs:
@@ -23,13 +24,13 @@ wrappers:
   - collision_penalty: {penalty: 200.0}
   - residual_lambda: {base: 0.2, scale: 0.5}
 n_envs: 8
-vec_env: dummy
+vec_env: native
 normalize_reward: true
 total_timesteps: 1500000
 eval_freq: 100000
 n_eval_episodes: 50
 eval_seed: 10000
-checkpoint_freq: 250000
+checkpoint_freq: 100000
 seed: 0
 torch_threads: 1
 hyperparams:

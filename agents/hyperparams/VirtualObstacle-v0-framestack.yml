@@ -1,0 +1,36 @@
+# Adaptive lambda, frame-stacked: PPO on vo_gym/VirtualObstacle-v0 as VirtualObstacle-v0.yml (random
+# scenarios, FitnessReward + CollisionPenalty, residual lambda around 0.2), but the policy sees the
+# last 4 observations (frame_stack: oldest first, zeros before the first), so that it can tell how
+# the lidar picture and its heading change: a short memory without a recurrent network. See docs/rl.md.
+algo: ppo
+env_id: vo_gym/VirtualObstacle-v0
+env_kwargs:
+  scenario: random
+  n_obstacles: 10
+wrappers:
+  - fitness_reward: {unreached_penalty: 100.0}
+  - collision_penalty: {penalty: 200.0}
+  - residual_lambda: {base: 0.2, scale: 0.5}
+  - frame_stack: {n: 4}
+n_envs: 8
+vec_env: native
+normalize_reward: true
+total_timesteps: 1500000
+eval_freq: 100000
+n_eval_episodes: 50
+eval_seed: 10000
+checkpoint_freq: 100000
+seed: 0
+torch_threads: 1
+hyperparams:
+  n_steps: 512            # x 8 envs = 4096 steps per update
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.995
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -2.0    # lambda noise of about 0.07 at the start

@@ -1,0 +1,253 @@
+"""Learned designs over training seeds (vo_gym.agents.experiment): seeds, aggregation, the summary, the docs."""
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from vo_gym.agents import experiment as ex  # noqa: E402
+from vo_gym.agents.stats import iqm  # noqa: E402
+
+
+def _ep(seed, fitness=None, collided=False, lam=0.2, min_safe=0.1):
+    return {
+        "seed": seed,
+        "reached": fitness is not None,
+        "collided": collided,
+        "fitness": fitness,
+        "min_safe": min_safe,
+        "length_ratio": 1.0,
+        "steps": 10,
+        "mean_lambda": lam,
+    }
+
+
+def _fake_experiment(tmp_path):
+    """Two training seeds of ppo-residual on 4 held-out and 2 validation seeds, with known outcomes."""
+    exp = ex.Experiment(
+        root=tmp_path / "exp", train_seeds=(0, 1000), n_valid=2, n_test=4, static_seeds=2, n_boot=500
+    )
+    test, valid = exp.test_seeds, exp.valid_seeds
+    static_test = [_ep(test[0], 1.0), _ep(test[1], 2.0), _ep(test[2]), _ep(test[3], 1.0, min_safe=-0.1)]
+    static_valid = [_ep(valid[0], 1.0), _ep(valid[1], 1.0)]
+    runs = {
+        0: [_ep(test[0], 0.5, lam=0.3), _ep(test[1], 2.5), _ep(test[2], 1.0), _ep(test[3], collided=True)],
+        1000: [_ep(test[0], 0.5), _ep(test[1], 1.0), _ep(test[2]), _ep(test[3], 2.0)],
+    }
+    static = {
+        "key": {},
+        "scenario": "random",
+        "harness": {
+            "lambda": 0.24,
+            "train_success": 0.8,
+            "train_collision": 0.05,
+            "train_score": 1.0,
+            "test": static_test,
+            "valid": static_valid,
+        },
+        "env_grid": {"lambda": 0.2, "grid": [], "test": static_test, "valid": static_valid},
+    }
+    exp.root.mkdir(parents=True)
+    (exp.root / "static-random.json").write_text(json.dumps(static))
+    for seed, eps in runs.items():
+        d = ex.run_dir(exp, "ppo-residual", "random", seed)
+        d.mkdir(parents=True)
+        (d / "eval-test.json").write_text(json.dumps({"seeds": test, "episodes": eps, "num_timesteps": 8}))
+        vv = [_ep(valid[0], 0.5), _ep(valid[1], 0.9)]
+        (d / "eval-valid.json").write_text(json.dumps({"seeds": valid, "episodes": vv, "num_timesteps": 8}))
+        (d / "summary.json").write_text(
+            json.dumps(
+                [
+                    {"started_at_step": 0, "num_timesteps": 500, "wall_time_s": 1.0},
+                    {"started_at_step": 500, "num_timesteps": 1000, "wall_time_s": 1.5},
+                ]
+            )
+        )
+    return exp, runs
+
+
+def test_the_summary_has_the_documented_keys_and_hand_checked_numbers(tmp_path):
+    exp, runs = _fake_experiment(tmp_path)
+    s = ex.build_summary(exp, ["ppo-residual"])
+    ex.check_summary(s)
+    assert [st["scenario"] for st in s["static"]] == ["random"]
+    st = s["static"][0]
+    assert (st["lambda"], st["success"], st["collision"]) == (0.2, 0.75, 0.0)
+    assert st["mean_F"] == pytest.approx(4.0 / 3)
+    assert st["iqm_F"] == pytest.approx(1.5)  # sorted 1, 1, 2, 1000: the middle two
+    assert s["static_harness"][0]["lambda"] == 0.24
+    (m,) = s["methods"]
+    assert (m["name"], m["scenario"], m["vec_env"]) == ("ppo-residual", "random", "native")
+    s0, s1 = m["seeds"]
+    assert s0["seed"] == 0 and s1["seed"] == 1000
+    assert (s0["success"], s0["collision"], s0["timeout"]) == (0.75, 0.25, 0.0)
+    assert s0["mean_F"] == pytest.approx(4.0 / 3) and s1["mean_F"] == pytest.approx(3.5 / 3)
+    # seed 0: pairs on seeds 0 and 1 (static missed 2, the run collided on 3): -0.5 and +0.5
+    assert s0["vs_env_grid"]["pairs"] == 2 and s0["vs_env_grid"]["mean"] == pytest.approx(0.0)
+    assert (s0["vs_env_grid"]["learned_lower"], s0["vs_env_grid"]["learned_higher"]) == (1, 1)
+    # seed 1000: -0.5, -1.0, +1.0 on seeds 0, 1, 3
+    assert s1["vs_env_grid"]["mean"] == pytest.approx(-0.5 / 3)
+    # 2.5 s for 1000 steps: 2500 s per million
+    assert s0["s_per_million_steps"] == 2500.0 and m["s_per_million_steps"] == 2500.0
+    assert s0["valid"]["vs_env_grid"]["mean"] == pytest.approx(-0.3)  # (-0.5 - 0.1) / 2
+    a = m["aggregate"]
+    # all five pairs pooled: (-0.5 + 0.5 - 0.5 - 1.0 + 1.0) / 5
+    assert a["vs_env_grid"]["pairs"] == 5 and a["vs_env_grid"]["mean"] == pytest.approx(-0.1)
+    assert a["vs_env_grid"]["lo"] <= -0.1 <= a["vs_env_grid"]["hi"]
+    scores = [[0.5, 2.5, 1.0, 1000.0], [0.5, 1.0, 1000.0, 2.0]]
+    assert a["iqm_F"]["value"] == pytest.approx(iqm(scores))
+    assert a["success"]["value"] == 0.75 and a["collision"]["value"] == 0.125
+    assert a["mean_F_over_seeds"] == pytest.approx((4.0 / 3 + 3.5 / 3) / 2)
+    assert s["chosen_design"]["random"] == "ppo-residual"
+    json.dumps(s)  # JSON-able as it stands
+
+
+def test_check_summary_refuses_missing_keys():
+    good = {
+        "methods": [
+            {
+                "name": "a",
+                "scenario": "random",
+                "seeds": [{"seed": 0, "success": 1, "collision": 0, "mean_F": 0.1}],
+            }
+        ],
+        "static": [{"scenario": "random", "lambda": 0.2, "success": 1, "collision": 0, "mean_F": 0.1}],
+    }
+    ex.check_summary(good)
+    for bad, match in (
+        ({"methods": []}, "methods' and 'static"),
+        ({**good, "methods": [{"name": "a", "scenario": "random"}]}, "seeds"),
+        ({**good, "methods": [{"name": "a", "scenario": "r", "seeds": [{"seed": 0}]}]}, "success"),
+        ({**good, "static": [{"scenario": "random"}]}, "lambda"),
+        ({**good, "static": good["static"] * 2}, "one entry per scenario kind"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            ex.check_summary(bad)
+
+
+def test_a_design_is_chosen_on_validation_seeds_among_those_no_less_safe_than_the_static_lambda():
+    def m(name, diff, col):
+        return {"name": name, "valid_aggregate": {"vs_env_grid": {"mean": diff}, "collision": {"value": col}}}
+
+    assert ex.choose_design([m("a", -0.2, 0.05), m("b", -0.1, 0.02), m("c", 0.3, 0.01)], 0.03) == "b"
+    # none as safe as the static λ: the safest
+    assert ex.choose_design([m("a", -0.2, 0.05), m("b", -0.1, 0.04)], 0.03) == "b"
+    assert ex.choose_design([], 0.03) is None
+
+
+def test_the_docs_block_is_replaced_from_the_summary(tmp_path):
+    exp, _ = _fake_experiment(tmp_path)
+    s = ex.build_summary(exp, ["ppo-residual"])
+    doc = tmp_path / "rl.md"
+    doc.write_text(f"intro\n{ex.BEGIN}\nold table\n{ex.END}\noutro\n")
+    ex.write_docs(s, doc)
+    text = doc.read_text()
+    assert text.startswith("intro\n") and text.endswith(f"{ex.END}\noutro\n") and "old table" not in text
+    assert "| ppo-residual | random | 0 | 75.0% | 25.0% |" in text
+    assert "| random | env grid | 0.20 | 75.0% | 0.0% | 1.333 |" in text
+    ex.write_docs(s, doc)  # idempotent
+    assert doc.read_text() == text
+    doc.write_text("no markers\n")
+    with pytest.raises(ValueError, match="no block"):
+        ex.write_docs(s, doc)
+
+
+def test_validation_and_held_out_seeds_may_not_meet_training_seeds(tmp_path):
+    exp = ex.Experiment(root=tmp_path, train_seeds=(0,), n_valid=5, valid_seed0=10_000)
+    cfg = ex.run_config(exp, "ppo-residual", "random", 0)
+    with pytest.raises(ValueError, match="validation seed 10000 is also the evaluation callback"):
+        ex.check_seed_sets(exp, [cfg])
+    exp = ex.Experiment(root=tmp_path, train_seeds=(500_000,))
+    with pytest.raises(ValueError, match="validation seed 500000 is also training seed 500000"):
+        ex.check_seed_sets(exp, [ex.run_config(exp, "ppo-residual", "random", 500_000)])
+    exp = ex.Experiment(root=tmp_path, n_valid=10, valid_seed0=999_995)
+    with pytest.raises(ValueError, match="overlap"):
+        ex.check_seed_sets(exp, [])
+    ex.check_seed_sets(ex.Experiment(root=tmp_path), [cfg])
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"train_seeds": ()}, "train_seeds"),
+        ({"train_seeds": (1, 1)}, "distinct"),
+        ({"timesteps": 0}, "timesteps"),
+        ({"n_test": -1}, "n_test"),
+    ],
+)
+def test_bad_experiment_settings_are_refused(tmp_path, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ex.Experiment(root=tmp_path, **kwargs)
+
+
+def test_unknown_designs_and_scenarios_are_refused(tmp_path):
+    exp = ex.Experiment(root=tmp_path)
+    with pytest.raises(ValueError, match="design 'sac' is not one of"):
+        ex.run_dir(exp, "sac", "random", 0)
+    with pytest.raises(ValueError, match="scenario 'maze' is not one of"):
+        ex.run_config(exp, "ppo-residual", "maze", 0)
+    cfg = ex.run_config(exp, "ppo-framestack", "moving", 1000)
+    assert cfg["env_kwargs"]["scenario"] == "moving" and cfg["seed"] == 1000
+    assert {"frame_stack": {"n": 4}} in cfg["wrappers"]
+
+
+TINY = (
+    "n_envs=2",
+    "hyperparams.n_steps=64",
+    "hyperparams.batch_size=64",
+    "hyperparams.n_epochs=1",
+    "eval_freq=0",
+    "checkpoint_freq=128",
+    "env_kwargs.n_obstacles=4",
+)
+
+
+@pytest.mark.slow
+def test_a_tiny_experiment_trains_two_seeds_in_parallel_resumes_and_writes_the_summary(tmp_path):
+    exp = ex.Experiment(
+        root=tmp_path / "exp",
+        train_seeds=(0, 1000),
+        timesteps=256,
+        n_valid=3,
+        n_test=3,
+        static_seeds=3,
+        overrides=TINY,
+        n_boot=200,
+    )
+    logs = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        done = ex.train_runs(exp, ["ppo-residual"], "random", workers=2, log=logs.append)
+    assert sorted(r["steps"] for r in done) == [256, 256]
+    # complete runs are skipped; a larger budget resumes each from its last checkpoint
+    assert ex.train_runs(exp, ["ppo-residual"], "random", log=logs.append) == []
+    exp.timesteps = 384
+    done = ex.train_runs(exp, ["ppo-residual"], "random", workers=1, log=logs.append)
+    assert [r["steps"] for r in done] == [384, 384]
+    sessions = json.loads((ex.run_dir(exp, "ppo-residual", "random", 0) / "summary.json").read_text())
+    assert [s["started_at_step"] for s in sessions] == [0, 256]
+    assert sessions[1]["resumed_from"].endswith("model_256_steps.zip")
+    ex.evaluate_runs(exp, ["ppo-residual"], "random", workers=1)
+    st = ex.measure_static(exp, "random", log=logs.append)
+    assert 0 <= st["harness"]["lambda"] <= 1 and len(st["env_grid"]["test"]) == 3
+    s = ex.build_summary(exp, ["ppo-residual"])
+    ex.check_summary(s)
+    (m,) = s["methods"]
+    assert [x["seed"] for x in m["seeds"]] == [0, 1000]
+    assert all(x["train_steps"] == 384 and x["sessions"] == 2 for x in m["seeds"])
+    rec = json.loads((ex.run_dir(exp, "ppo-residual", "random", 0) / "eval-test.json").read_text())
+    assert rec["seeds"] == exp.test_seeds and rec["num_timesteps"] == 384
+    # the evaluation is cached: a second call reads the file
+    before = rec["wall_time_s"]
+    ex.evaluate_runs(exp, ["ppo-residual"], "random", workers=1)
+    again = json.loads((ex.run_dir(exp, "ppo-residual", "random", 0) / "eval-test.json").read_text())
+    assert again["wall_time_s"] == before
+    files = ex.copy_episodes(exp, tmp_path / "eps", ["ppo-residual"])
+    assert {f.name for f in files} >= {
+        "ppo-residual-random-seed0-test.csv",
+        "static-env_grid-random-test.csv",
+    }
+    assert np.isfinite(m["aggregate"]["iqm_F"]["value"])

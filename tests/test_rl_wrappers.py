@@ -1,0 +1,129 @@
+"""The learned designs' wrappers (frame stacking, a discrete λ) and the native vector env path of training."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from vo_gym.agents.rl_wrappers import DiscreteLambda, FrameStack  # noqa: E402
+from vo_gym.agents.run_config import apply_overrides, load_config, validate_config  # noqa: E402
+from vo_gym.agents.training import make_vec  # noqa: E402
+
+
+class _Count(gym.Env):
+    """Observations [t, 10 t] at step t; the action is recorded."""
+
+    observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32)
+    action_space = gym.spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        self.t = 1
+        return np.array([1, 10], dtype=np.float32), {}
+
+    def step(self, action):
+        self.last = np.asarray(action)
+        self.t += 1
+        return np.array([self.t, 10 * self.t], dtype=np.float32), 0.0, self.t >= 4, False, {}
+
+
+def test_frame_stack_concatenates_the_last_observations_oldest_first_with_zeros_before_the_reset():
+    env = FrameStack(_Count(), n=3)
+    assert env.observation_space.shape == (6,)
+    obs, _ = env.reset()
+    assert obs.tolist() == [0, 0, 0, 0, 1, 10]
+    obs, *_ = env.step(np.zeros(1))
+    assert obs.tolist() == [0, 0, 1, 10, 2, 20]
+    obs, *_ = env.step(np.zeros(1))
+    obs, *_ = env.step(np.zeros(1))
+    assert obs.tolist() == [2, 20, 3, 30, 4, 40]
+    obs, _ = env.reset()  # a new episode forgets the old one
+    assert obs.tolist() == [0, 0, 0, 0, 1, 10]
+
+
+def test_discrete_lambda_maps_an_index_to_its_value_and_refuses_others():
+    env = DiscreteLambda(_Count(), values=[0.1, 0.25, 0.5])
+    assert env.action_space == gym.spaces.Discrete(3)
+    env.reset()
+    env.step(2)
+    assert env.unwrapped.last.tolist() == [0.5]
+    env.step(np.array([1.0], dtype=np.float32))  # an evaluation's float action
+    assert env.unwrapped.last.tolist() == [np.float32(0.25)]
+    for bad in (3, -1, 0.5, np.nan):
+        with pytest.raises(ValueError, match="index"):
+            env.step(bad)
+
+
+@pytest.mark.parametrize("values", [[0.2], [0.1, 0.1], [0.1, 1.5], [-0.1, 0.2], "x"])
+def test_discrete_lambda_refuses_bad_value_lists(values):
+    with pytest.raises(ValueError, match="discrete_lambda"):
+        DiscreteLambda(_Count(), values=values)
+
+
+@pytest.mark.parametrize("n", [0, 65, 2.5, True])
+def test_frame_stack_refuses_a_bad_depth(n):
+    with pytest.raises(ValueError, match="frame_stack: n"):
+        FrameStack(_Count(), n=n)
+
+
+WRAPPERS = {
+    "residual": "[{fitness_reward: {unreached_penalty: 100}}, {collision_penalty: {penalty: 200}}, "
+    "{residual_lambda: {base: 0.2, scale: 0.5}}]",
+    "framestack": "[{fitness_reward: {unreached_penalty: 100}}, {collision_penalty: {penalty: 200}}, "
+    "{residual_lambda: {base: 0.2, scale: 0.5}}, {frame_stack: {n: 3}}]",
+    "discrete": "[{fitness_reward: {unreached_penalty: 100}}, {collision_penalty: {penalty: 200}}, "
+    "{discrete_lambda: {values: [0.0, 0.1, 0.2, 0.5]}}]",
+}
+
+
+@pytest.mark.parametrize("design", sorted(WRAPPERS))
+def test_the_native_vector_env_gives_the_episodes_of_the_dummy_one(design):
+    cfg = apply_overrides(
+        load_config("VirtualObstacle-v0"), ["wrappers=" + WRAPPERS[design], "n_envs=3", "seed=3"]
+    )
+    a, b = make_vec(cfg, vec_env="dummy"), make_vec(cfg, vec_env="native")
+    assert a.observation_space == b.observation_space and a.action_space == b.action_space
+    try:
+        np.testing.assert_allclose(a.reset(), b.reset(), atol=1e-12)
+        rng = np.random.default_rng(0)
+        ended = 0
+        collided = 0
+        for _ in range(300):
+            if design == "discrete":
+                act = rng.integers(0, 4, 3)
+            else:
+                act = rng.uniform(-1, 1, (3, 1)).astype(np.float32)
+            oa, ra, da, ia = a.step(act)
+            ob, rb, db, ib = b.step(act)
+            np.testing.assert_allclose(oa, ob, atol=1e-9)
+            np.testing.assert_allclose(ra, rb, atol=1e-9)
+            assert (da == db).all()
+            for x, y, d in zip(ia, ib, da):
+                if d:
+                    ended += 1
+                    collided += bool(x["collided"])
+                    np.testing.assert_allclose(
+                        x["terminal_observation"], y["terminal_observation"], atol=1e-9
+                    )
+                    assert x["episode"]["r"] == pytest.approx(y["episode"]["r"], abs=1e-4)
+                    assert x["is_success"] == y["is_success"]
+        assert ended >= 5  # the comparison crossed episode ends
+    finally:
+        a.close()
+        b.close()
+
+
+def test_vec_env_native_is_checked():
+    cfg = load_config("VirtualObstacle-v0")
+    assert cfg["vec_env"] == "native"
+    with pytest.raises(ValueError, match="vec_env must be one of"):
+        validate_config({**cfg, "vec_env": "ray"})
+    two = apply_overrides(cfg, ["wrappers=[rescale_action, {residual_lambda: {base: 0.2}}]"])
+    with pytest.raises(ValueError, match="at most one action wrapper"):
+        make_vec(two)
+    flat = apply_overrides(cfg, ["wrappers=[fitness_reward, flatten]"])
+    with pytest.raises(ValueError, match=r"no vector version of the wrapper\(s\) \['flatten'\]"):
+        make_vec(flat)
+    amort = apply_overrides(load_config("LambdaTuning-v0"), ["vec_env=native"])
+    with pytest.raises(ValueError, match="only for vo_gym/VirtualObstacle-v0"):
+        make_vec(amort)
