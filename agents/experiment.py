@@ -60,6 +60,11 @@ __all__ = [
     "check_summary",
     "summary_tables",
     "write_docs",
+    "amortised_dir",
+    "amortised_config",
+    "train_amortised",
+    "evaluate_amortised_runs",
+    "amortised_entry",
 ]
 
 VALID_SEED0 = 500_000
@@ -643,9 +648,11 @@ def build_summary(exp: Experiment, designs: Sequence[str] | None = None) -> dict
         methods.extend(ms)
         if scenario == "random":
             chosen["random"] = choose_design(ms, entry["valid"]["collision"])
+    amortised = amortised_entry(exp)
     return {
         "methods": methods,
         "static": static_rows,
+        **({"amortised": amortised} if amortised else {}),
         "static_harness": harness_rows,
         "chosen_design": chosen,
         "settings": {
@@ -764,6 +771,29 @@ def summary_tables(summary: Mapping[str, Any]) -> str:
             f"{_ci(a['vs_env_grid'])} | {_ci(a['vs_harness'])} | {_ci(va)} | "
             f"{m.get('vec_env')}, {_num(m.get('s_per_million_steps'), '{:.0f}')} |"
         )
+    am = summary.get("amortised")
+    if am:
+        lines += [
+            "",
+            f"**Amortised λ** (SAC on LambdaTuning-v0, collision-aware reward; {am['n_configs']} held-out robot "
+            "configurations; regret in F = F(λ) − F(λ*) against the per-configuration optimum of the dense grid; "
+            "across seeds: stratified bootstrap 95 % intervals over training seeds and configurations):",
+            "",
+            "| method | seed | success | mean regret in F | IQM of the regret in F | median regret in F | mean regret in λ |",
+            "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
+        ]
+        for name, agg in am["aggregate"].items():
+            for s in am["seeds"]:
+                e = s[name]
+                lines.append(
+                    f"| {name} | {s['seed']} | {_pct(e['success'])} | {e['mean_regret_F']:.3f} | {e['iqm_regret_F']:.3f} | "
+                    f"{e['median_regret_F']:.3f} | {e['mean_regret_lam']:.3f} |"
+                )
+            lines.append(
+                f"| **{name}** | all | {_ci(agg['success'], '{:.3f}')} | {_ci(agg['mean_regret_F'], '{:.3f}')} | "
+                f"{_ci(agg['iqm_regret_F'], '{:.3f}')} | {agg['median_regret_F']:.3f} | "
+                f"{_ci(agg['mean_regret_lam'], '{:.3f}')} |"
+            )
     ch = summary.get("chosen_design", {})
     if ch.get("random"):
         lines += ["", f"Design chosen on the validation seeds (random scenarios): **{ch['random']}**."]
@@ -803,3 +833,149 @@ def copy_episodes(exp: Experiment, out_dir: str | Path, designs: Sequence[str] |
                     rows = [{"lambda": st[which]["lambda"], **e} for e in st[which][split]]
                     written.append(write_text_atomic(p, csv_text(rows)))
     return written
+
+
+# -- amortised λ (LambdaTuning-v0) ---------------------------------------------------------------------
+
+
+def amortised_dir(exp: Experiment, seed: int) -> Path:
+    """``<root>/amortised/seed<seed>``."""
+    return exp.root / "amortised" / f"seed{int(seed)}"
+
+
+def amortised_config(exp: Experiment, seed: int, timesteps: int | None = None) -> dict[str, Any]:
+    """The shipped ``LambdaTuning-v0.yml`` (SAC, the env's collision-aware reward) with ``seed``."""
+    from vo_gym.agents.run_config import apply_overrides, load_config
+
+    items = [f"seed={int(seed)}"] + ([f"total_timesteps={int(timesteps)}"] if timesteps else [])
+    return apply_overrides(load_config("LambdaTuning-v0"), items)
+
+
+def train_amortised(
+    exp: Experiment, *, timesteps: int | None = None, workers: int = 2, log: Any = print
+) -> list[dict[str, Any]]:
+    """Train the amortised policy with each training seed (resumable; complete runs skipped)."""
+    jobs = []
+    for seed in exp.train_seeds:
+        cfg = amortised_config(exp, seed, timesteps)
+        if cfg["env_kwargs"].get("collision_blind"):
+            raise ValueError(
+                "the amortised experiment trains on the collision-aware reward: collision_blind must be false"
+            )
+        out = amortised_dir(exp, seed)
+        if _complete(out, cfg):
+            log(f"{out}: complete, skipped")
+            continue
+        jobs.append((cfg, str(out)))
+    done = []
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            done.append(_train_one(*job))
+        return done
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+        for fut in as_completed([pool.submit(_train_one, *job) for job in jobs]):
+            done.append(fut.result())
+            log(f"{done[-1]['out']}: {done[-1]['steps']} steps")
+    return done
+
+
+def _evaluate_amortised_one(run: str, n_configs: int, static_configs: int) -> dict[str, Any]:
+    from vo_gym.agents.amortised import AMORTISED_HELD_OUT_SEED, AmortisedTuner, evaluate_amortised
+
+    path = Path(run) / "eval-amortised.json"
+    steps = policy_steps(Path(run) / "policy.safetensors")
+    if path.is_file():
+        old = json.loads(path.read_text())
+        if old.get("num_timesteps") == steps and old.get("n_configs") == n_configs:
+            return old
+    tuner = AmortisedTuner.from_run(run)
+    t0 = time.perf_counter()
+    try:
+        results, info = evaluate_amortised(
+            tuner, n_configs, seed=AMORTISED_HELD_OUT_SEED, static_configs=static_configs
+        )
+    finally:
+        tuner.close()
+    rows = [r.row() for r in results]
+    rec = {
+        "run": run,
+        "num_timesteps": steps,
+        "n_configs": n_configs,
+        "info": info,
+        "configs": rows,
+        "wall_time_s": round(time.perf_counter() - t0, 1),
+    }
+    write_text_atomic(path, json.dumps(rec) + "\n")
+    return rec
+
+
+def evaluate_amortised_runs(
+    exp: Experiment, *, n_configs: int = 200, static_configs: int = 200, workers: int = 2
+) -> None:
+    """Each amortised run against the per-configuration optimum on held-out configurations (cached)."""
+    runs = [
+        str(amortised_dir(exp, s))
+        for s in exp.train_seeds
+        if (amortised_dir(exp, s) / "policy.safetensors").is_file()
+    ]
+    if workers == 1 or len(runs) <= 1:
+        for r in runs:
+            _evaluate_amortised_one(r, n_configs, static_configs)
+        return
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(runs)), mp_context=ctx) as pool:
+        for fut in as_completed(
+            [pool.submit(_evaluate_amortised_one, r, n_configs, static_configs) for r in runs]
+        ):
+            fut.result()
+
+
+def amortised_entry(exp: Experiment) -> dict[str, Any] | None:
+    """Regret of the amortised policy per training seed and across seeds (IQM and mean of the regret
+    in F over seeds x configurations with the stratified bootstrap), and of the baselines."""
+    from vo_gym.agents.stats import iqm, stratified_bootstrap_ci
+
+    recs = []
+    for seed in exp.train_seeds:
+        p = amortised_dir(exp, seed) / "eval-amortised.json"
+        if p.is_file():
+            recs.append((seed, json.loads(p.read_text())))
+    if not recs:
+        return None
+    methods = [
+        k[len("regret_fitness[") : -1] for k in recs[0][1]["configs"][0] if k.startswith("regret_fitness[")
+    ]
+    n = min(len(r["configs"]) for _, r in recs)
+    out: dict[str, Any] = {"n_configs": n, "seeds": [], "aggregate": {}}
+    for seed, r in recs:
+        rows = r["configs"][:n]
+        entry: dict[str, Any] = {"seed": seed, "static_lambda": r["info"]["static_lambda"]}
+        for m in methods:
+            rf = np.array([c[f"regret_fitness[{m}]"] for c in rows])
+            rl = np.array([c[f"regret_lam[{m}]"] for c in rows])
+            entry[m] = {
+                "mean_regret_F": float(rf.mean()),
+                "median_regret_F": float(np.median(rf)),
+                "iqm_regret_F": iqm(rf),
+                "mean_regret_lam": float(rl.mean()),
+                "success": float(np.mean([c[f"success[{m}]"] for c in rows])),
+            }
+        entry.update(_wall(amortised_dir(exp, seed)))
+        out["seeds"].append(entry)
+    for m in methods:
+        rf = np.stack([[c[f"regret_fitness[{m}]"] for c in r["configs"][:n]] for _, r in recs])
+        rl = np.stack([[c[f"regret_lam[{m}]"] for c in r["configs"][:n]] for _, r in recs])
+        succ = np.stack([[float(c[f"success[{m}]"]) for c in r["configs"][:n]] for _, r in recs])
+        agg = {}
+        for key, mat, stat in (
+            ("iqm_regret_F", rf, iqm),
+            ("mean_regret_F", rf, lambda x: float(np.mean(x))),
+            ("mean_regret_lam", rl, lambda x: float(np.mean(x))),
+            ("success", succ, lambda x: float(np.mean(x))),
+        ):
+            v, lo, hi = stratified_bootstrap_ci(mat, stat, n_boot=exp.n_boot, seed=0)
+            agg[key] = {"value": v, "lo": lo, "hi": hi}
+        agg["median_regret_F"] = float(np.median(rf))
+        out["aggregate"][m] = agg
+    return out

@@ -3,6 +3,8 @@
     python scripts/rl_experiment.py static   --scenario random          # the two static λ (item 1)
     python scripts/rl_experiment.py train    --scenario random --timesteps 500000 [--designs a,b]
     python scripts/rl_experiment.py evaluate --scenario random          # validation + held-out seeds
+    python scripts/rl_experiment.py amortised-train                     # SAC on LambdaTuning-v0, per seed
+    python scripts/rl_experiment.py amortised-evaluate                  # regret on held-out robots
     python scripts/rl_experiment.py summary  --write-docs               # rl-summary.json, docs/rl.md tables
 
 Runs go to ``--root`` (default ``runs/experiment``); every step resumes what an interrupted session
@@ -21,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
     from vo_gym.agents import experiment as ex
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("step", choices=["static", "train", "evaluate", "summary"])
+    p.add_argument("step", choices=["static", "train", "evaluate", "amortised-train", "amortised-evaluate", "summary"])
     p.add_argument("--root", default="runs/experiment")
     p.add_argument("--scenario", default="random", choices=list(ex.SCENARIOS))
     p.add_argument(
@@ -62,6 +64,10 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps({k: st[k]["lambda"] for k in ("harness", "env_grid")}))
         elif a.step == "train":
             ex.train_runs(exp, designs, a.scenario, workers=a.workers)
+        elif a.step == "amortised-train":
+            ex.train_amortised(exp, workers=a.workers)
+        elif a.step == "amortised-evaluate":
+            ex.evaluate_amortised_runs(exp, workers=a.workers)
         elif a.step == "evaluate":
             ex.evaluate_runs(exp, designs, a.scenario, workers=a.workers)
         else:
