@@ -251,3 +251,48 @@ def test_a_tiny_experiment_trains_two_seeds_in_parallel_resumes_and_writes_the_s
         "static-env_grid-random-test.csv",
     }
     assert np.isfinite(m["aggregate"]["iqm_F"]["value"])
+
+
+def test_the_amortised_regret_is_aggregated_per_seed_and_across_seeds(tmp_path):
+    exp = ex.Experiment(root=tmp_path, train_seeds=(0, 1), n_boot=300)
+    regrets = {0: [0.0, 1.0, 2.0, 3.0], 1: [1.0, 1.0, 1.0, 5.0]}
+    for seed, rs in regrets.items():
+        d = ex.amortised_dir(exp, seed)
+        d.mkdir(parents=True)
+        rows = [
+            {
+                "regret_fitness[amortised]": r,
+                "regret_lam[amortised]": 0.1 * r,
+                "success[amortised]": float(r < 5),
+            }
+            for r in rs
+        ]
+        (d / "eval-amortised.json").write_text(json.dumps({"configs": rows, "info": {"static_lambda": 0.9}}))
+    a = ex.amortised_entry(exp)
+    s0, s1 = a["seeds"]
+    assert s0["amortised"]["mean_regret_F"] == 1.5 and s0["amortised"]["median_regret_F"] == 1.5
+    assert s1["amortised"]["iqm_regret_F"] == 1.0 and s1["amortised"]["success"] == 0.75
+    assert s0["amortised"]["mean_regret_lam"] == pytest.approx(0.15)
+    agg = a["aggregate"]["amortised"]
+    assert agg["mean_regret_F"]["value"] == pytest.approx(14.0 / 8)
+    assert agg["iqm_regret_F"]["value"] == pytest.approx(1.25)  # sorted 0 1 [1 1 1 2] 3 5: the middle four
+    assert agg["success"]["value"] == 0.875
+    assert agg["mean_regret_F"]["lo"] <= 1.75 <= agg["mean_regret_F"]["hi"]
+    text = ex.summary_tables({"methods": [], "static": [], "amortised": a})
+    assert "| amortised | 0 | 100.0% | 1.500 |" in text
+
+
+def test_the_script_reports_bad_arguments_in_one_line(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "rl_experiment", Path(__file__).parents[1] / "scripts" / "rl_experiment.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["train", "--root", str(tmp_path), "--designs", "nope"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: design 'nope' is not one of") and "\n" not in err
+    assert mod.main(["summary", "--root", str(tmp_path), "--timesteps", "0"]) == 2
+    assert "timesteps must be a whole number >= 1" in capsys.readouterr().err
