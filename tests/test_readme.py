@@ -62,9 +62,7 @@ def _prose(path: Path) -> str:
 
 
 #: Pages whose blocks are known not to run yet, with the reason (remove an entry once its page is fixed).
-KNOWN_BROKEN_BLOCKS = {
-    "docs/env.md": "its 'Vector envs' block uses np without `import numpy as np` on the page",
-}
+KNOWN_BROKEN_BLOCKS: dict[str, str] = {}
 
 PYTHON_PAGES = [
     pytest.param(
