@@ -319,8 +319,9 @@ def test_long_rollouts_equal_the_single_env(scenario, sensing, seed):
 
 def test_time_limit_and_growing_scenarios_equal_the_single_env():
     # gym.make's TimeLimit (sync) against the env's own max_episode_steps (native): the same episodes,
-    # without info["path"] on the time limit's steps in the sync env
-    counts = _compare(3, 40, scenario="random", max_episode_steps=9, skip=("path",))
+    # without info["path"] on the time limit's steps in the sync env (nor "TimeLimit.truncated", which
+    # rl_zoo3's gym_patches add to gymnasium's TimeLimit once imported)
+    counts = _compare(3, 40, scenario="random", max_episode_steps=9, skip=("path", "TimeLimit.truncated"))
     assert counts["truncated"] >= 3
     # an episode with more obstacles than the env was made for (paper-a3 has one)
     native = _native(2, scenario="paper-a3")
