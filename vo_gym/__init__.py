@@ -8,7 +8,7 @@ __version__ = "0.1.0"
 
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, StepSizeWarning
 from vo_gym.core.fitness import FitnessTerms, FitnessTracker, path_fitness
-from vo_gym.core.planner import RolloutResult, rollout
+from vo_gym.core.planner import Reading, RolloutResult, WorkLimits, reroll, rollout
 from vo_gym.core.scenarios import PAPER_SCENARIOS, Scenario, get_scenario, load_scenario
 from vo_gym.sim import envs as _envs  # noqa: E402,F401  (registers the envs)
 
@@ -21,7 +21,10 @@ __all__ = [
     "FitnessTerms",
     "FitnessTracker",
     "path_fitness",
+    "Reading",
     "RolloutResult",
+    "WorkLimits",
+    "reroll",
     "rollout",
     "PAPER_SCENARIOS",
     "Scenario",

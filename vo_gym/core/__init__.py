@@ -5,7 +5,8 @@
 - :mod:`~vo_gym.core.paper`: the paper's constants (its robots, its reported lambda values).
 - :mod:`~vo_gym.core.forces`: the potential field, equations (3.1)-(3.4).
 - :mod:`~vo_gym.core.fitness`: the fitness, equations (3.5)-(3.8) and Algorithm 1.
-- :mod:`~vo_gym.core.planner`: the batched constant-step planner.
+- :mod:`~vo_gym.core.geometry`: swept contact tests (a step's segment against circles and the arena).
+- :mod:`~vo_gym.core.planner`: the batched constant-step planner (chunked, with work caps).
 - :mod:`~vo_gym.core.algorithm2`: the paper's grid tuner and the finite failure score.
 - :mod:`~vo_gym.core.io`: atomic file writes.
 
