@@ -17,7 +17,7 @@ import numpy as np
 from vo_gym.agents.base import Recorder, Tuner
 from vo_gym.agents.objective import Objective
 
-from vo_gym.core.algorithm2 import GridResult, algorithm2, lambda_grid
+from vo_gym.core.algorithm2 import MAX_GRID_POINTS, GridResult, algorithm2, lambda_grid
 from vo_gym.core.config import check_real
 
 __all__ = ["GridTuner", "GridResult", "algorithm2", "lambda_grid", "CHUNK"]
@@ -71,6 +71,12 @@ class GridTuner(Tuner):
             raise ValueError(
                 f"a grid over {objective.dim} parameters needs a budget of at least {2**objective.dim} "
                 f"(2 points per axis), got {budget}"
+            )
+        if n**objective.dim > MAX_GRID_POINTS:
+            raise ValueError(
+                f"a grid of {n} points per axis over {objective.dim} parameters has {n**objective.dim:.4g} points, "
+                f"more than the cap of {MAX_GRID_POINTS} (vo_gym.core.algorithm2.MAX_GRID_POINTS): lower the budget, "
+                "or raise the cap to go beyond it"
             )
         axes = [p.from_unit(np.linspace(0.0, 1.0, n)) for p in objective.params]
         mesh = np.meshgrid(*axes[::-1], indexing="ij")  # the first parameter (lam) varies fastest

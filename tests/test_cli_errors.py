@@ -91,6 +91,8 @@ def test_robots_beyond_the_documented_caps(capsys, robot, match):
 def test_work_beyond_the_caps_is_refused_in_one_line(capsys, tmp_path):
     _fails(capsys, ["tune", "--diameter", "0.3", "--margin", "0.113", "--step", "1e-300"], "step must be >=")
     _fails(capsys, ["tune", *ROBOT, "--resolution", "1e-9"], "more than the cap of 1000001")
+    _fails(capsys, ["tune", *ROBOT, "--budget", "1000000000"], "more than the cap of 1000001")
+    _fails(capsys, ["tune", *ROBOT, "--params", "lam,eta,rho0", "--budget", "1000000000000"], "has 1e+12 points")
     _fails(
         capsys,
         ["table", "--diameters", "0.1:0.3:1e-9", "--steps", "0.1", "--margins", "0.1", "--out", str(tmp_path / "t")],
