@@ -422,3 +422,115 @@ def test_the_planner_stops_before_the_goal_and_never_steers_there():
     assert res.reached.all() and np.all(res.steps == 0) and np.all(res.n_points == 2)
     assert np.all(np.isfinite(res.fitness)) and np.all(np.isfinite(res.d))
     np.testing.assert_array_equal(res.end, np.tile(sc.goal, (3, 1)))
+
+
+# -- many robots on many scenarios: rollout_batch -------------------------------------------------------
+
+_OUTCOMES = ("lam", "reached", "collided", "stuck", "steps", "length", "end", "min_safe", "alphapath", "d",
+             "fitness", "n_points", "min_clearance")  # fmt: skip
+
+
+def _mixed_rows(B, seed):
+    from vo_gym.core.generators import random_scenarios
+
+    rng = np.random.default_rng(seed)
+    empty = Scenario(name="empty", start=[0.0, 0.0], goal=[3.0, 1.0], centers=np.zeros((0, 2)), radii=[])
+    pool = ["paper-a3", "paper-a2", empty, *random_scenarios(seed, 12), *random_scenarios(seed + 1, 4, n_obstacles=2)]
+    scs = [pool[i] for i in rng.integers(len(pool), size=B)]
+    robots = [
+        RobotConfig(diameter=float(d), step=float(s), margin=float(m))
+        for d, s, m in zip(rng.uniform(0.2, 0.8, B), rng.uniform(0.05, 0.4, B), rng.uniform(0.0, 0.4, B))
+    ]
+    lam = rng.uniform(0.0, 1.0, B)
+    lam[:3] = 0.0
+    return scs, robots, lam
+
+
+@pytest.mark.filterwarnings("ignore::vo_gym.core.config.StepSizeWarning")
+@pytest.mark.parametrize(
+    "fitness, reading",
+    [(None, None), (FitnessConfig(band=0.5), Reading(push="obstacle", exponent=2.0, window=False))],
+)
+def test_batch_rows_equal_single_rollouts_bit_for_bit(fitness, reading):
+    from vo_gym.core.planner import rollout_batch
+
+    scs, robots, lam = _mixed_rows(150, 7)
+    res = rollout_batch(scs, robots, lam, fitness=fitness, reading=reading, limits=WorkLimits(chunk=32))
+    assert len(res) == 150 and res.reached.any() and (~res.reached).any() and res.collided.any()
+    for i in range(150):
+        one = rollout(scs[i], robots[i], lam[i : i + 1], fitness=fitness, reading=reading)
+        for name in _OUTCOMES:
+            np.testing.assert_array_equal(getattr(res, name)[i], getattr(one, name)[0], err_msg=f"{name} row {i}")
+        np.testing.assert_array_equal(res.path(i), one.path(0))
+        assert res.summary(i) == one.summary(0)
+
+
+@pytest.mark.filterwarnings("ignore::vo_gym.core.config.StepSizeWarning")
+def test_batch_scores_without_paths_and_the_penalised_fitness_equal_the_single_rollouts():
+    from vo_gym.core.algorithm2 import penalised_fitness, remaining_distance
+    from vo_gym.core.planner import rollout_batch
+
+    scs, robots, lam = _mixed_rows(80, 11)
+    res = rollout_batch(scs, robots, lam, record_paths=False)
+    assert not res.has_paths
+    with pytest.raises(ValueError, match="record_paths=False"):
+        res.path(0)
+    for collisions in ("fail", "allow"):
+        pen = penalised_fitness(res, 1000.0, collisions)
+        rem = remaining_distance(res)
+        for i in range(80):
+            one = rollout(scs[i], robots[i], lam[i : i + 1])
+            assert pen[i] == penalised_fitness(one, 1000.0, collisions)[0]
+            assert rem[i] == remaining_distance(one)[0]
+            np.testing.assert_array_equal(res.fitness[i], one.fitness[0])
+
+
+def test_batch_of_one_robot_on_one_scenario_equals_rollout():
+    from vo_gym.core.planner import rollout_batch
+
+    lam = np.linspace(0.0, 1.0, 101)
+    res = rollout_batch("paper-a3", ROBOT, lam)
+    one = rollout("paper-a3", ROBOT, lam)
+    for name in _OUTCOMES:
+        np.testing.assert_array_equal(getattr(res, name), getattr(one, name))
+    np.testing.assert_array_equal(res.points, one.points)
+    np.testing.assert_array_equal(res.goal, np.tile(one.scenario.goal, (101, 1)))
+    np.testing.assert_array_equal(res.radius, np.full(101, ROBOT.radius))
+
+
+def test_batch_gains_per_scenario_group_the_rows():
+    from vo_gym.core.planner import rollout_batch
+
+    strong = Scenario(name="strong", start=[0.0, 0.0], goal=[6.0, 0.0], centers=[[3.0, 0.05]], radii=[0.5],
+                      gains=FieldConfig(eta=4.0, rho0=1.0))  # fmt: skip
+    plain = Scenario(name="plain", start=[0.0, 0.0], goal=[6.0, 0.0], centers=[[3.0, 0.05]], radii=[0.5])
+    scs = [strong, plain, strong, plain]
+    res = rollout_batch(scs, ROBOT, [0.5] * 4)
+    assert res.fields == (strong.field_config, FieldConfig(), strong.field_config, FieldConfig())
+    for i, sc in enumerate(scs):
+        assert res.fitness[i] == rollout(sc, ROBOT, [0.5]).fitness[0]
+    assert res.fitness[0] != res.fitness[1]
+    forced = rollout_batch(scs, ROBOT, [0.5] * 4, field=FieldConfig())
+    assert forced.fitness[0] == forced.fitness[1] == rollout(plain, ROBOT, [0.5]).fitness[0]
+
+
+def test_batch_refuses_bad_input_in_one_line():
+    from vo_gym.core.planner import rollout_batch
+
+    with pytest.raises(ValueError, match="scenarios must be one item or a sequence of 3"):
+        rollout_batch(["paper-a3", "paper-a2"], ROBOT, [0.1, 0.2, 0.3])
+    with pytest.raises(ValueError, match="robots must be one item or a sequence of 2"):
+        rollout_batch("paper-a3", [ROBOT], [0.1, 0.2])
+    with pytest.raises(ValueError, match="robots must be RobotConfig items"):
+        rollout_batch("paper-a3", [ROBOT, (0.3, 0.1, 0.1)], [0.1, 0.2])
+    with pytest.raises(ValueError, match="lam must be >= 0"):
+        rollout_batch("paper-a3", ROBOT, [0.1, -0.2])
+    with pytest.raises(ValueError, match="field must be a FieldConfig"):
+        rollout_batch("paper-a3", ROBOT, [0.1], field="strong")
+    tiny = RobotConfig(diameter=0.3, step=1e-3, margin=0.1)
+    with pytest.raises(ValueError, match="exceeds the cap of 1000"):
+        rollout_batch("paper-a3", [ROBOT, tiny], [0.1, 0.2], limits=WorkLimits(max_budget=1000))
+    with pytest.raises(ValueError, match="beyond the cap"):
+        rollout_batch("paper-a3", ROBOT, np.zeros(1000), limits=WorkLimits(max_bytes=1e5))
+    with pytest.raises(ValueError, match="step must be >="):
+        rollout_batch("paper-a3", [ROBOT, tiny], [0.1, 0.2], limits=WorkLimits(min_step_ratio=1e-3))

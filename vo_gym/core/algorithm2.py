@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
-from vo_gym.core.planner import RolloutResult, rollout
+from vo_gym.core.planner import BatchResult, RolloutResult, rollout
 from vo_gym.core.scenarios import Scenario, get_scenario
 
 __all__ = [
@@ -49,17 +49,25 @@ def check_collisions(collisions: str) -> str:
     return collisions
 
 
-def acceptable(res: RolloutResult, collisions: str = "fail") -> np.ndarray:
+def acceptable(res: RolloutResult | BatchResult, collisions: str = "fail") -> np.ndarray:
     """Which paths count as successes, shape ``(B,)``: reached, and (``collisions="fail"``) collision-free."""
     if check_collisions(collisions) == "allow":
         return np.asarray(res.reached, dtype=bool)
     return res.reached & ~res.collided
 
 
-def remaining_distance(res: RolloutResult) -> np.ndarray:
+def _constants(res: RolloutResult | BatchResult, rows: np.ndarray):
+    """The goal, start-goal distance and robot radius of ``rows`` (shared numbers for a :class:`RolloutResult`)."""
+    if isinstance(res, BatchResult):
+        return res.goal[rows], res.distance[rows], res.radius[rows]
+    return res.scenario.goal, res.scenario.distance, res.robot.radius
+
+
+def remaining_distance(res: RolloutResult | BatchResult) -> np.ndarray:
     """Distance from each path's last point to the goal, metres, shape ``(B,)`` (0 when it arrived).
 
-    Uses the rollout's final points (``end``) when it has them, else its recorded points.
+    Uses the rollout's final points (``end``) when it has them, else its recorded points. ``res`` may
+    also be a :class:`~vo_gym.core.planner.BatchResult` (a goal per row).
     """
     out = np.zeros(len(res))
     lost = np.flatnonzero(~res.reached)
@@ -69,12 +77,12 @@ def remaining_distance(res: RolloutResult) -> np.ndarray:
             last = np.asarray(final)[lost]
         else:
             last = res.points[res.offsets[lost + 1] - 1]
-        out[lost] = np.hypot(*(last - res.scenario.goal).T)
+        out[lost] = np.hypot(*(last - _constants(res, lost)[0]).T)
     return out
 
 
 def penalised_fitness(
-    res: RolloutResult,
+    res: RolloutResult | BatchResult,
     penalty: float = DEFAULT_FAILURE_PENALTY,
     collisions: str = "fail",
     *,
@@ -95,7 +103,8 @@ def penalised_fitness(
     ``collisions="allow"`` is the paper's collision-blind score: a colliding path that arrives counts
     with its F. ``remaining``: the paths' final distances to the goal (default
     :func:`remaining_distance`, which needs the points or final positions of the paths that did not
-    arrive).
+    arrive). ``res`` may also be a :class:`~vo_gym.core.planner.BatchResult` (its rows' own goals, distances
+    and radii).
     """
     ok = acceptable(res, collisions)
     out = np.where(ok, np.minimum(res.fitness, penalty), penalty)
@@ -105,10 +114,10 @@ def penalised_fitness(
         missed = ~res.reached[fail]
         if missed.any():
             r = remaining_distance(res) if remaining is None else np.asarray(remaining, dtype=np.float64)
-            frac[missed] = r[fail[missed]] / res.scenario.distance
+            frac[missed] = r[fail[missed]] / _constants(res, fail[missed])[1]
         if collisions == "fail":
             hit = res.collided[fail]
-            depth = np.maximum(-res.min_clearance[fail], 0.0) / res.robot.radius
+            depth = np.maximum(-res.min_clearance[fail], 0.0) / _constants(res, fail)[2]
             frac = np.where(hit, np.maximum(frac, depth), frac)
         out[fail] = penalty * (1.0 + np.minimum(frac, 1.0))
     return out

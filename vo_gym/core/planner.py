@@ -41,7 +41,7 @@ from vo_gym.core.forces import PUSHES, direction_xy, lambda_weights
 from vo_gym.core.geometry import outside_box, segment_hits_circle
 from vo_gym.core.scenarios import Scenario, get_scenario
 
-__all__ = ["Reading", "MODEL_READING", "WorkLimits", "RolloutResult", "rollout", "reroll"]
+__all__ = ["Reading", "MODEL_READING", "WorkLimits", "RolloutResult", "rollout", "reroll", "BatchResult", "rollout_batch"]
 
 _NO_ROWS = np.empty(0, dtype=np.intp)
 # the reductions of the loop without the Python wrappers of ndarray.any / .min (a call per step each)
@@ -134,6 +134,19 @@ class WorkLimits:
             )
 
 
+def _path_points(record: list, offsets: np.ndarray, appended: np.ndarray, start, goal) -> np.ndarray:
+    """The recorded points in path order, ``(n, 2)``; ``start``, ``goal``: complex, shared or per path."""
+    n = int(offsets[-1])
+    z = np.empty(n, dtype=np.complex128)  # one scatter per step moves x and y together
+    starts = offsets[:-1]
+    z[starts] = start
+    for k, ids, xs, ys in record:
+        rows = starts + k if ids is None else starts[ids] + k
+        z[rows] = xs + 1j * ys
+    z[offsets[1:][appended] - 1] = goal if np.ndim(goal) == 0 else goal[appended]
+    return z.view(np.float64).reshape(n, 2)
+
+
 @dataclass(frozen=True, eq=False)
 class RolloutResult:
     """Paths of a batch of lam values on one scenario, with their fitness terms.
@@ -197,17 +210,10 @@ class RolloutResult:
         The rollout keeps the points in the order it made them (step after step); they are put in
         path order on first access.
         """
-        offsets = self.offsets
-        n = int(offsets[-1])
-        z = np.empty(n, dtype=np.complex128)  # one scatter per step moves x and y together
-        starts = offsets[:-1]
-        z[starts] = complex(*self.scenario.start)
-        for k, ids, xs, ys in self._record:
-            rows = starts + k if ids is None else starts[ids] + k
-            z[rows] = xs + 1j * ys
-        appended = self.reached & (self.n_points > self.steps + 1)
-        z[offsets[1:][appended] - 1] = complex(*self.scenario.goal)
-        return z.view(np.float64).reshape(n, 2)
+        return _path_points(
+            self._record, self.offsets, self.reached & (self.n_points > self.steps + 1),
+            complex(*self.scenario.start), complex(*self.scenario.goal),
+        )
 
     def __len__(self) -> int:
         return int(self.lam.shape[0])
@@ -276,21 +282,46 @@ class _Outputs:
         self.min_rho = np.zeros(B)
 
 
+#: The per-row constants of a rollout, named in the working set (see :class:`_WorkingSet`).
+_PARAMS = (
+    "step", "R", "margin", "offset_safe", "band", "inband_rho", "near_rho", "goal_x", "goal_y",
+    "goal_term", "goal_rho", "goal_hit", "goal_outside", "budget", "box_x0", "box_y0", "box_x1", "box_y1",
+)  # fmt: skip
+
+
+def _rows(v, rows):
+    """``v`` at ``rows``: a per-row array indexed, a shared number as it is."""
+    return v[rows] if type(v) is np.ndarray else v
+
+
+def _flag(collided: np.ndarray, rows: np.ndarray, v) -> None:
+    """Mark ``rows`` of ``collided`` where the per-row flag ``v`` (> 0) is set, or all of them if a shared ``v`` is."""
+    if type(v) is np.ndarray:
+        collided[rows] |= v[rows] > 0
+    elif v:
+        collided[rows] = True
+
+
 class _WorkingSet:
-    """The unfinished paths of one chunk: named rows of two arrays that are dropped together.
+    """The unfinished paths of one chunk: named rows of arrays that are dropped together.
 
     ``state`` holds what a path carries from step to step; ``geo`` the geometry at its current
-    point (obstacle-major, so that sums and minima over obstacles are element-wise).
+    point (obstacle-major, so that sums and minima over obstacles are element-wise). The constants
+    of :data:`_PARAMS` (``ws.step``, ``ws.goal_x``, ...) and the obstacles (``ws.cx, ws.cy, ws.rad,
+    ws.reach``) are either shared by every row (numbers, and ``(n, 1)`` columns: one robot on one
+    scenario, :func:`rollout`) or per row (``per_row``: rows of ``par`` and ``obs``, dropped with the
+    paths: :func:`rollout_batch`); the loop reads them from the working set either way.
     """
 
     STATE = ("x", "y", "c_field", "c_vo", "dir_x", "dir_y", "alpha", "d_band", "min_rho")
 
     def __init__(
-        self, start: np.ndarray, c_field: np.ndarray, c_vo: np.ndarray, idx: np.ndarray, n_obs: int,
-        has_radius: bool,
+        self, start_x, start_y, c_field: np.ndarray, c_vo: np.ndarray, idx: np.ndarray, n_obs: int,
+        has_radius: bool, params: dict | np.ndarray, obstacles: tuple | np.ndarray, has_box: bool = True,
     ) -> None:
         self.state = np.empty((len(self.STATE), idx.size))
-        self.state[0], self.state[1] = start
+        self.state[0] = start_x
+        self.state[1] = start_y
         self.state[2] = c_field
         self.state[3] = c_vo
         self.state[4:8] = 0.0
@@ -302,11 +333,25 @@ class _WorkingSet:
         self.n_obs = n_obs
         self.has_radius = has_radius  # else rho is dist: no subtraction
         self.geo = np.empty((0, idx.size))
+        self.per_row = isinstance(params, np.ndarray)
+        self.has_box = has_box
+        if self.per_row:
+            self.par = params  # (len(_PARAMS), size)
+            self.obs = obstacles  # (4, n, size): cx, cy, rad, reach
+            self._bind_par()
+        else:
+            self.__dict__.update(params)  # the shared numbers, and "box"
+            self.cx, self.cy, self.rad, self.reach = obstacles
         self._bind_state()
 
     def _bind_state(self) -> None:
         (self.x, self.y, self.c_field, self.c_vo, self.dir_x, self.dir_y,
          self.alpha, self.d_band, self.min_rho) = self.state  # fmt: skip
+
+    def _bind_par(self) -> None:
+        self.__dict__.update(zip(_PARAMS, self.par))
+        self.box = (self.box_x0, self.box_y0, self.box_x1, self.box_y1) if self.has_box else None
+        self.cx, self.cy, self.rad, self.reach = self.obs
 
     def _bind_geo(self) -> None:
         n, g = self.n_obs, self.geo
@@ -317,30 +362,36 @@ class _WorkingSet:
             self.rho = g[3 + 3 * n : 3 + 4 * n] if self.has_radius else self.dist  # surface distances
             self.rho_min = self.rho[0] if n == 1 else g[-1]
 
-    def locate(self, goal_x: float, goal_y: float, cx: np.ndarray, cy: np.ndarray, radii: np.ndarray) -> None:
-        """The geometry at the current points (``cx, cy, radii``: the obstacles as ``(n, 1)`` columns)."""
+    def locate(self) -> None:
+        """The geometry at the current points."""
         n = self.n_obs
         if self.geo.shape[1] != self.size or not self.geo.shape[0]:  # else rewrite the last step's rows
             rows = 3 + (4 if self.has_radius else 3) * n + (n > 1)  # the last: rho_min when n > 1
             self.geo = np.empty((rows, self.size))
             self._bind_geo()
         x, y, dgx, dgy, rho_g = self.x, self.y, self.dgx, self.dgy, self.rho_g
-        np.subtract(goal_x, x, out=dgx)
-        np.subtract(goal_y, y, out=dgy)
+        np.subtract(self.goal_x, x, out=dgx)
+        np.subtract(self.goal_y, y, out=dgy)
         np.multiply(dgx, dgx, out=rho_g)
         rho_g += dgy * dgy
         np.sqrt(rho_g, out=rho_g)
         if n:
             ex, ey, dist = self.ex, self.ey, self.dist
-            np.subtract(x, cx, out=ex)
-            np.subtract(y, cy, out=ey)
+            np.subtract(x, self.cx, out=ex)
+            np.subtract(y, self.cy, out=ey)
             np.multiply(ex, ex, out=dist)
             dist += ey * ey
             np.sqrt(dist, out=dist)
             if self.has_radius:
-                np.subtract(dist, radii, out=self.rho)
+                np.subtract(dist, self.rad, out=self.rho)
             if n > 1:
                 self.rho.min(axis=0, out=self.rho_min)
+
+    def obstacles_at(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``cx, cy, reach`` for the positions ``rows`` (the shared columns as they are)."""
+        if self.per_row:
+            return self.cx[:, rows], self.cy[:, rows], self.reach[:, rows]
+        return self.cx, self.cy, self.reach
 
     def drop(self, done: np.ndarray, *extra: np.ndarray) -> tuple[np.ndarray, ...]:
         """Remove the rows ``done`` (and from each array of ``extra``, which is returned filtered)."""
@@ -351,17 +402,22 @@ class _WorkingSet:
         self.size = self.idx.size
         self.collided = self.collided[keep]
         self.near = None
+        if self.per_row:
+            self.par = self.par[:, keep]
+            self.obs = self.obs[:, :, keep]
+            self._bind_par()
         self._bind_state()
         self._bind_geo()
         return tuple(a[keep] for a in extra)
 
 
 class _Rollout:
-    """One rollout's constants and its loop, chunk after chunk."""
+    """One rollout's constants and its loop, chunk after chunk (one robot on one scenario)."""
 
     def __init__(self, sc, robot, fc, fit, pc, reading, record_paths, B, budget):
         self.sc, self.robot, self.fc, self.pc, self.reading = sc, robot, fc, pc, reading
         self.step, self.R, self.budget = robot.step, robot.radius, budget
+        self.min_budget = budget
         self.band = fit.band_for(robot) if reading.window else math.inf
         self.w, self.S = fit.w, fit.S
         self.n_obs = sc.n_obstacles
@@ -380,29 +436,41 @@ class _Rollout:
         b = sc.bounds
         self.box = None if b is None else (b[0] + self.R, b[1] + self.R, b[2] - self.R, b[3] - self.R)
         self.goal_outside = self.box is not None and bool(outside_box(sc.goal[0], sc.goal[1], self.box))
+        self.params = {
+            "step": self.step, "R": self.R, "margin": robot.margin, "offset_safe": self.offset_safe,
+            "band": self.band, "inband_rho": self.inband_rho, "near_rho": self.near_rho,
+            "goal_x": float(sc.goal[0]), "goal_y": float(sc.goal[1]), "goal_term": self.goal_term,
+            "goal_rho": self.goal_rho, "goal_hit": self.goal_rho < self.R, "goal_outside": self.goal_outside,
+            "budget": budget, "box": self.box,
+        }  # fmt: skip
         self.record = [] if record_paths else None
         self.out = _Outputs(B)
         self.B = B
 
     def run(self, c_field: np.ndarray, c_vo: np.ndarray, chunk: int) -> None:
+        start_x, start_y = self.sc.start
+        obstacles = (self.cx, self.cy, self.rad, self.reach)
         for lo in range(0, self.B, chunk):
             hi = min(lo + chunk, self.B)
             idx = np.arange(lo, hi)
-            self._chunk(_WorkingSet(self.sc.start, c_field[lo:hi], c_vo[lo:hi], idx, self.n_obs, self.has_radius))
+            self._chunk(_WorkingSet(
+                start_x, start_y, c_field[lo:hi], c_vo[lo:hi], idx, self.n_obs, self.has_radius, self.params,
+                obstacles,
+            ))  # fmt: skip
 
     def _retire(self, ws: _WorkingSet, done: np.ndarray, reach: np.ndarray | None, t: int, *extra):
         """Write the outputs of the rows ``done`` (``reach``: which of them reached; None: stuck), drop them."""
         o, di = self.out, ws.idx[done]
         if reach is None:
             o.stuck[di] = True
-            o.length[di] = t * self.step
+            o.length[di] = t * _rows(ws.step, done)
             lost = None  # all of them
         else:
             r = reach[done]
             rho_g = ws.rho_g[done]
             o.reached[di] = r
             o.appended[di] = r & (rho_g > 0)
-            o.length[di] = t * self.step + np.where(r, rho_g, 0.0)
+            o.length[di] = t * _rows(ws.step, done) + np.where(r, rho_g, 0.0)
             lost = ~r
         if lost is None or _any(lost):  # the end of a path that reaches the goal is the goal (see result)
             rows = done if lost is None else np.flatnonzero(done)[lost]
@@ -419,19 +487,19 @@ class _Rollout:
         if self.n_obs:
             rho_min = ws.rho_min
             np.minimum(ws.min_rho, rho_min, out=ws.min_rho)
-            inband = rho_min <= self.inband_rho  # the window; a collision (rho < R) always lies in it
+            inband = rho_min <= ws.inband_rho  # the window; a collision (rho < R) always lies in it
             near_in_band = self.near_in_band
             ws.near = _NO_ROWS if near_in_band else None
             if _any(inband):
                 ib = np.flatnonzero(inband)
                 rin = rho_min[ib]
-                sb = rin - self.offset_safe
-                ws.d_band[ib] += window_term(sb, self.band, self.w, self.S)
-                ws.collided[ib] |= sb < -self.robot.margin
+                sb = rin - _rows(ws.offset_safe, ib)
+                ws.d_band[ib] += window_term(sb, _rows(ws.band, ib), self.w, self.S)
+                ws.collided[ib] |= sb < -_rows(ws.margin, ib)
                 if near_in_band:
-                    ws.near = ib[rin < self.near_rho]
-        if self.box is not None:
-            ws.collided |= outside_box(ws.x, ws.y, self.box)
+                    ws.near = ib[rin < _rows(ws.near_rho, ib)]
+        if ws.box is not None:
+            ws.collided |= outside_box(ws.x, ws.y, ws.box)
 
     def _swept(self, ws: _WorkingSet, rows: np.ndarray | None = None, dx=None, dy=None) -> None:
         """Flag the rows whose next straight move overlaps an obstacle on the way.
@@ -442,17 +510,19 @@ class _Rollout:
         """
         near = ws.near
         if near is None:  # rows were dropped since the point was scored (or no window to find them in)
-            near = ws.near = np.flatnonzero(ws.rho_min < self.near_rho)
+            near = ws.near = np.flatnonzero(ws.rho_min < ws.near_rho)
         if not near.size:
             return
         sel = near[~ws.collided[near]] if rows is None else near[~ws.collided[near] & rows[near]]
         if sel.size:
             x, y = ws.x[sel], ws.y[sel]
             if dx is None:
-                to_x, to_y = self.sc.goal
+                to_x, to_y = _rows(ws.goal_x, sel), _rows(ws.goal_y, sel)
             else:  # the same arithmetic as the move itself
-                to_x, to_y = x + self.step * dx[sel], y + self.step * dy[sel]
-            hit = segment_hits_circle(x, y, to_x, to_y, self.cx, self.cy, self.reach)
+                step = _rows(ws.step, sel)
+                to_x, to_y = x + step * dx[sel], y + step * dy[sel]
+            cx, cy, reach = ws.obstacles_at(sel)
+            hit = segment_hits_circle(x, y, to_x, to_y, cx, cy, reach)
             ws.collided[sel[hit[0] if self.n_obs == 1 else np.logical_or.reduce(hit, axis=0)]] = True
 
     def _arrive(self, ws: _WorkingSet, reach: np.ndarray, t: int) -> None:
@@ -462,14 +532,12 @@ class _Rollout:
             return
         if t > 0:
             ws.alpha[ri] += turn_term(ws.dir_x[ri], ws.dir_y[ri], ws.dgx[ri], ws.dgy[ri])
-        ws.d_band[ri] += self.goal_term
-        ws.min_rho[ri] = np.minimum(ws.min_rho[ri], self.goal_rho)
+        ws.d_band[ri] += _rows(ws.goal_term, ri)
+        ws.min_rho[ri] = np.minimum(ws.min_rho[ri], _rows(ws.goal_rho, ri))
         if self.n_obs:
             self._swept(ws, ri)
-            if self.goal_rho < self.R:
-                ws.collided[ri] = True
-        if self.goal_outside:
-            ws.collided[ri] = True
+            _flag(ws.collided, ri, ws.goal_hit)
+        _flag(ws.collided, ri, ws.goal_outside)
 
     def _direction(self, ws: _WorkingSet):
         if self.n_obs:
@@ -498,22 +566,22 @@ class _Rollout:
         ws.dir_y[:] = dy
         if self.n_obs and (ws.near is None or ws.near.size):
             self._swept(ws, None, dx, dy)
-        ws.x += self.step * dx
-        ws.y += self.step * dy
+        step = ws.step
+        ws.x += step * dx
+        ws.y += step * dy
         if self.record is not None:
             full = ws.size == self.B
             self.record.append((t + 1, None if full else ws.idx, ws.x.copy(), ws.y.copy()))
 
     def _chunk(self, ws: _WorkingSet) -> None:
-        goal_x, goal_y = float(self.sc.goal[0]), float(self.sc.goal[1])
-        cx, cy, rad, step, budget = self.cx, self.cy, self.rad, self.step, self.budget
+        min_budget = self.min_budget
         locate, score, direction, move = ws.locate, self._score_point, self._direction, self._move
         t = 0
         while ws.size:
-            locate(goal_x, goal_y, cx, cy, rad)
+            locate()
             score(ws)
-            reach = ws.rho_g <= step
-            done = (reach | (t >= budget)) if t >= budget else reach
+            reach = ws.rho_g <= ws.step
+            done = (reach | (t >= ws.budget)) if t >= min_budget else reach
             if _any(done):
                 self._arrive(ws, reach & done, t)
                 self._retire(ws, done, reach, t)
@@ -541,6 +609,29 @@ class _Rollout:
         )
         object.__setattr__(res, "_record", self.record)
         return res
+
+
+class _RowsRollout(_Rollout):
+    """The rows ``ids`` of a :func:`rollout_batch`: one group sharing gains and obstacle count, per-row constants."""
+
+    def __init__(self, fc, pc, reading, w, S, out, record, B, ids, par, obs, start, c_field, c_vo, has_box):
+        self.fc, self.pc, self.reading, self.w, self.S = fc, pc, reading, w, S
+        self.out, self.record, self.B, self.ids = out, record, B, ids
+        self.par, self.obs, self.start, self.c_field, self.c_vo = par, obs, start, c_field, c_vo
+        self.has_box = has_box
+        self.n_obs = obs.shape[1]
+        self.has_radius = bool(np.any(obs[2] > 0))
+        p = dict(zip(_PARAMS, par))
+        self.near_in_band = bool(np.all(p["near_rho"] <= p["inband_rho"]))
+        self.min_budget = float(p["budget"].min())
+
+    def run(self, chunk: int) -> None:  # type: ignore[override]
+        for lo in range(0, self.ids.size, chunk):
+            s = slice(lo, lo + chunk)
+            self._chunk(_WorkingSet(
+                self.start[s, 0], self.start[s, 1], self.c_field[s], self.c_vo[s], self.ids[s], self.n_obs,
+                self.has_radius, self.par[:, s].copy(), self.obs[:, :, s].copy(), self.has_box,
+            ))  # fmt: skip
 
 
 def rollout(
@@ -609,3 +700,272 @@ def reroll(res: RolloutResult, rows: np.ndarray | int) -> RolloutResult:
         res.scenario, res.robot, lam, field=res.field, fitness=res.fitness_config, planner=res.planner,
         reading=res.reading,
     )
+
+
+# ---------------------------------------------------------------------------------------------------
+# many robots on many scenarios at once
+# ---------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """The paths of :func:`rollout_batch`: row ``i`` is robot ``robots[i]`` with ``lam[i]`` on ``scenarios[i]``.
+
+    The outcome arrays (shape ``(B,)`` unless stated) mean what they mean in :class:`RolloutResult`, and
+    row ``i`` equals ``rollout(scenarios[i], robots[i], lam[i])`` (bit for bit: the tests compare them);
+    the per-row constants are arrays too (``start``, ``goal``: ``(B, 2)``; ``distance``, ``diameter``,
+    ``step``, ``margin``, ``radius``).
+    """
+
+    scenarios: tuple[Scenario, ...]
+    robots: tuple[RobotConfig, ...]
+    fields: tuple[FieldConfig, ...]
+    fitness_config: FitnessConfig
+    planner: PlannerConfig
+    reading: Reading
+    lam: np.ndarray
+    reached: np.ndarray
+    collided: np.ndarray
+    stuck: np.ndarray
+    steps: np.ndarray
+    length: np.ndarray
+    end: np.ndarray
+    min_safe: np.ndarray
+    alphapath: np.ndarray
+    d: np.ndarray
+    fitness: np.ndarray
+    n_points: np.ndarray
+    start: np.ndarray
+    goal: np.ndarray
+    distance: np.ndarray
+    diameter: np.ndarray
+    step: np.ndarray
+    margin: np.ndarray
+    _record: list | None = dataclass_field(default=None, init=False, repr=False)
+
+    def __len__(self) -> int:
+        return int(self.lam.shape[0])
+
+    @property
+    def radius(self) -> np.ndarray:
+        """``R_r`` of each row, metres."""
+        return 0.5 * self.diameter
+
+    @property
+    def has_paths(self) -> bool:
+        return self._record is not None
+
+    @property
+    def min_clearance(self) -> np.ndarray:
+        """The smallest ``min_i rho_i - R_r`` along each path, metres."""
+        return self.min_safe + self.margin
+
+    @property
+    def terms(self) -> FitnessTerms:
+        return FitnessTerms(self.alphapath, self.d, self.fitness, self.min_safe, self.reached)
+
+    @cached_property
+    def offsets(self) -> np.ndarray:
+        """Path ``i`` is ``points[offsets[i]:offsets[i + 1]]``; shape ``(B + 1,)``."""
+        if self._record is None:
+            raise ValueError("this rollout was made with record_paths=False: it holds no points")
+        offsets = np.zeros(len(self) + 1, dtype=np.int64)
+        np.cumsum(self.n_points, out=offsets[1:])
+        return offsets
+
+    @cached_property
+    def points(self) -> np.ndarray:
+        """All points, path after path, shape ``(sum of n_points, 2)``."""
+        return _path_points(
+            self._record, self.offsets, self.reached & (self.n_points > self.steps + 1),
+            self.start[:, 0] + 1j * self.start[:, 1], self.goal[:, 0] + 1j * self.goal[:, 1],
+        )
+
+    def path(self, i: int) -> np.ndarray:
+        """The points of path ``i``, shape ``(n_i, 2)``."""
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"path index {i} out of range for a batch of {len(self)}")
+        i %= len(self)
+        return self.points[self.offsets[i] : self.offsets[i + 1]]
+
+    def summary(self, i: int) -> dict[str, float | bool | int]:
+        """Plain numbers for path ``i`` (the keys of :meth:`RolloutResult.summary`)."""
+        return {
+            "lambda": float(self.lam[i]),
+            "fitness": float(self.fitness[i]),
+            "alphapath": float(self.alphapath[i]),
+            "d": float(self.d[i]),
+            "min_safe": float(self.min_safe[i]),
+            "min_clearance": float(self.min_clearance[i]),
+            "reached": bool(self.reached[i]),
+            "collided": bool(self.collided[i]),
+            "steps": int(self.steps[i]),
+            "length": float(self.length[i]),
+        }
+
+
+def _per_row(name: str, value, B: int, convert) -> tuple:
+    """``value`` as a tuple of ``B`` items: one item repeated, or a sequence of ``B`` of them, each converted."""
+    if isinstance(value, (list, tuple)):
+        if len(value) != B:
+            raise ValueError(f"{name} must be one item or a sequence of {B} (one per lam), got {len(value)} items")
+        cache: dict[int, object] = {}
+        out = []
+        for v in value:
+            k = id(v)
+            if k not in cache:
+                cache[k] = convert(v)
+            out.append(cache[k])
+        return tuple(out)
+    return (convert(value),) * B
+
+
+def _robot(r) -> RobotConfig:
+    if not isinstance(r, RobotConfig):
+        raise ValueError(f"robots must be RobotConfig items, got {r!r}")
+    return r
+
+
+def rollout_batch(
+    scenarios: Scenario | str | list | tuple,
+    robots: RobotConfig | list | tuple,
+    lam: np.ndarray | float,
+    *,
+    field: FieldConfig | None = None,
+    fitness: FitnessConfig | None = None,
+    planner: PlannerConfig | None = None,
+    record_paths: bool = True,
+    reading: Reading | None = None,
+    limits: WorkLimits | None = None,
+) -> BatchResult:
+    """Roll out row ``i``: robot ``robots[i]`` with ``lam[i]`` on ``scenarios[i]``, every row at once.
+
+    :func:`rollout` generalised to a robot and a scenario per row (a single one of either is shared by
+    every row): the loop is the same, with the robot's constants (step, radius, margin, window, box,
+    budget) and the obstacles held per row. Rows are rolled out together in groups that share the
+    gains (``field``, default each scenario's own) and whether they have obstacles; within a group the
+    obstacle lists are padded to the longest one with absent obstacles (radius 0, far beyond every
+    path and the influence distance ``rho0``), which add exactly nothing, so that row ``i`` equals
+    ``rollout(scenarios[i], robots[i], lam[i], ...)`` bit for bit. The caps of ``limits`` apply to every row
+    (the budget) and to the whole batch (the memory).
+    """
+    lams = check_lambdas(lam)
+    B = lams.shape[0]
+    scs = _per_row("scenarios", scenarios, B, get_scenario)
+    robs = _per_row("robots", robots, B, _robot)
+    rd = MODEL_READING if reading is None else reading
+    if not isinstance(rd, Reading):
+        raise ValueError(f"reading must be a Reading, got {reading!r}")
+    lim = WorkLimits() if limits is None else limits
+    if not isinstance(lim, WorkLimits):
+        raise ValueError(f"limits must be a WorkLimits, got {limits!r}")
+    if field is not None and not isinstance(field, FieldConfig):
+        raise ValueError(f"field must be a FieldConfig or None, got {field!r}")
+    fit = fitness or FitnessConfig()
+    pc = planner or PlannerConfig()
+    diameter = np.array([r.diameter for r in robs])
+    step = np.array([r.step for r in robs])
+    margin = np.array([r.margin for r in robs])
+    R = 0.5 * diameter
+    start = np.array([sc.start for sc in scs], dtype=np.float64).reshape(B, 2)
+    goal = np.array([sc.goal for sc in scs], dtype=np.float64).reshape(B, 2)
+    distance = np.hypot(goal[:, 0] - start[:, 0], goal[:, 1] - start[:, 1])
+    # the budgets and the caps, row by row as rollout checks them
+    short = step < lim.min_step_ratio * distance
+    if short.any():
+        i = int(np.argmax(short))
+        lim.check(1, 0, float(step[i]), float(distance[i]), record_paths)
+    if pc.max_steps is not None:
+        budget = np.full(B, float(pc.max_steps))
+        if pc.max_steps > lim.max_budget:
+            lim.budget(pc, float(step[0]), float(distance[0]))
+    else:
+        raw = pc.budget_factor * distance / step
+        over = ~(raw <= lim.max_budget)
+        if over.any():
+            i = int(np.argmax(over))
+            lim.budget(pc, float(step[i]), float(distance[i]))
+        budget = np.maximum(1.0, np.ceil(raw))
+    need = 200.0 * B + (40.0 * float((budget + 2).sum()) if record_paths else 0.0)
+    if need > lim.max_bytes:
+        lim.check(B, int(budget.max()), float(step.min()), 0.0, record_paths)
+    # the per-row constants (the same arithmetic as _Rollout's)
+    band = (step.copy() if fit.band is None else np.full(B, float(fit.band))) if rd.window else np.full(B, math.inf)
+    offset_safe = R + margin
+    box = np.empty((4, B))
+    box[:2] = -np.inf
+    box[2:] = np.inf
+    has_bounds = np.zeros(B, dtype=bool)
+    n_real = np.zeros(B, dtype=np.intp)
+    for i, sc in enumerate(scs):
+        n_real[i] = sc.n_obstacles
+        if sc.bounds is not None:
+            has_bounds[i] = True
+            box[:, i] = sc.bounds
+    box[:2] += np.where(has_bounds, R, 0.0)
+    box[2:] -= np.where(has_bounds, R, 0.0)
+    goal_outside = has_bounds & outside_box(goal[:, 0], goal[:, 1], box)
+    fields = tuple(sc.field_config for sc in scs) if field is None else (field,) * B
+    c_field, c_vo = lambda_weights(lams, rd.exponent)
+    out = _Outputs(B)
+    record = [] if record_paths else None
+    groups: dict[tuple[FieldConfig, bool], list[int]] = {}
+    for i in range(B):
+        groups.setdefault((fields[i], bool(n_real[i])), []).append(i)
+    # no point of a path lies farther from the origin than this (a path is at most budget * step long)
+    coords = [np.abs(start).max(), np.abs(goal).max()] + [np.abs(sc.centers).max() for sc in scs if sc.n_obstacles]
+    reach_max = float((budget * step).max()) + float(max(coords))
+    for (fc, _), rows in groups.items():
+        ids = np.array(rows, dtype=np.intp)
+        n = int(n_real[ids].max())
+        Bg = ids.size
+        # the obstacles, padded with absent ones at (far, far), radius 0: from any point a path reaches they
+        # are farther than rho0 (no repulsion) and than every real obstacle (never the nearest)
+        far = 4.0 * (reach_max + fc.rho0) + 1.0
+        obs = np.zeros((4, n, Bg))
+        obs[0:2] = far
+        for j, i in enumerate(rows):
+            sc = scs[i]
+            k = sc.n_obstacles
+            obs[0, :k, j] = sc.centers[:, 0]
+            obs[1, :k, j] = sc.centers[:, 1]
+            obs[2, :k, j] = sc.radii
+        obs[3] = obs[2] + R[ids]
+        Rg, mg, bg = R[ids], margin[ids], band[ids]
+        if n:
+            gx, gy = goal[ids, 0], goal[ids, 1]
+            rho_goal = np.hypot(gx - obs[0], gy - obs[1]) - obs[2]
+            goal_safe = rho_goal.min(axis=0) - Rg - mg
+            goal_term = window_term(goal_safe, bg, fit.w, fit.S)
+        else:
+            goal_safe = np.full(Bg, np.inf)
+            goal_term = np.zeros(Bg)
+        goal_rho = goal_safe + offset_safe[ids]
+        values = {
+            "step": step[ids], "R": Rg, "margin": mg, "offset_safe": offset_safe[ids], "band": bg,
+            "inband_rho": bg + offset_safe[ids], "near_rho": Rg + step[ids], "goal_x": goal[ids, 0],
+            "goal_y": goal[ids, 1], "goal_term": goal_term, "goal_rho": goal_rho,
+            "goal_hit": (goal_rho < Rg).astype(np.float64), "goal_outside": goal_outside[ids].astype(np.float64),
+            "budget": budget[ids], "box_x0": box[0, ids], "box_y0": box[1, ids], "box_x1": box[2, ids],
+            "box_y1": box[3, ids],
+        }  # fmt: skip
+        par = np.stack([values[k] for k in _PARAMS])
+        run = _RowsRollout(
+            fc, pc, rd, fit.w, fit.S, out, record, B, ids, par, obs, start[ids], c_field[ids], c_vo[ids],
+            bool(has_bounds[ids].any()),
+        )
+        run.run(lim.chunk)
+    o = out
+    o.end[o.reached] = goal[o.reached]
+    min_safe = o.min_rho - offset_safe
+    d = o.d_band + closest_term(min_safe, band, fit.w, fit.S)  # 0 where min_safe is inf (no obstacles)
+    res = BatchResult(
+        scenarios=scs, robots=robs, fields=fields, fitness_config=fit, planner=pc, reading=rd, lam=lams,
+        reached=o.reached, collided=o.collided, stuck=o.stuck, steps=o.steps, length=o.length, end=o.end,
+        min_safe=min_safe, alphapath=o.alpha, d=np.asarray(d, dtype=np.float64),
+        fitness=np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),
+        n_points=o.steps + 1 + o.appended, start=start, goal=goal, distance=distance, diameter=diameter,
+        step=step, margin=margin,
+    )
+    object.__setattr__(res, "_record", record)
+    return res
