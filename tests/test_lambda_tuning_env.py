@@ -235,3 +235,55 @@ def test_vector_env_batches_episodes():
     _, rewards, term, _, _ = envs.step(np.full((3, 1), 0.5, dtype=np.float32))
     assert rewards.shape == (3,) and term.all()
     envs.close()
+
+
+@pytest.mark.filterwarnings("ignore::vo_gym.core.config.StepSizeWarning")
+def test_random_scenarios_keep_start_and_goal_a_robot_radius_off_the_walls():
+    env = LambdaTuningEnv(diameter=(0.2, 0.8), scenario="random")
+    radii = []
+    for seed in range(300):
+        _, info = env.reset(seed=seed)
+        sc, R = env.scenario, env.robot.radius
+        radii.append(R)
+        lo, hi = sc.bounds[0] + R, sc.bounds[2] - R
+        assert np.all((lo <= sc.start) & (sc.start <= hi) & (lo <= sc.goal) & (sc.goal <= hi)), seed
+    assert max(radii) > 0.39  # diameters near 0.8 m were drawn
+    # a small robot's scenarios are those of random_scenario's default wall clearance (0.25 m)
+    from vo_gym.core.generators import random_scenario
+
+    small = LambdaTuningEnv(diameter=0.3, scenario="random")
+    small.reset(seed=4)
+    want = random_scenario(np.random.Generator(np.random.PCG64(4)), 10)
+    np.testing.assert_array_equal(small.scenario.start, want.start)
+    np.testing.assert_array_equal(small.scenario.centers, want.centers)
+
+
+@pytest.mark.filterwarnings("ignore::vo_gym.core.config.StepSizeWarning")
+def test_recorded_paths_survive_the_sync_vector_envs_info_stacking():
+    envs = gym.make_vec(ENV_ID, num_envs=4, vectorization_mode="sync", randomize=True, scenario="random",
+                        record_path=True)  # fmt: skip
+    envs.reset(seed=3)
+    lengths = set()
+    for t in range(40):  # 20 episodes per env (every other step starts new ones)
+        lam = np.full((4, 1), (t % 7) / 6, dtype=np.float32)
+        _, _, term, _, info = envs.step(lam)
+        if not term.any():
+            assert "path" not in info
+            continue
+        assert info["path"].dtype == object and info["_path"].all()
+        for i in range(4):
+            path = info["path"][i]
+            assert isinstance(path, tuple) and all(len(p) == 2 for p in path)
+            assert len(path) >= info["steps"][i] + 1
+            lengths.add(len(path))
+    assert len(lengths) > 5  # paths of many lengths were stacked
+    envs.close()
+
+
+def test_the_recorded_path_is_the_rollouts_path_as_points():
+    env = LambdaTuningEnv(record_path=True)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.46], dtype=np.float32))
+    res = rollout("paper-a3", RobotConfig(0.3, 0.1, 0.113), [np.float32(0.46)])
+    assert info["path"] == tuple(map(tuple, res.path(0).tolist()))
+    assert info["path"][0] == tuple(res.scenario.start.tolist()) and info["path"][-1] == tuple(res.scenario.goal.tolist())

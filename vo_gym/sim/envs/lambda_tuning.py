@@ -17,15 +17,19 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 
 from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, acceptable, penalised_fitness
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
 from vo_gym.core.generators import random_scenario
-from vo_gym.core.planner import RolloutResult, rollout
+from vo_gym.core.planner import BatchResult, RolloutResult, rollout, rollout_batch
 from vo_gym.core.scenarios import Scenario, get_scenario
 
 __all__ = [
     "LambdaTuningEnv",
+    "LambdaTuningVectorEnv",
     "scenario_features",
     "OBSERVATION_NAMES",
 ]
@@ -53,42 +57,76 @@ _SPAN = np.array([o[3] - o[2] for o in _OBS])
 _RANDOM_RANGES = {"diameter": (0.2, 0.8), "step": (0.05, 0.4), "margin": (0.0, 0.4)}
 
 
+def _padded_obstacles(scenarios: Sequence[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Obstacle-major ``cx, cy, r`` of shape ``(n, B)``, padded to the longest list, and which entries are real."""
+    B = len(scenarios)
+    n = max(sc.n_obstacles for sc in scenarios)
+    cx, cy, r = np.zeros((n, B)), np.zeros((n, B)), np.zeros((n, B))
+    real = np.zeros((n, B), dtype=bool)
+    for j, sc in enumerate(scenarios):
+        k = sc.n_obstacles
+        if k:
+            cx[:k, j], cy[:k, j] = sc.centers[:, 0], sc.centers[:, 1]
+            r[:k, j] = sc.radii
+            real[:k, j] = True
+    return cx, cy, r, real
+
+
+def _raw_features(
+    scenarios: Sequence[Scenario], diameter: np.ndarray, step: np.ndarray, margin: np.ndarray, rho0: np.ndarray
+) -> np.ndarray:
+    """The raw observations of row ``i`` (robot ``diameter[i], step[i], margin[i]`` on ``scenarios[i]``), ``(B, 13)``.
+
+    Element-wise arithmetic only, so that a row's values do not depend on the other rows: the single
+    env computes its observation with a batch of one.
+    """
+    B = len(scenarios)
+    R = 0.5 * diameter
+    ax = np.array([sc.start[0] for sc in scenarios])
+    ay = np.array([sc.start[1] for sc in scenarios])
+    bx = np.array([sc.goal[0] for sc in scenarios])
+    by = np.array([sc.goal[1] for sc in scenarios])
+    sx, sy = bx - ax, by - ay
+    length = np.hypot(sx, sy)
+    raw = np.empty((B, len(_OBS)))
+    raw[:, 0], raw[:, 1], raw[:, 2] = diameter, step, margin
+    raw[:, 3] = step / R
+    raw[:, 4] = margin / R
+    raw[:, 5] = length
+    raw[:, 6] = [float(sc.n_obstacles) for sc in scenarios]
+    raw[:, 7:12] = (np.inf, 0.0, 0.0, np.inf, 0.0)
+    raw[:, 12] = rho0
+    cx, cy, r, real = _padded_obstacles(scenarios)
+    some = real.any(axis=0)
+    if some.any():
+        t = np.clip(((cx - ax) * sx + (cy - ay) * sy) / (length * length), 0.0, 1.0)
+        surf = np.hypot(cx - (ax + t * sx), cy - (ay + t * sy)) - r  # distance of the straight line to each surface
+        surf = np.where(real, surf, np.inf)
+        k = np.argmin(surf, axis=0)[some]
+        cols = np.flatnonzero(some)
+        goal_surf = np.where(real, np.hypot(cx - bx, cy - by) - r, np.inf)
+        raw[cols, 7] = surf[k, cols] - R[cols] - margin[cols]
+        raw[cols, 8] = t[k, cols]
+        raw[cols, 9] = r[k, cols]
+        raw[cols, 10] = goal_surf.min(axis=0)[cols] - R[cols] - margin[cols]
+        raw[cols, 11] = np.count_nonzero(surf <= rho0, axis=0)[cols]
+    return raw
+
+
+def _normalise(raw: np.ndarray) -> np.ndarray:
+    """Raw observations mapped onto [0, 1] (see the env's table), float32."""
+    return np.clip((np.minimum(raw, 1e9) - _LOW) / _SPAN, 0.0, 1.0).astype(np.float32)
+
+
 def scenario_features(
     scenario: Scenario, robot: RobotConfig, field: FieldConfig | None = None
 ) -> dict[str, float]:
     """The raw (unnormalised) observation of a robot on a scenario, by name (see the env's table)."""
     fc = field or scenario.field_config
-    R, m = robot.radius, robot.margin
-    a, b = scenario.start, scenario.goal
-    seg = b - a
-    length = float(np.hypot(*seg))
-    feats = {
-        "diameter": robot.diameter,
-        "step": robot.step,
-        "margin": m,
-        "step_over_radius": robot.step / R,
-        "margin_over_radius": m / R,
-        "start_goal_distance": length,
-        "n_obstacles": float(scenario.n_obstacles),
-        "line_safe": math.inf,
-        "line_position": 0.0,
-        "line_obstacle_radius": 0.0,
-        "goal_safe": math.inf,
-        "obstacles_near_line": 0.0,
-        "rho0": fc.rho0,
-    }
-    if scenario.n_obstacles:
-        c, r = scenario.centers, scenario.radii
-        t = np.clip(((c - a) @ seg) / (length * length), 0.0, 1.0)
-        closest = a + t[:, None] * seg
-        surf = np.hypot(*(c - closest).T) - r  # distance of the straight line to each surface
-        k = int(np.argmin(surf))
-        feats["line_safe"] = float(surf[k] - R - m)
-        feats["line_position"] = float(t[k])
-        feats["line_obstacle_radius"] = float(r[k])
-        feats["goal_safe"] = float((np.hypot(*(c - b).T) - r).min() - R - m)
-        feats["obstacles_near_line"] = float(np.count_nonzero(surf <= fc.rho0))
-    return feats
+    raw = _raw_features(
+        [scenario], np.array([robot.diameter]), np.array([robot.step]), np.array([robot.margin]), np.array([fc.rho0])
+    )[0]
+    return {name: float(v) for name, v in zip(OBSERVATION_NAMES, raw)}
 
 
 def _range(name: str, value: Any) -> tuple[float, float] | float:
@@ -321,19 +359,17 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
             return float(self.np_random.uniform(lo, hi))
         return float(v)
 
-    def _draw_scenario(self, spec: Any = None) -> Scenario:
+    def _draw_scenario(self, spec: Any = None, radius: float = 0.0) -> Scenario:
         if spec is None:
             items = self._scenario_spec
             spec = items[0] if len(items) == 1 else items[int(self.np_random.integers(len(items)))]
         if isinstance(spec, str) and spec == "random":
-            return random_scenario(self.np_random, self.n_obstacles)
+            # start and goal a robot radius off the walls, as VirtualObstacle-v0 draws them
+            return random_scenario(self.np_random, self.n_obstacles, wall_clearance=max(0.25, radius))
         return get_scenario(spec)
 
-    # -- Gymnasium API -----------------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
-        self._obs = None  # a reset that raises leaves no episode to step
-        self._last = None
+    def _draw_episode(self, options: dict[str, Any] | None) -> tuple[RobotConfig, Scenario]:
+        """The robot and scenario of a new episode, drawn from ``self.np_random`` (``options`` as :meth:`reset`'s)."""
         options = dict(options or {})
         unknown = sorted(set(options) - {"diameter", "step", "margin", "scenario"})
         if unknown:
@@ -348,13 +384,26 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
             s = options["step"] if "step" in options else self._draw("step", 0.5 * d)
             m = options["margin"] if "margin" in options else self._draw("margin")
             robot = RobotConfig(diameter=d, step=s, margin=m)
-        self.robot = robot
-        self.scenario = self._draw_scenario(options.get("scenario"))
-        feats = scenario_features(self.scenario, robot, self.field)
-        raw = np.array([feats[n] for n in OBSERVATION_NAMES], dtype=np.float64)
-        obs = np.clip((np.minimum(raw, 1e9) - _LOW) / _SPAN, 0.0, 1.0)
-        self._obs = obs.astype(np.float32)
+        return robot, self._draw_scenario(options.get("scenario"), robot.radius)
+
+    def _observe(self, scenarios: Sequence[Scenario], robots: Sequence[RobotConfig]) -> np.ndarray:
+        """The observations of robot ``i`` on scenario ``i``, ``(B, 13)`` float32."""
+        raw = _raw_features(
+            scenarios,
+            np.array([r.diameter for r in robots]),
+            np.array([r.step for r in robots]),
+            np.array([r.margin for r in robots]),
+            np.array([(self.field or sc.field_config).rho0 for sc in scenarios]),
+        )
+        return _normalise(raw)
+
+    # -- Gymnasium API -----------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._obs = None  # a reset that raises leaves no episode to step
         self._last = None
+        self.robot, self.scenario = self._draw_episode(options)
+        self._obs = self._observe([self.scenario], [self.robot])[0]
         return self._obs.copy(), self._config_info()
 
     def _config_info(self) -> dict[str, Any]:
@@ -389,7 +438,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
             )
         lam = self._check_action(action)
         record = self.record_path or self.render_mode is not None
-        res = self._rollout(np.array([lam]), True)  # the points are needed for a failure's reward
+        res = self._rollout(np.array([lam]), record)
         self._last = res
         reward = float(self._rewards(res)[0])
         info = self._config_info()
@@ -397,9 +446,9 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
         info["lam"] = info.pop("lambda")
         info["stuck"] = bool(res.stuck[0])
         info["penalised"] = bool(not acceptable(res, self.collisions)[0] or res.fitness[0] > self.failure_penalty)
-        info["remaining"] = float(np.hypot(*(res.path(0)[-1] - self.scenario.goal)))
-        if record:
-            info["path"] = res.path(0).copy()
+        info["remaining"] = float(np.hypot(*(res.end[0] - self.scenario.goal)))
+        if record:  # a tuple of (x, y) points: vector envs stack the infos of paths of different lengths
+            info["path"] = tuple(map(tuple, res.path(0).tolist()))
         return self._obs.copy(), reward, True, False, info
 
     def _rollout(self, lam: np.ndarray, record: bool) -> RolloutResult:
@@ -455,3 +504,269 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def close(self) -> None:
         self._last = None
+
+
+#: The info entries of a step, their types as the single env gives them (Gymnasium's vector envs stack
+#: them into arrays of these dtypes).
+_STEP_INFO: tuple[tuple[str, type], ...] = (
+    ("fitness", float), ("alphapath", float), ("d", float), ("min_safe", float), ("min_clearance", float),
+    ("reached", bool), ("collided", bool), ("steps", int), ("length", float), ("lam", float), ("stuck", bool),
+    ("penalised", bool), ("remaining", float),
+)  # fmt: skip
+
+
+class LambdaTuningVectorEnv(VectorEnv):
+    """``num_envs`` LambdaTuning envs whose episodes are rolled out together: one batched rollout per step.
+
+    ``gym.make_vec("vo_gym/LambdaTuning-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)``
+    returns it. It behaves as N :class:`LambdaTuningEnv` made with the same ``kwargs`` and seeded
+    ``seed + i`` in a ``gymnasium.vector.SyncVectorEnv``: the same batched spaces, observations,
+    rewards, terminations, infos (with Gymnasium's ``_key`` masks; ``path``, with ``record_path``, a
+    tuple of points per env) and autoreset. Each env draws its episodes from its own generator, in
+    the single env's order; a step rolls out the N (robot, scenario, lam) rows at once with
+    :func:`vo_gym.core.planner.rollout_batch`, whose rows equal the single env's rollouts bit for bit.
+
+    With Gymnasium's default next-step autoreset (``metadata["autoreset_mode"]``), a step after the
+    one-step episodes end starts new ones (its actions ignored, rewards 0), so half of the steps
+    roll out; ``autoreset_mode="SameStep"`` rolls out at every step (the new episodes' observations
+    returned at once, the ended ones' in ``info["final_obs"]`` and ``info["final_info"]``, as the sync env
+    gives them). :meth:`evaluate` scores several lam on every env's current configuration in one
+    rollout, without ending the episodes. ``render_mode`` is refused: use
+    ``gym.make_vec(..., vectorization_mode="sync")`` for rendering.
+
+    Args:
+        num_envs: the number of envs (>= 1).
+        autoreset_mode: ``"NextStep"`` (default, Gymnasium's) or ``"SameStep"``.
+        **kwargs: the keyword arguments of :class:`LambdaTuningEnv`, checked by it.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self, num_envs: int = 1, *, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, **kwargs: Any
+    ) -> None:
+        n_envs = check_real("num_envs", num_envs, positive=True, integer=True)
+        try:
+            mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        except ValueError:
+            mode = None
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode must be 'NextStep' or 'SameStep', got {autoreset_mode!r}")
+        if kwargs.get("render_mode") is not None:
+            raise ValueError(
+                f"render_mode={kwargs['render_mode']!r} is not supported by the native vector env: use "
+                "gym.make_vec(..., vectorization_mode='sync')"
+            )
+        self.kwargs = dict(kwargs)
+        # one single env holds the configuration (and checks every argument); it is never stepped
+        self.single_env = env = LambdaTuningEnv(**kwargs)
+        self.num_envs = N = int(n_envs)
+        self.autoreset_mode = mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
+        self.render_mode = None
+        self.single_observation_space = env.observation_space
+        self.single_action_space = env.action_space
+        self.observation_space = batch_space(env.observation_space, N)
+        self.action_space = batch_space(env.action_space, N)
+        self._rngs: list[np.random.Generator | None] = [None] * N
+        self._robots: list[RobotConfig | None] = [None] * N
+        self._scenarios: list[Scenario | None] = [None] * N
+        self._obs = np.zeros((N, len(_OBS)), dtype=np.float32)
+        self._autoreset = np.zeros(N, dtype=bool)
+        self._started = False
+
+    # -- gymnasium API -----------------------------------------------------------------------------
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset every env (seeds ``seed + i``, a list of seeds, or None); ``options`` as the single env's.
+
+        ``options["reset_mask"]`` (a bool array of shape ``(num_envs,)``) resets only those envs, as
+        Gymnasium's sync env does.
+        """
+        N = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * N
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(N)]
+        elif isinstance(seed, Sequence) and not isinstance(seed, str) and len(seed) == N:
+            seeds = list(seed)
+        else:
+            raise ValueError(f"seed must be None, an int or a list of {N} seeds, got {seed!r}")
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict or None, got {options!r}")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            ids = np.arange(N)
+        else:
+            if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (N,) and mask.any()):
+                raise ValueError(
+                    f"options['reset_mask'] must be a bool numpy array of shape ({N},) with a True value, got {mask!r}"
+                )
+            ids = np.flatnonzero(mask)
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's envs seed it
+        self._autoreset[ids] = False
+        self._reset_rows(ids, [seeds[i] for i in ids], options)
+        self._started = True
+        infos = self._config_infos(ids)
+        return self._obs.copy(), infos
+
+    def step(self, actions: Any):
+        if not self._started:
+            raise ResetNeeded("call reset() before step()")
+        N = self.num_envs
+        lam = self._actions(actions)
+        resetting = self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros(N, bool)
+        ids = np.flatnonzero(~resetting)
+        rewards = np.zeros(N)
+        terminated = np.zeros(N, dtype=bool)
+        truncated = np.zeros(N, dtype=bool)
+        ended: dict[str, Any] = {}
+        if ids.size:
+            rewards[ids], values = self._roll(ids, self._check_lam(lam[ids], ids))
+            terminated[ids] = True
+            ended = self._infos(values, ids)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            final_obs = np.full(N, None, dtype=object)
+            for i in range(N):
+                final_obs[i] = self._obs[i].copy()
+            self._reset_rows(ids, [None] * ids.size, {})
+            infos = self._config_infos(ids)
+            infos["final_obs"], infos["_final_obs"] = final_obs, terminated.copy()
+            infos["final_info"], infos["_final_info"] = ended, terminated.copy()
+        else:
+            back = np.flatnonzero(resetting)
+            if back.size:
+                self._reset_rows(back, [None] * back.size, {})
+            infos = {**ended, **self._config_infos(np.arange(N))}
+            self._autoreset = terminated | truncated
+        return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def evaluate(self, lams: Sequence[float] | np.ndarray) -> tuple[np.ndarray, BatchResult]:
+        """Rewards of several lam on each env's current configuration, in one batched rollout.
+
+        ``lams``: shape ``(num_envs,)`` (one lam per env) or ``(num_envs, K)`` (K per env); clipped to [0, 1].
+        Returns ``(rewards, rollout)``: rewards of shape ``(num_envs, K)`` as :meth:`step` would give them
+        and the :class:`~vo_gym.core.planner.BatchResult` of the ``num_envs * K`` rows (env ``i``'s lam ``k``
+        is row ``i * K + k``). The episodes go on: nothing is reset or ended.
+        """
+        if not self._started:
+            raise ResetNeeded("call reset() before evaluate()")
+        N = self.num_envs
+        try:
+            arr = np.asarray(lams, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"lams must be an array of shape ({N},) or ({N}, K), got {lams!r}") from exc
+        if arr.ndim not in (1, 2) or arr.shape[0] != N or arr.size == 0 or not np.all(np.isfinite(arr)):
+            raise ValueError(f"lams must be finite numbers of shape ({N},) or ({N}, K), got shape {arr.shape}")
+        K = 1 if arr.ndim == 1 else arr.shape[1]
+        rows = np.repeat(np.arange(N), K)
+        res = self._rollout(rows, np.clip(arr.reshape(-1), 0.0, 1.0), True)
+        return self._rewards(res).reshape(N, K), res
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self.single_env.close()
+
+    @property
+    def robots(self) -> list[RobotConfig | None]:
+        """Each env's robot in its current episode."""
+        return list(self._robots)
+
+    @property
+    def scenarios(self) -> list[Scenario | None]:
+        """Each env's scenario in its current episode."""
+        return list(self._scenarios)
+
+    # -- internals ---------------------------------------------------------------------------------
+    def _reset_rows(self, ids: np.ndarray, seeds: Sequence[int | None], options: dict[str, Any]) -> None:
+        """New episodes for the envs ``ids``, each drawn from its own generator as the single env draws them."""
+        env = self.single_env
+        self._started = False  # until every env has its episode
+        for i, seed in zip(ids.tolist(), seeds):
+            if seed is not None:
+                self._rngs[i], _ = seeding.np_random(int(seed))
+            elif self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random()
+            env._np_random = self._rngs[i]
+            self._robots[i], self._scenarios[i] = env._draw_episode(options)
+        if ids.size:
+            self._obs[ids] = env._observe([self._scenarios[i] for i in ids], [self._robots[i] for i in ids])
+        self._started = True
+
+    def _actions(self, actions: Any) -> np.ndarray:
+        N = self.num_envs
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"actions must be lam per env, an array of shape ({N}, 1), got {actions!r}") from exc
+        if a.shape not in ((N, 1), (N,)):
+            raise ValueError(f"actions must be lam per env, of shape ({N}, 1), got shape {a.shape}")
+        return a.reshape(N)
+
+    @staticmethod
+    def _check_lam(lam: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        bad = ~np.isfinite(lam)
+        if bad.any():
+            j = int(np.argmax(bad))
+            raise ValueError(f"action must be a finite lam in [0, 1], got {float(lam[j])!r} (env {int(ids[j])})")
+        return np.clip(lam, 0.0, 1.0)
+
+    def _rollout(self, rows: np.ndarray, lam: np.ndarray, record: bool) -> BatchResult:
+        env = self.single_env
+        return rollout_batch(
+            [self._scenarios[i] for i in rows], [self._robots[i] for i in rows], lam,
+            field=env.field, fitness=env.fitness, planner=env.planner, record_paths=record,
+        )  # fmt: skip
+
+    def _rewards(self, res: BatchResult) -> np.ndarray:
+        env = self.single_env
+        return -penalised_fitness(res, env.failure_penalty, env.collisions)
+
+    def _roll(self, ids: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+        """Roll out the episodes of the envs ``ids``: their rewards and info values (arrays over ``ids``)."""
+        env = self.single_env
+        res = self._rollout(ids, lam, env.record_path)
+        ok = acceptable(res, env.collisions)
+        values: dict[str, Any] = {
+            "fitness": res.fitness, "alphapath": res.alphapath, "d": res.d, "min_safe": res.min_safe,
+            "min_clearance": res.min_clearance, "reached": res.reached, "collided": res.collided,
+            "steps": res.steps, "length": res.length, "lam": res.lam, "stuck": res.stuck,
+            "penalised": ~ok | (res.fitness > env.failure_penalty),
+            "remaining": np.hypot(res.end[:, 0] - res.goal[:, 0], res.end[:, 1] - res.goal[:, 1]),
+        }  # fmt: skip
+        if env.record_path:
+            values["path"] = [tuple(map(tuple, res.path(j).tolist())) for j in range(len(res))]
+        return self._rewards(res), values
+
+    def _infos(self, values: dict[str, Any], ids: np.ndarray) -> dict[str, Any]:
+        """The infos of the episodes that ended at ``ids`` (the single env's, stacked with their masks)."""
+        N = self.num_envs
+        mask = np.zeros(N, dtype=bool)
+        mask[ids] = True
+        infos = self._config_infos(ids)
+        for key, kind in _STEP_INFO:
+            arr = np.zeros(N, dtype=kind)
+            arr[ids] = values[key]
+            infos[key], infos["_" + key] = arr, mask.copy()
+        if "path" in values:
+            path = np.full(N, None, dtype=object)
+            for j, i in enumerate(ids.tolist()):
+                path[i] = values["path"][j]
+            infos["path"], infos["_path"] = path, mask.copy()
+        return infos
+
+    def _config_infos(self, ids: np.ndarray) -> dict[str, Any]:
+        """The reset infos (each env's configuration and scenario name) of the envs ``ids``."""
+        N = self.num_envs
+        mask = np.zeros(N, dtype=bool)
+        mask[ids] = True
+        infos: dict[str, Any] = {}
+        for key in ("diameter", "step", "margin"):
+            arr = np.zeros(N)
+            arr[ids] = [getattr(self._robots[i], key) for i in ids]
+            infos[key], infos["_" + key] = arr, mask.copy()
+        names = np.full(N, None, dtype=object)
+        for i in ids.tolist():
+            names[i] = self._scenarios[i].name
+        infos["scenario"], infos["_scenario"] = names, mask.copy()
+        return infos
