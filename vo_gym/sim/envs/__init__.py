@@ -27,6 +27,7 @@ def register_envs() -> None:
         register(
             id="vo_gym/LambdaTuning-v0",
             entry_point="vo_gym.sim.envs.lambda_tuning:LambdaTuningEnv",
+            vector_entry_point="vo_gym.sim.envs.lambda_tuning:LambdaTuningVectorEnv",
         )
 
 
