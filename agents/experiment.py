@@ -65,6 +65,7 @@ __all__ = [
     "train_amortised",
     "evaluate_amortised_runs",
     "amortised_entry",
+    "merge_summaries",
 ]
 
 VALID_SEED0 = 500_000
@@ -711,6 +712,26 @@ def _ci(d: Mapping[str, Any] | None, fmt: str = "{:+.3f}") -> str:
     return f"{fmt.format(v)} [{fmt.format(d['lo'])}, {fmt.format(d['hi'])}]"
 
 
+def _steps(m: Mapping[str, Any]) -> str:
+    t = m.get("timesteps")
+    return "—" if t is None else (f"{t / 1e6:g}M" if t >= 1e6 else f"{t / 1e3:g}k")
+
+
+def merge_summaries(main: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    """``main`` with the methods of ``extra`` (another budget of the same designs) appended, and the
+    design ``extra`` would choose on its validation seeds (``chosen_design_<steps>``)."""
+    out = dict(main)
+    out["methods"] = [*main["methods"], *extra["methods"]]
+    steps = extra.get("settings", {}).get("timesteps")
+    chosen = dict(main.get("chosen_design", {}))
+    for k, v in extra.get("chosen_design", {}).items():
+        if "@" not in k:
+            chosen[f"{k}@{steps}"] = v
+    out["chosen_design"] = chosen
+    out["settings"] = {**main.get("settings", {}), "extra_budgets": [steps]}
+    return out
+
+
 def summary_tables(summary: Mapping[str, Any]) -> str:
     """The Markdown of the generated block of ``docs/rl.md`` (tables only, from the summary)."""
     check_summary(summary)
@@ -741,14 +762,14 @@ def summary_tables(summary: Mapping[str, Any]) -> str:
         "**Per training seed** (held-out seeds; the paired difference is F(learned) − F(static λ of the env "
         "grid) on the seeds both reached, 95 % bootstrap interval over those seeds):",
         "",
-        "| design | scenario | seed | success | collision | timeout | mean F (reached) | mean λ | Δ F vs env-grid λ | validation Δ F | s per 1M steps |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| design | scenario | steps | seed | success | collision | timeout | mean F (reached) | mean λ | Δ F vs env-grid λ | validation Δ F | s per 1M steps |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for m in summary["methods"]:
         for s in m["seeds"]:
             v = s.get("valid", {}).get("vs_env_grid")
             lines.append(
-                f"| {m['name']} | {m['scenario']} | {s['seed']} | {_pct(s['success'])} | {_pct(s['collision'])} | "
+                f"| {m['name']} | {m['scenario']} | {_steps(m)} | {s['seed']} | {_pct(s['success'])} | {_pct(s['collision'])} | "
                 f"{_pct(s.get('timeout'))} | {_num(s['mean_F'])} | {_num(s.get('mean_lambda'), '{:.2f}')} | "
                 f"{_ci(s.get('vs_env_grid'))} | {_num(v['mean'] if v else None, '{:+.3f}')} | "
                 f"{_num(s.get('s_per_million_steps'), '{:.0f}')} |"
@@ -759,14 +780,14 @@ def summary_tables(summary: Mapping[str, Any]) -> str:
         "intervals resampling training seeds and held-out seeds; Δ F: mean paired difference over every "
         "(training seed, held-out seed) pair both reached, the same two-way bootstrap):",
         "",
-        "| design | scenario | seeds | success | collision | IQM of F | mean F (reached, mean of seeds) | Δ F vs env-grid λ | Δ F vs harness λ | validation Δ F vs env-grid λ | vector env, s per 1M steps |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| design | scenario | steps | seeds | success | collision | IQM of F | mean F (reached, mean of seeds) | Δ F vs env-grid λ | Δ F vs harness λ | validation Δ F vs env-grid λ | vector env, s per 1M steps |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for m in summary["methods"]:
         a = m["aggregate"]
         va = m.get("valid_aggregate", {}).get("vs_env_grid")
         lines.append(
-            f"| {m['name']} | {m['scenario']} | {a['runs']} | {_ci(a['success'], '{:.3f}')} | "
+            f"| {m['name']} | {m['scenario']} | {_steps(m)} | {a['runs']} | {_ci(a['success'], '{:.3f}')} | "
             f"{_ci(a['collision'], '{:.3f}')} | {_ci(a['iqm_F'], '{:.3f}')} | {_num(a['mean_F_over_seeds'])} | "
             f"{_ci(a['vs_env_grid'])} | {_ci(a['vs_harness'])} | {_ci(va)} | "
             f"{m.get('vec_env')}, {_num(m.get('s_per_million_steps'), '{:.0f}')} |"
@@ -794,9 +815,18 @@ def summary_tables(summary: Mapping[str, Any]) -> str:
                 f"{_ci(agg['iqm_regret_F'], '{:.3f}')} | {agg['median_regret_F']:.3f} | "
                 f"{_ci(agg['mean_regret_lam'], '{:.3f}')} |"
             )
+        pd = am.get("amortised_minus_static_F")
+        if pd:
+            lines += [
+                "",
+                f"Paired difference of F, amortised minus the static λ, over the {pd['pairs']} (seed, configuration) "
+                f"pairs: {_ci(pd)} (amortised lower on {pd['amortised_lower']}, higher on {pd['amortised_higher']}).",
+            ]
     ch = summary.get("chosen_design", {})
-    if ch.get("random"):
-        lines += ["", f"Design chosen on the validation seeds (random scenarios): **{ch['random']}**."]
+    for k, v in ch.items():
+        if v:
+            where = k.replace("@", " scenarios, ") + " steps" if "@" in k else f"{k} scenarios"
+            lines += ["", f"Design chosen on the validation seeds ({where}): **{v}**."]
     return "\n".join(lines)
 
 
@@ -978,4 +1008,20 @@ def amortised_entry(exp: Experiment) -> dict[str, Any] | None:
             agg[key] = {"value": v, "lo": lo, "hi": hi}
         agg["median_regret_F"] = float(np.median(rf))
         out["aggregate"][m] = agg
+    static = "static λ (training configs)"
+    if "amortised" in methods and static in methods:
+        from vo_gym.agents.stats import paired_difference_ci
+
+        d = np.stack(
+            [[c["fitness[amortised]"] - c[f"fitness[{static}]"] for c in r["configs"][:n]] for _, r in recs]
+        )
+        v, lo, hi = paired_difference_ci(d, n_boot=exp.n_boot, seed=0)
+        out["amortised_minus_static_F"] = {
+            "mean": v,
+            "lo": lo,
+            "hi": hi,
+            "amortised_lower": int(np.sum(d < 0)),
+            "amortised_higher": int(np.sum(d > 0)),
+            "pairs": int(d.size),
+        }
     return out

@@ -6,6 +6,7 @@
     python scripts/rl_experiment.py amortised-train                     # SAC on LambdaTuning-v0, per seed
     python scripts/rl_experiment.py amortised-evaluate                  # regret on held-out robots
     python scripts/rl_experiment.py summary  --write-docs               # rl-summary.json, docs/rl.md tables
+        [--extra-root runs/experiment-1M --extra-timesteps 1000000]      # + another budget's random runs
 
 Runs go to ``--root`` (default ``runs/experiment``); every step resumes what an interrupted session
 left (training from the newest checkpoint). The logic is :mod:`vo_gym.agents.experiment`.
@@ -23,7 +24,9 @@ def main(argv: list[str] | None = None) -> int:
     from vo_gym.agents import experiment as ex
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("step", choices=["static", "train", "evaluate", "amortised-train", "amortised-evaluate", "summary"])
+    p.add_argument(
+        "step", choices=["static", "train", "evaluate", "amortised-train", "amortised-evaluate", "summary"]
+    )
     p.add_argument("--root", default="runs/experiment")
     p.add_argument("--scenario", default="random", choices=list(ex.SCENARIOS))
     p.add_argument(
@@ -39,6 +42,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--out", default="docs/results/rl-summary.json")
     p.add_argument("--episodes-dir", default="docs/results/rl", help="per-seed episode CSVs (summary step)")
+    p.add_argument(
+        "--extra-root", default=None, help="summary: append the runs of another budget (its --root)"
+    )
+    p.add_argument("--extra-timesteps", type=int, default=None, help="summary: the budget of --extra-root")
     p.add_argument("--write-docs", nargs="?", const="docs/rl.md", default=None, metavar="RL_MD")
     a = p.parse_args(argv)
     try:
@@ -74,6 +81,19 @@ def main(argv: list[str] | None = None) -> int:
             from vo_gym.core.io import write_text_atomic
 
             summary = ex.build_summary(exp, designs)
+            if a.extra_root:
+                other = ex.Experiment(
+                    root=Path(a.extra_root),
+                    train_seeds=seeds,
+                    timesteps=a.extra_timesteps or a.timesteps,
+                    n_valid=a.valid,
+                    n_test=a.test,
+                    static_seeds=a.static_seeds,
+                    vec_env=a.vec_env,
+                    overrides=tuple(a.overrides),
+                )
+                extra = ex.build_summary(other, designs)
+                summary = ex.merge_summaries(summary, extra)
             ex.check_summary(summary)
             write_text_atomic(a.out, json.dumps(summary, indent=1) + "\n")
             print(f"wrote {a.out}")

@@ -103,6 +103,16 @@ def test_the_summary_has_the_documented_keys_and_hand_checked_numbers(tmp_path):
     assert a["mean_F_over_seeds"] == pytest.approx((4.0 / 3 + 3.5 / 3) / 2)
     assert s["chosen_design"]["random"] == "ppo-residual"
     json.dumps(s)  # JSON-able as it stands
+    # another budget's methods are appended, with the design its validation seeds choose
+    both = ex.merge_summaries(s, {**s, "settings": {**s["settings"], "timesteps": 10**6}})
+    ex.check_summary(both)
+    assert len(both["methods"]) == 2 and both["chosen_design"] == {
+        "random": "ppo-residual",
+        "random@1000000": "ppo-residual",
+    }
+    assert "Design chosen on the validation seeds (random scenarios, 1000000 steps)" in ex.summary_tables(
+        both
+    )
 
 
 def test_check_summary_refuses_missing_keys():
@@ -146,7 +156,7 @@ def test_the_docs_block_is_replaced_from_the_summary(tmp_path):
     ex.write_docs(s, doc)
     text = doc.read_text()
     assert text.startswith("intro\n") and text.endswith(f"{ex.END}\noutro\n") and "old table" not in text
-    assert "| ppo-residual | random | 0 | 75.0% | 25.0% |" in text
+    assert "| ppo-residual | random | 500k | 0 | 75.0% | 25.0% |" in text
     assert "| random | env grid | 0.20 | 75.0% | 0.0% | 1.333 |" in text
     ex.write_docs(s, doc)  # idempotent
     assert doc.read_text() == text
@@ -280,6 +290,7 @@ def test_the_amortised_regret_is_aggregated_per_seed_and_across_seeds(tmp_path):
     assert agg["mean_regret_F"]["lo"] <= 1.75 <= agg["mean_regret_F"]["hi"]
     text = ex.summary_tables({"methods": [], "static": [], "amortised": a})
     assert "| amortised | 0 | 100.0% | 1.500 |" in text
+    assert "amortised" in a["aggregate"] and "amortised_minus_static_F" not in a  # no static baseline here
 
 
 def test_the_script_reports_bad_arguments_in_one_line(tmp_path, capsys):
