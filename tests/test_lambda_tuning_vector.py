@@ -128,6 +128,19 @@ def test_reset_options_seed_lists_and_reset_masks_act_as_on_the_sync_env():
         assert_same(v.step(a), s.step(a))
 
 
+def test_a_fixed_configuration_seeds_the_draws_of_later_random_episodes():
+    N = 4
+    v, s = native(N), sync(N)  # the paper's case: a reset draws nothing
+    assert_same(v.reset(seed=9), s.reset(seed=9))
+    a = np.full((N, 1), 0.4, dtype=np.float32)
+    assert_same(v.step(a), s.step(a))
+    for opts in ({"scenario": "random"}, {"diameter": 0.6}, {"scenario": "random", "margin": 0.01}):
+        assert_same(v.reset(options=opts), s.reset(options=opts))
+        assert_same(v.step(a), s.step(a))
+    assert_same(v.reset(seed=[1, 2, 3, 4], options={"scenario": "random"}),
+                s.reset(seed=[1, 2, 3, 4], options={"scenario": "random"}))  # fmt: skip
+
+
 def test_evaluate_scores_every_env_like_the_single_envs_evaluate():
     kwargs = {"randomize": True, "scenario": "random"}
     N = 4

@@ -804,20 +804,24 @@ class BatchResult:
         }
 
 
-def _per_row(name: str, value, B: int, convert) -> tuple:
-    """``value`` as a tuple of ``B`` items: one item repeated, or a sequence of ``B`` of them, each converted."""
+def _per_row(name: str, value, B: int, convert) -> tuple[list, np.ndarray]:
+    """``value`` (one item, or a sequence of ``B``) as its distinct items, converted, and each row's index into them."""
     if isinstance(value, (list, tuple)):
         if len(value) != B:
             raise ValueError(f"{name} must be one item or a sequence of {B} (one per lam), got {len(value)} items")
-        cache: dict[int, object] = {}
-        out = []
-        for v in value:
-            k = id(v)
-            if k not in cache:
-                cache[k] = convert(v)
-            out.append(cache[k])
-        return tuple(out)
-    return (convert(value),) * B
+        if all(v is value[0] for v in value):
+            return [convert(value[0])], np.zeros(B, dtype=np.intp)
+        seen: dict[int, int] = {}
+        items: list = []
+        inv = np.empty(B, dtype=np.intp)
+        for i, v in enumerate(value):
+            k = seen.get(id(v))
+            if k is None:
+                k = seen[id(v)] = len(items)
+                items.append(convert(v))
+            inv[i] = k
+        return items, inv
+    return [convert(value)], np.zeros(B, dtype=np.intp)
 
 
 def _robot(r) -> RobotConfig:
@@ -851,8 +855,8 @@ def rollout_batch(
     """
     lams = check_lambdas(lam)
     B = lams.shape[0]
-    scs = _per_row("scenarios", scenarios, B, get_scenario)
-    robs = _per_row("robots", robots, B, _robot)
+    u_scs, sc_of = _per_row("scenarios", scenarios, B, get_scenario)
+    u_robs, rob_of = _per_row("robots", robots, B, _robot)
     rd = MODEL_READING if reading is None else reading
     if not isinstance(rd, Reading):
         raise ValueError(f"reading must be a Reading, got {reading!r}")
@@ -863,12 +867,12 @@ def rollout_batch(
         raise ValueError(f"field must be a FieldConfig or None, got {field!r}")
     fit = fitness or FitnessConfig()
     pc = planner or PlannerConfig()
-    diameter = np.array([r.diameter for r in robs])
-    step = np.array([r.step for r in robs])
-    margin = np.array([r.margin for r in robs])
+    diameter = np.array([r.diameter for r in u_robs])[rob_of]
+    step = np.array([r.step for r in u_robs])[rob_of]
+    margin = np.array([r.margin for r in u_robs])[rob_of]
     R = 0.5 * diameter
-    start = np.array([sc.start for sc in scs], dtype=np.float64).reshape(B, 2)
-    goal = np.array([sc.goal for sc in scs], dtype=np.float64).reshape(B, 2)
+    start = np.array([sc.start for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
+    goal = np.array([sc.goal for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
     distance = np.hypot(goal[:, 0] - start[:, 0], goal[:, 1] - start[:, 1])
     # the budgets and the caps, row by row as rollout checks them
     short = step < lim.min_step_ratio * distance
@@ -892,54 +896,52 @@ def rollout_batch(
     # the per-row constants (the same arithmetic as _Rollout's)
     band = (step.copy() if fit.band is None else np.full(B, float(fit.band))) if rd.window else np.full(B, math.inf)
     offset_safe = R + margin
-    box = np.empty((4, B))
-    box[:2] = -np.inf
-    box[2:] = np.inf
-    has_bounds = np.zeros(B, dtype=bool)
-    n_real = np.zeros(B, dtype=np.intp)
-    for i, sc in enumerate(scs):
-        n_real[i] = sc.n_obstacles
-        if sc.bounds is not None:
-            has_bounds[i] = True
-            box[:, i] = sc.bounds
+    U = len(u_scs)
+    n_real_u = np.array([sc.n_obstacles for sc in u_scs], dtype=np.intp)
+    bounds_u = np.array([(-np.inf, -np.inf, np.inf, np.inf) if sc.bounds is None else sc.bounds for sc in u_scs])
+    has_bounds = np.array([sc.bounds is not None for sc in u_scs])[sc_of]
+    box = bounds_u[sc_of].T.copy()  # (4, B)
     box[:2] += np.where(has_bounds, R, 0.0)
     box[2:] -= np.where(has_bounds, R, 0.0)
     goal_outside = has_bounds & outside_box(goal[:, 0], goal[:, 1], box)
-    fields = tuple(sc.field_config for sc in scs) if field is None else (field,) * B
+    u_fields = [sc.field_config if field is None else field for sc in u_scs]
     c_field, c_vo = lambda_weights(lams, rd.exponent)
     out = _Outputs(B)
     record = [] if record_paths else None
-    groups: dict[tuple[FieldConfig, bool], list[int]] = {}
-    for i in range(B):
-        groups.setdefault((fields[i], bool(n_real[i])), []).append(i)
+    # rows are rolled out in groups of the same gains and the same "has obstacles"
+    keys: dict[tuple[FieldConfig, bool], int] = {}
+    key_u = np.array([keys.setdefault((u_fields[u], bool(n_real_u[u])), len(keys)) for u in range(U)], dtype=np.intp)
+    key_of = key_u[sc_of]
     # no point of a path lies farther from the origin than this (a path is at most budget * step long)
-    coords = [np.abs(start).max(), np.abs(goal).max()] + [np.abs(sc.centers).max() for sc in scs if sc.n_obstacles]
+    coords = [np.abs(start).max(), np.abs(goal).max()] + [np.abs(sc.centers).max() for sc in u_scs if sc.n_obstacles]
     reach_max = float((budget * step).max()) + float(max(coords))
-    for (fc, _), rows in groups.items():
-        ids = np.array(rows, dtype=np.intp)
-        n = int(n_real[ids].max())
-        Bg = ids.size
+    for (fc, _), g in keys.items():
+        ids = np.flatnonzero(key_of == g) if len(keys) > 1 else np.arange(B)
+        members = np.flatnonzero(key_u == g)
+        n = int(n_real_u[members].max())
         # the obstacles, padded with absent ones at (far, far), radius 0: from any point a path reaches they
         # are farther than rho0 (no repulsion) and than every real obstacle (never the nearest)
         far = 4.0 * (reach_max + fc.rho0) + 1.0
-        obs = np.zeros((4, n, Bg))
-        obs[0:2] = far
-        for j, i in enumerate(rows):
-            sc = scs[i]
+        obs_u = np.zeros((3, n, U))
+        obs_u[0:2] = far
+        for u in members.tolist():
+            sc = u_scs[u]
             k = sc.n_obstacles
-            obs[0, :k, j] = sc.centers[:, 0]
-            obs[1, :k, j] = sc.centers[:, 1]
-            obs[2, :k, j] = sc.radii
-        obs[3] = obs[2] + R[ids]
+            obs_u[0, :k, u] = sc.centers[:, 0]
+            obs_u[1, :k, u] = sc.centers[:, 1]
+            obs_u[2, :k, u] = sc.radii
         Rg, mg, bg = R[ids], margin[ids], band[ids]
+        obs = np.empty((4, n, ids.size))
+        obs[:3] = obs_u[:, :, sc_of[ids]]
+        obs[3] = obs[2] + Rg
         if n:
             gx, gy = goal[ids, 0], goal[ids, 1]
             rho_goal = np.hypot(gx - obs[0], gy - obs[1]) - obs[2]
             goal_safe = rho_goal.min(axis=0) - Rg - mg
             goal_term = window_term(goal_safe, bg, fit.w, fit.S)
         else:
-            goal_safe = np.full(Bg, np.inf)
-            goal_term = np.zeros(Bg)
+            goal_safe = np.full(ids.size, np.inf)
+            goal_term = np.zeros(ids.size)
         goal_rho = goal_safe + offset_safe[ids]
         values = {
             "step": step[ids], "R": Rg, "margin": mg, "offset_safe": offset_safe[ids], "band": bg,
@@ -960,7 +962,8 @@ def rollout_batch(
     min_safe = o.min_rho - offset_safe
     d = o.d_band + closest_term(min_safe, band, fit.w, fit.S)  # 0 where min_safe is inf (no obstacles)
     res = BatchResult(
-        scenarios=scs, robots=robs, fields=fields, fitness_config=fit, planner=pc, reading=rd, lam=lams,
+        scenarios=tuple(u_scs[u] for u in sc_of.tolist()), robots=tuple(u_robs[u] for u in rob_of.tolist()),
+        fields=tuple(u_fields[u] for u in sc_of.tolist()), fitness_config=fit, planner=pc, reading=rd, lam=lams,
         reached=o.reached, collided=o.collided, stuck=o.stuck, steps=o.steps, length=o.length, end=o.end,
         min_safe=min_safe, alphapath=o.alpha, d=np.asarray(d, dtype=np.float64),
         fitness=np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),

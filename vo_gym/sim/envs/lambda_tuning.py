@@ -57,6 +57,22 @@ _SPAN = np.array([o[3] - o[2] for o in _OBS])
 _RANDOM_RANGES = {"diameter": (0.2, 0.8), "step": (0.05, 0.4), "margin": (0.0, 0.4)}
 
 
+def _distinct(items: Sequence[Any]) -> tuple[list[Any], np.ndarray]:
+    """The distinct objects of ``items`` (by identity) and each item's index into them."""
+    if items and all(v is items[0] for v in items):  # the common case: one configuration for every env
+        return [items[0]], np.zeros(len(items), dtype=np.intp)
+    seen: dict[int, int] = {}
+    out: list[Any] = []
+    inv = np.empty(len(items), dtype=np.intp)
+    for i, v in enumerate(items):
+        k = seen.get(id(v))
+        if k is None:
+            k = seen[id(v)] = len(out)
+            out.append(v)
+        inv[i] = k
+    return out, inv
+
+
 def _padded_obstacles(scenarios: Sequence[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Obstacle-major ``cx, cy, r`` of shape ``(n, B)``, padded to the longest list, and which entries are real."""
     B = len(scenarios)
@@ -81,11 +97,10 @@ def _raw_features(
     env computes its observation with a batch of one.
     """
     B = len(scenarios)
+    uniq, of = _distinct(scenarios)
     R = 0.5 * diameter
-    ax = np.array([sc.start[0] for sc in scenarios])
-    ay = np.array([sc.start[1] for sc in scenarios])
-    bx = np.array([sc.goal[0] for sc in scenarios])
-    by = np.array([sc.goal[1] for sc in scenarios])
+    ends = np.array([(*sc.start, *sc.goal) for sc in uniq], dtype=np.float64)[of]
+    ax, ay, bx, by = ends.T
     sx, sy = bx - ax, by - ay
     length = np.hypot(sx, sy)
     raw = np.empty((B, len(_OBS)))
@@ -93,10 +108,10 @@ def _raw_features(
     raw[:, 3] = step / R
     raw[:, 4] = margin / R
     raw[:, 5] = length
-    raw[:, 6] = [float(sc.n_obstacles) for sc in scenarios]
+    raw[:, 6] = np.array([float(sc.n_obstacles) for sc in uniq])[of]
     raw[:, 7:12] = (np.inf, 0.0, 0.0, np.inf, 0.0)
     raw[:, 12] = rho0
-    cx, cy, r, real = _padded_obstacles(scenarios)
+    cx, cy, r, real = (a[:, of] for a in _padded_obstacles(uniq))
     some = real.any(axis=0)
     if some.any():
         t = np.clip(((cx - ax) * sx + (cy - ay) * sy) / (length * length), 0.0, 1.0)
@@ -386,14 +401,26 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
             robot = RobotConfig(diameter=d, step=s, margin=m)
         return robot, self._draw_scenario(options.get("scenario"), robot.radius)
 
+    def _draws_nothing(self, options: dict[str, Any] | None) -> bool:
+        """Whether :meth:`_draw_episode` with ``options`` takes nothing from the generator (a fixed episode)."""
+        options = options or {}
+        if self._fixed_robot is None or {"diameter", "step", "margin"} & set(options):
+            return False
+        spec = options["scenario"] if "scenario" in options else (
+            self._scenario_spec[0] if len(self._scenario_spec) == 1 else "random"
+        )
+        return not (isinstance(spec, str) and spec == "random")
+
     def _observe(self, scenarios: Sequence[Scenario], robots: Sequence[RobotConfig]) -> np.ndarray:
         """The observations of robot ``i`` on scenario ``i``, ``(B, 13)`` float32."""
+        u_robots, r_of = _distinct(robots)
+        u_scs, s_of = _distinct(scenarios)
         raw = _raw_features(
             scenarios,
-            np.array([r.diameter for r in robots]),
-            np.array([r.step for r in robots]),
-            np.array([r.margin for r in robots]),
-            np.array([(self.field or sc.field_config).rho0 for sc in scenarios]),
+            np.array([r.diameter for r in u_robots])[r_of],
+            np.array([r.step for r in u_robots])[r_of],
+            np.array([r.margin for r in u_robots])[r_of],
+            np.array([(self.field or sc.field_config).rho0 for sc in u_scs])[s_of],
         )
         return _normalise(raw)
 
@@ -569,6 +596,7 @@ class LambdaTuningVectorEnv(VectorEnv):
         self.observation_space = batch_space(env.observation_space, N)
         self.action_space = batch_space(env.action_space, N)
         self._rngs: list[np.random.Generator | None] = [None] * N
+        self._seeds: list[int | None] = [None] * N  # the seed of a generator not made yet
         self._robots: list[RobotConfig | None] = [None] * N
         self._scenarios: list[Scenario | None] = [None] * N
         self._obs = np.zeros((N, len(_OBS)), dtype=np.float32)
@@ -679,16 +707,26 @@ class LambdaTuningVectorEnv(VectorEnv):
 
     # -- internals ---------------------------------------------------------------------------------
     def _reset_rows(self, ids: np.ndarray, seeds: Sequence[int | None], options: dict[str, Any]) -> None:
-        """New episodes for the envs ``ids``, each drawn from its own generator as the single env draws them."""
+        """New episodes for the envs ``ids``, each drawn from its own generator as the single env draws them.
+
+        A generator is made from its seed when it is first drawn from (the same state as made at once).
+        """
         env = self.single_env
         self._started = False  # until every env has its episode
         for i, seed in zip(ids.tolist(), seeds):
             if seed is not None:
-                self._rngs[i], _ = seeding.np_random(int(seed))
-            elif self._rngs[i] is None:
-                self._rngs[i], _ = seeding.np_random()
-            env._np_random = self._rngs[i]
-            self._robots[i], self._scenarios[i] = env._draw_episode(options)
+                self._rngs[i], self._seeds[i] = None, int(seed)
+        if env._draws_nothing(options):  # every env gets the same episode
+            robot, sc = env._draw_episode(options)
+            for i in ids.tolist():
+                self._robots[i], self._scenarios[i] = robot, sc
+        else:
+            for i in ids.tolist():
+                if self._rngs[i] is None:
+                    self._rngs[i], _ = seeding.np_random(self._seeds[i])
+                    self._seeds[i] = None
+                env._np_random = self._rngs[i]
+                self._robots[i], self._scenarios[i] = env._draw_episode(options)
         if ids.size:
             self._obs[ids] = env._observe([self._scenarios[i] for i in ids], [self._robots[i] for i in ids])
         self._started = True
@@ -761,12 +799,12 @@ class LambdaTuningVectorEnv(VectorEnv):
         mask = np.zeros(N, dtype=bool)
         mask[ids] = True
         infos: dict[str, Any] = {}
+        u_robots, r_of = _distinct([self._robots[i] for i in ids.tolist()])
         for key in ("diameter", "step", "margin"):
             arr = np.zeros(N)
-            arr[ids] = [getattr(self._robots[i], key) for i in ids]
+            arr[ids] = np.array([getattr(r, key) for r in u_robots])[r_of]
             infos[key], infos["_" + key] = arr, mask.copy()
         names = np.full(N, None, dtype=object)
-        for i in ids.tolist():
-            names[i] = self._scenarios[i].name
+        names[ids] = [self._scenarios[i].name for i in ids.tolist()]
         infos["scenario"], infos["_scenario"] = names, mask.copy()
         return infos
