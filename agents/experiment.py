@@ -714,7 +714,9 @@ def _ci(d: Mapping[str, Any] | None, fmt: str = "{:+.3f}") -> str:
 
 def _steps(m: Mapping[str, Any]) -> str:
     t = m.get("timesteps")
-    return "—" if t is None else (f"{t / 1e6:g}M" if t >= 1e6 else f"{t / 1e3:g}k")
+    if t is None:
+        return "—"
+    return f"{t / 1e6:g}M" if t >= 1e6 else (f"{t / 1e3:g}k" if t >= 1000 else str(t))
 
 
 def merge_summaries(main: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
@@ -843,7 +845,8 @@ def write_docs(summary: Mapping[str, Any], path: str | Path) -> Path:
 
 def copy_episodes(exp: Experiment, out_dir: str | Path, designs: Sequence[str] | None = None) -> list[Path]:
     """Every evaluated run's held-out and validation episodes as small CSV files in ``out_dir``
-    (``<design>-<scenario>-seed<seed>-<split>.csv``), and the static λ's."""
+    (``<design>-<scenario>-<budget>-seed<seed>-<split>.csv``, e.g. ``ppo-residual-random-400k-seed0-test.csv``),
+    and the static λ's."""
     from vo_gym.agents.evaluation import csv_text
 
     out_dir = Path(out_dir)
@@ -852,7 +855,8 @@ def copy_episodes(exp: Experiment, out_dir: str | Path, designs: Sequence[str] |
         for design in designs or DESIGNS:
             for split in ("valid", "test"):
                 for rec in _load_eval(exp, design, scenario, split):
-                    p = out_dir / f"{design}-{scenario}-seed{rec['train_seed']}-{split}.csv"
+                    steps = _steps({"timesteps": exp.timesteps})
+                    p = out_dir / f"{design}-{scenario}-{steps}-seed{rec['train_seed']}-{split}.csv"
                     written.append(write_text_atomic(p, csv_text(rec["episodes"])))
         path = exp.root / f"static-{scenario}.json"
         if path.is_file():
@@ -862,6 +866,11 @@ def copy_episodes(exp: Experiment, out_dir: str | Path, designs: Sequence[str] |
                     p = out_dir / f"static-{which}-{scenario}-{split}.csv"
                     rows = [{"lambda": st[which]["lambda"], **e} for e in st[which][split]]
                     written.append(write_text_atomic(p, csv_text(rows)))
+    for seed in exp.train_seeds:
+        p = amortised_dir(exp, seed) / "eval-amortised.json"
+        if p.is_file():
+            rows = json.loads(p.read_text())["configs"]
+            written.append(write_text_atomic(out_dir / f"amortised-seed{seed}-configs.csv", csv_text(rows)))
     return written
 
 

@@ -94,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 extra = ex.build_summary(other, designs)
                 summary = ex.merge_summaries(summary, extra)
+                if a.episodes_dir:
+                    ex.copy_episodes(other, a.episodes_dir, designs)
             ex.check_summary(summary)
             write_text_atomic(a.out, json.dumps(summary, indent=1) + "\n")
             print(f"wrote {a.out}")

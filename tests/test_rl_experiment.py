@@ -257,7 +257,7 @@ def test_a_tiny_experiment_trains_two_seeds_in_parallel_resumes_and_writes_the_s
     assert again["wall_time_s"] == before
     files = ex.copy_episodes(exp, tmp_path / "eps", ["ppo-residual"])
     assert {f.name for f in files} >= {
-        "ppo-residual-random-seed0-test.csv",
+        "ppo-residual-random-384-seed0-test.csv",
         "static-env_grid-random-test.csv",
     }
     assert np.isfinite(m["aggregate"]["iqm_F"]["value"])
