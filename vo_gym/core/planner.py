@@ -306,18 +306,20 @@ class _WorkingSet:
     """The unfinished paths of one chunk: named rows of arrays that are dropped together.
 
     ``state`` holds what a path carries from step to step; ``geo`` the geometry at its current
-    point (obstacle-major, so that sums and minima over obstacles are element-wise). The constants
+    point (obstacle-major, so that sums and minima over obstacles are element-wise). Each constant
     of :data:`_PARAMS` (``ws.step``, ``ws.goal_x``, ...) and the obstacles (``ws.cx, ws.cy, ws.rad,
-    ws.reach``) are either shared by every row (numbers, and ``(n, 1)`` columns: one robot on one
-    scenario, :func:`rollout`) or per row (``per_row``: rows of ``par`` and ``obs``, dropped with the
-    paths: :func:`rollout_batch`); the loop reads them from the working set either way.
+    ws.reach``) is either shared by every row (a number; ``(n, 1)`` columns: always in :func:`rollout`,
+    one robot on one scenario) or held per row (the names ``per_row``, rows of ``par``; ``obs``:
+    in :func:`rollout_batch`, dropped with the paths); the loop reads them from the working set
+    either way.
     """
 
     STATE = ("x", "y", "c_field", "c_vo", "dir_x", "dir_y", "alpha", "d_band", "min_rho")
 
     def __init__(
         self, start_x, start_y, c_field: np.ndarray, c_vo: np.ndarray, idx: np.ndarray, n_obs: int,
-        has_radius: bool, params: dict | np.ndarray, obstacles: tuple | np.ndarray, has_box: bool = True,
+        has_radius: bool, shared: dict, obstacles: tuple | np.ndarray, per_row: tuple[str, ...] = (),
+        par: np.ndarray | None = None, has_box: bool = False,
     ) -> None:
         self.state = np.empty((len(self.STATE), idx.size))
         self.state[0] = start_x
@@ -333,15 +335,13 @@ class _WorkingSet:
         self.n_obs = n_obs
         self.has_radius = has_radius  # else rho is dist: no subtraction
         self.geo = np.empty((0, idx.size))
-        self.per_row = isinstance(params, np.ndarray)
-        self.has_box = has_box
-        if self.per_row:
-            self.par = params  # (len(_PARAMS), size)
-            self.obs = obstacles  # (4, n, size): cx, cy, rad, reach
+        self.__dict__.update(shared)  # the shared constants (with "box" when no constant is per row)
+        self.per_row, self.par, self.has_box = per_row, par, has_box  # par: (len(per_row), size)
+        self.obs_per_row = isinstance(obstacles, np.ndarray)
+        self.obs = obstacles  # (4, n, size) when per row: cx, cy, rad, reach
+        self.cx, self.cy, self.rad, self.reach = obstacles
+        if par is not None:
             self._bind_par()
-        else:
-            self.__dict__.update(params)  # the shared numbers, and "box"
-            self.cx, self.cy, self.rad, self.reach = obstacles
         self._bind_state()
 
     def _bind_state(self) -> None:
@@ -349,9 +349,8 @@ class _WorkingSet:
          self.alpha, self.d_band, self.min_rho) = self.state  # fmt: skip
 
     def _bind_par(self) -> None:
-        self.__dict__.update(zip(_PARAMS, self.par))
+        self.__dict__.update(zip(self.per_row, self.par))
         self.box = (self.box_x0, self.box_y0, self.box_x1, self.box_y1) if self.has_box else None
-        self.cx, self.cy, self.rad, self.reach = self.obs
 
     def _bind_geo(self) -> None:
         n, g = self.n_obs, self.geo
@@ -389,7 +388,7 @@ class _WorkingSet:
 
     def obstacles_at(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``cx, cy, reach`` for the positions ``rows`` (the shared columns as they are)."""
-        if self.per_row:
+        if self.obs_per_row:
             return self.cx[:, rows], self.cy[:, rows], self.reach[:, rows]
         return self.cx, self.cy, self.reach
 
@@ -402,9 +401,11 @@ class _WorkingSet:
         self.size = self.idx.size
         self.collided = self.collided[keep]
         self.near = None
-        if self.per_row:
-            self.par = self.par[:, keep]
+        if self.obs_per_row:
             self.obs = self.obs[:, :, keep]
+            self.cx, self.cy, self.rad, self.reach = self.obs
+        if self.par is not None:
+            self.par = self.par[:, keep]
             self._bind_par()
         self._bind_state()
         self._bind_geo()
@@ -612,25 +613,45 @@ class _Rollout:
 
 
 class _RowsRollout(_Rollout):
-    """The rows ``ids`` of a :func:`rollout_batch`: one group sharing gains and obstacle count, per-row constants."""
+    """The rows ``ids`` of a :func:`rollout_batch`: one group sharing gains and "has obstacles".
 
-    def __init__(self, fc, pc, reading, w, S, out, record, B, ids, par, obs, start, c_field, c_vo, has_box):
+    ``values``: each constant of :data:`_PARAMS` per row; a constant equal on every row is shared (a
+    number), as are the obstacles when every row has the same ones (``obs`` then ``(4, n, 1)``).
+    """
+
+    def __init__(self, fc, pc, reading, w, S, out, record, B, ids, values, obs, start, c_field, c_vo, has_box):
         self.fc, self.pc, self.reading, self.w, self.S = fc, pc, reading, w, S
         self.out, self.record, self.B, self.ids = out, record, B, ids
-        self.par, self.obs, self.start, self.c_field, self.c_vo = par, obs, start, c_field, c_vo
-        self.has_box = has_box
+        self.start, self.c_field, self.c_vo, self.has_box = start, c_field, c_vo, has_box
         self.n_obs = obs.shape[1]
         self.has_radius = bool(np.any(obs[2] > 0))
-        p = dict(zip(_PARAMS, par))
-        self.near_in_band = bool(np.all(p["near_rho"] <= p["inband_rho"]))
-        self.min_budget = float(p["budget"].min())
+        self.near_in_band = bool(np.all(values["near_rho"] <= values["inband_rho"]))
+        self.min_budget = float(values["budget"].min())
+        self.shared: dict = {}
+        per_row = []
+        for k in _PARAMS:
+            v = values[k]
+            if np.all(v == v[0]):
+                self.shared[k] = float(v[0])
+            else:
+                per_row.append(k)
+        self.per_row = tuple(per_row)
+        self.par = np.stack([values[k] for k in per_row]) if per_row else None
+        if not self.per_row:
+            box = tuple(self.shared[k] for k in ("box_x0", "box_y0", "box_x1", "box_y1"))
+            self.shared["box"] = box if has_box else None
+        self.obs = obs
+        self.obs_shared = obs.shape[2] == 1
 
     def run(self, chunk: int) -> None:  # type: ignore[override]
+        obs = self.obs
+        shared_obs = (obs[0], obs[1], obs[2], obs[3]) if self.obs_shared else None
         for lo in range(0, self.ids.size, chunk):
             s = slice(lo, lo + chunk)
             self._chunk(_WorkingSet(
                 self.start[s, 0], self.start[s, 1], self.c_field[s], self.c_vo[s], self.ids[s], self.n_obs,
-                self.has_radius, self.par[:, s].copy(), self.obs[:, :, s].copy(), self.has_box,
+                self.has_radius, self.shared, shared_obs if self.obs_shared else obs[:, :, s].copy(),
+                self.per_row, None if self.par is None else self.par[:, s].copy(), self.has_box,
             ))  # fmt: skip
 
 
@@ -714,12 +735,15 @@ class BatchResult:
     The outcome arrays (shape ``(B,)`` unless stated) mean what they mean in :class:`RolloutResult`, and
     row ``i`` equals ``rollout(scenarios[i], robots[i], lam[i])`` (bit for bit: the tests compare them);
     the per-row constants are arrays too (``start``, ``goal``: ``(B, 2)``; ``distance``, ``diameter``,
-    ``step``, ``margin``, ``radius``).
+    ``step``, ``margin``, ``radius``). The rows' scenarios, robots and gains are held as the distinct
+    ones and each row's index into them (``scenarios``, ``robots``, ``fields``: one per row).
     """
 
-    scenarios: tuple[Scenario, ...]
-    robots: tuple[RobotConfig, ...]
-    fields: tuple[FieldConfig, ...]
+    distinct_scenarios: tuple[Scenario, ...]
+    scenario_index: np.ndarray
+    distinct_robots: tuple[RobotConfig, ...]
+    robot_index: np.ndarray
+    distinct_fields: tuple[FieldConfig, ...]
     fitness_config: FitnessConfig
     planner: PlannerConfig
     reading: Reading
@@ -745,6 +769,21 @@ class BatchResult:
 
     def __len__(self) -> int:
         return int(self.lam.shape[0])
+
+    @cached_property
+    def scenarios(self) -> tuple[Scenario, ...]:
+        """Each row's scenario."""
+        return tuple(self.distinct_scenarios[u] for u in self.scenario_index.tolist())
+
+    @cached_property
+    def robots(self) -> tuple[RobotConfig, ...]:
+        """Each row's robot."""
+        return tuple(self.distinct_robots[u] for u in self.robot_index.tolist())
+
+    @cached_property
+    def fields(self) -> tuple[FieldConfig, ...]:
+        """Each row's gains."""
+        return tuple(self.distinct_fields[u] for u in self.scenario_index.tolist())
 
     @property
     def radius(self) -> np.ndarray:
@@ -931,12 +970,14 @@ def rollout_batch(
             obs_u[1, :k, u] = sc.centers[:, 1]
             obs_u[2, :k, u] = sc.radii
         Rg, mg, bg = R[ids], margin[ids], band[ids]
-        obs = np.empty((4, n, ids.size))
-        obs[:3] = obs_u[:, :, sc_of[ids]]
-        obs[3] = obs[2] + Rg
+        one = members.size == 1 and bool(np.all(Rg == Rg[0]))  # the same obstacles for every row: shared
+        cols = members[:1] if one else sc_of[ids]
+        obs = np.empty((4, n, cols.size))
+        obs[:3] = obs_u[:, :, cols]
+        obs[3] = obs[2] + (Rg[:1] if one else Rg)
         if n:
             gx, gy = goal[ids, 0], goal[ids, 1]
-            rho_goal = np.hypot(gx - obs[0], gy - obs[1]) - obs[2]
+            rho_goal = np.hypot(gx - obs[0], gy - obs[1]) - obs[2]  # (n, rows), broadcast when shared
             goal_safe = rho_goal.min(axis=0) - Rg - mg
             goal_term = window_term(goal_safe, bg, fit.w, fit.S)
         else:
@@ -951,9 +992,8 @@ def rollout_batch(
             "budget": budget[ids], "box_x0": box[0, ids], "box_y0": box[1, ids], "box_x1": box[2, ids],
             "box_y1": box[3, ids],
         }  # fmt: skip
-        par = np.stack([values[k] for k in _PARAMS])
         run = _RowsRollout(
-            fc, pc, rd, fit.w, fit.S, out, record, B, ids, par, obs, start[ids], c_field[ids], c_vo[ids],
+            fc, pc, rd, fit.w, fit.S, out, record, B, ids, values, obs, start[ids], c_field[ids], c_vo[ids],
             bool(has_bounds[ids].any()),
         )
         run.run(lim.chunk)
@@ -962,8 +1002,8 @@ def rollout_batch(
     min_safe = o.min_rho - offset_safe
     d = o.d_band + closest_term(min_safe, band, fit.w, fit.S)  # 0 where min_safe is inf (no obstacles)
     res = BatchResult(
-        scenarios=tuple(u_scs[u] for u in sc_of.tolist()), robots=tuple(u_robs[u] for u in rob_of.tolist()),
-        fields=tuple(u_fields[u] for u in sc_of.tolist()), fitness_config=fit, planner=pc, reading=rd, lam=lams,
+        distinct_scenarios=tuple(u_scs), scenario_index=sc_of, distinct_robots=tuple(u_robs), robot_index=rob_of,
+        distinct_fields=tuple(u_fields), fitness_config=fit, planner=pc, reading=rd, lam=lams,
         reached=o.reached, collided=o.collided, stuck=o.stuck, steps=o.steps, length=o.length, end=o.end,
         min_safe=min_safe, alphapath=o.alpha, d=np.asarray(d, dtype=np.float64),
         fitness=np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),

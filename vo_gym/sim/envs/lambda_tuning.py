@@ -5,6 +5,9 @@ draws (or takes) a robot configuration and a scenario, the agent answers with on
 is rolled out with the core planner (:func:`vo_gym.core.planner.rollout`) and the episode ends with the
 reward ``-F``. A policy trained on it amortises the tuning: it predicts lam for configurations it has
 never seen.
+
+:class:`LambdaTuningVectorEnv` (the ``vector_entry_point``) runs N of these envs with one batched
+rollout per step, as Gymnasium's ``cartpole.py`` keeps ``CartPoleVectorEnv`` beside ``CartPoleEnv``.
 """
 
 from __future__ import annotations
@@ -225,8 +228,10 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
     Per episode, each of ``diameter``, ``step``, ``margin`` is its fixed value or drawn uniformly from
     its ``(low, high)`` range; with ``step_le_radius`` (the paper's assumption 4), a drawn step is drawn
     from ``(low, min(high, radius))`` instead (the radius itself when ``low`` exceeds it). The scenario is the given one, ``"random"`` (``n_obstacles`` random circles
-    from :func:`vo_gym.core.generators.random_scenario`, drawn from the env's generator) or drawn from a list
-    of scenarios. Everything random comes from ``self.np_random``: ``reset(seed=s)`` is deterministic.
+    from :func:`vo_gym.core.generators.random_scenario`, drawn from the env's generator, with start and goal
+    at least ``max(0.25, radius)`` metres from the walls, as VirtualObstacle-v0 draws them, so that the
+    robot fits at both) or drawn from a list of scenarios. Everything random comes from
+    ``self.np_random``: ``reset(seed=s)`` is deterministic.
 
     ## Episode End
 
@@ -240,8 +245,10 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
     ``min_clearance`` (metres), ``reached``, ``collided``, ``stuck``, ``steps``, ``length`` (metres),
     ``lam`` (after clipping), ``penalised`` (the reward is not ``-F``), ``remaining`` (metres from the
     path's end to the goal), ``diameter``,
-    ``step``, ``margin``, ``scenario`` (its name), and ``path`` (``(n, 2)`` metres) when
-    ``record_path`` or a render mode is set. ``reset`` returns the configuration and scenario name.
+    ``step``, ``margin``, ``scenario`` (its name), and ``path`` (a tuple of ``(x, y)`` points, metres,
+    start and end included, so that Gymnasium's vector envs can stack the infos of paths of different
+    lengths) when ``record_path`` or a render mode is set. ``reset`` returns the configuration and
+    scenario name.
 
     ## Arguments
 
@@ -270,9 +277,24 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
 
     `reset(options=...)` accepts `diameter`, `step`, `margin` (numbers) and `scenario` for one episode.
 
+    ## Vector env
+
+    ```python
+    >>> envs = gym.make_vec("vo_gym/LambdaTuning-v0", num_envs=1024, vectorization_mode="vector_entry_point",
+    ...                     randomize=True)
+    ```
+
+    returns a :class:`LambdaTuningVectorEnv`: 1024 of these envs (the same keyword arguments, seeded
+    ``seed + i``) whose episodes one batched rollout evaluates at each step
+    (:func:`vo_gym.core.planner.rollout_batch`, a robot and a scenario per row); it gives what
+    ``vectorization_mode="sync"`` gives (the tests compare them), many times faster (docs/env.md).
+    ``autoreset_mode="SameStep"`` rolls out at every step, and
+    :meth:`LambdaTuningVectorEnv.evaluate` scores several lam per configuration at once.
+
     ## Version History
 
-    * v0: Initial version.
+    * v0: Initial version (random scenarios keep a robot radius off the walls; ``info["path"]`` is a
+      tuple of points).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1}
