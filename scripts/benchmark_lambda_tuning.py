@@ -8,8 +8,8 @@ For each case (the paper's test case with its first robot, ``fixed``; random rob
 - the native vector env, ``gym.make_vec(..., vectorization_mode="vector_entry_point")``, in Gymnasium's
   default next-step autoreset (every other step starts new episodes) and with ``autoreset_mode="SameStep"``
   (every step rolls out);
-- :meth:`LambdaTuningVectorEnv.evaluate`, K lam per configuration in one rollout (what a lam table or
-  a batch of SAC actions needs), as rows per second;
+- :meth:`LambdaTuningVectorEnv.evaluate`, K lam per configuration in one rollout without the paths
+  (what a lam table or a regret evaluation needs), as rows (paths) per second;
 
 at N = 64, 256 and 1024 envs. An episode is one reset and one step (the step rolls out the whole path).
 Each figure is the best of ``--repeats`` timed runs of about ``--episodes`` episodes.
@@ -94,7 +94,7 @@ def evaluate_rate(kwargs: dict, n: int, k: int, rows: int, repeats: int) -> floa
 
     def run() -> int:
         for _ in range(calls):
-            envs.unwrapped.evaluate(lams)
+            envs.unwrapped.evaluate(lams, record_paths=False)
         return calls * n * k
 
     rate = best_rate(run, repeats)
@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"{nat / single:>12.1f}x {nat / sync:>10.1f}x {ev:>16,.0f}"
             )
     print("native: next-step autoreset (Gymnasium's default); native same: autoreset_mode='SameStep'")
-    print(f"evaluate: LambdaTuningVectorEnv.evaluate with {args.k} lam per configuration, rows (paths) per second")
+    print(f"evaluate: LambdaTuningVectorEnv.evaluate(record_paths=False), {args.k} lam per configuration, paths/s")
     return 0
 
 

@@ -157,6 +157,9 @@ def test_evaluate_scores_every_env_like_the_single_envs_evaluate():
         np.testing.assert_array_equal(res.fitness[3 * i : 3 * i + 3], one.fitness)
     one_each, _ = v.evaluate(lams[:, 0])
     np.testing.assert_array_equal(one_each[:, 0], rewards[:, 0])
+    scores, bare = v.evaluate(lams, record_paths=False)
+    np.testing.assert_array_equal(scores, rewards)
+    assert not bare.has_paths and res.has_paths
     # the episodes go on: a step after evaluate scores the same configurations
     _, r, *_ = v.step(lams[:, :1])
     np.testing.assert_array_equal(r, rewards[:, 0])

@@ -692,10 +692,13 @@ class LambdaTuningVectorEnv(VectorEnv):
             self._autoreset = terminated | truncated
         return self._obs.copy(), rewards, terminated, truncated, infos
 
-    def evaluate(self, lams: Sequence[float] | np.ndarray) -> tuple[np.ndarray, BatchResult]:
+    def evaluate(
+        self, lams: Sequence[float] | np.ndarray, *, record_paths: bool = True
+    ) -> tuple[np.ndarray, BatchResult]:
         """Rewards of several lam on each env's current configuration, in one batched rollout.
 
         ``lams``: shape ``(num_envs,)`` (one lam per env) or ``(num_envs, K)`` (K per env); clipped to [0, 1].
+        ``record_paths=False`` keeps only the scores (faster, and the memory bounded for large K).
         Returns ``(rewards, rollout)``: rewards of shape ``(num_envs, K)`` as :meth:`step` would give them
         and the :class:`~vo_gym.core.planner.BatchResult` of the ``num_envs * K`` rows (env ``i``'s lam ``k``
         is row ``i * K + k``). The episodes go on: nothing is reset or ended.
@@ -711,7 +714,7 @@ class LambdaTuningVectorEnv(VectorEnv):
             raise ValueError(f"lams must be finite numbers of shape ({N},) or ({N}, K), got shape {arr.shape}")
         K = 1 if arr.ndim == 1 else arr.shape[1]
         rows = np.repeat(np.arange(N), K)
-        res = self._rollout(rows, np.clip(arr.reshape(-1), 0.0, 1.0), True)
+        res = self._rollout(rows, np.clip(arr.reshape(-1), 0.0, 1.0), bool(record_paths))
         return self._rewards(res).reshape(N, K), res
 
     def close_extras(self, **kwargs: Any) -> None:
