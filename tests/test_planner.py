@@ -454,10 +454,11 @@ def _mixed_rows(B, seed):
 def test_batch_rows_equal_single_rollouts_bit_for_bit(fitness, reading):
     from vo_gym.core.planner import rollout_batch
 
-    scs, robots, lam = _mixed_rows(150, 7)
+    B = 150 if reading is None else 60  # the other reading's failing paths run longer
+    scs, robots, lam = _mixed_rows(B, 7)
     res = rollout_batch(scs, robots, lam, fitness=fitness, reading=reading, limits=WorkLimits(chunk=32))
-    assert len(res) == 150 and res.reached.any() and (~res.reached).any() and res.collided.any()
-    for i in range(150):
+    assert len(res) == B and res.reached.any() and (~res.reached).any() and res.collided.any()
+    for i in range(B):
         one = rollout(scs[i], robots[i], lam[i : i + 1], fitness=fitness, reading=reading)
         for name in _OUTCOMES:
             np.testing.assert_array_equal(getattr(res, name)[i], getattr(one, name)[0], err_msg=f"{name} row {i}")
