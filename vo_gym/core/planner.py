@@ -9,6 +9,10 @@ scores in one pass. Finished paths leave the working set, so the cost is proport
 number of points; large batches run in chunks of :attr:`WorkLimits.chunk` rows, so that the memory
 stays bounded when paths are not recorded.
 
+:func:`rollout_batch` is the same loop with a robot and a scenario per row (its rows equal
+:func:`rollout`'s bit for bit): what a vector env of one-step tuning episodes needs, N configurations
+at once.
+
 Contacts are flagged as the pymunk world flags them: a point where the robot overlaps an obstacle,
 a straight move between two points that passes through an obstacle inflated by the robot's radius
 (:func:`vo_gym.core.geometry.segment_hits_circle`), or a point outside the scenario's ``bounds``.

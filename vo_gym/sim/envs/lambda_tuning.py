@@ -407,13 +407,14 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _draw_episode(self, options: dict[str, Any] | None) -> tuple[RobotConfig, Scenario]:
         """The robot and scenario of a new episode, drawn from ``self.np_random`` (``options`` as :meth:`reset`'s)."""
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"diameter", "step", "margin", "scenario"})
-        if unknown:
-            raise ValueError(
-                f"reset options: unknown key(s) {unknown}; expected some of diameter, step, margin, scenario"
-            )
-        if self._fixed_robot is not None and not ({"diameter", "step", "margin"} & set(options)):
+        options = options or {}
+        if options:
+            unknown = sorted(set(options) - {"diameter", "step", "margin", "scenario"})
+            if unknown:
+                raise ValueError(
+                    f"reset options: unknown key(s) {unknown}; expected some of diameter, step, margin, scenario"
+                )
+        if self._fixed_robot is not None and not (options and {"diameter", "step", "margin"} & set(options)):
             robot = self._fixed_robot
         else:
             d = options["diameter"] if "diameter" in options else self._draw("diameter")
