@@ -535,3 +535,29 @@ def test_batch_refuses_bad_input_in_one_line():
         rollout_batch("paper-a3", ROBOT, np.zeros(1000), limits=WorkLimits(max_bytes=1e5))
     with pytest.raises(ValueError, match="step must be >="):
         rollout_batch("paper-a3", [ROBOT, tiny], [0.1, 0.2], limits=WorkLimits(min_step_ratio=1e-3))
+
+
+@pytest.mark.filterwarnings("ignore::vo_gym.core.config.StepSizeWarning")
+def test_algorithm2_batch_finds_each_configurations_lambda_as_algorithm2_does():
+    from vo_gym.core.algorithm2 import algorithm2, algorithm2_batch
+
+    robots = [RobotConfig(diameter=d, step=s, margin=m) for d, s, m in
+              ((0.3, 0.1, 0.113), (0.4, 0.2, 0.4), (0.5, 0.2, 0.05), (0.8, 0.4, 0.3), (3.0, 0.1, 0.1))]  # fmt: skip
+    for scenario, blind in (("paper-a3", False), ("paper-a2", True), ("paper-a3", True)):
+        out = algorithm2_batch(robots, scenario, resolution=0.02, collision_blind=blind)
+        assert out.grid.size == 51 and len(out.rollout) == 5 * 51
+        assert out.found[:4].all() and out.found[4] == blind  # the 3 m robot collides at every lam
+        for c, robot in enumerate(robots):
+            try:
+                want = algorithm2(robot, scenario, resolution=0.02, collision_blind=blind)
+            except ValueError:
+                assert not out.found[c] and np.isnan(out.lam[c]) and out.fitness[c] == np.inf
+                continue
+            assert out.found[c] and out.lam[c] == want.lam and out.index[c] == want.index
+            assert out.fitness[c] == want.fitness
+    mixed = algorithm2_batch(robots[:2], ["paper-a3", "paper-a2"], resolution=0.05)
+    assert mixed.lam[1] == algorithm2_batch(robots[1], "paper-a2", resolution=0.05).lam[0]
+    with pytest.raises(ValueError, match="one scenario or one per robot"):
+        algorithm2_batch(robots, ["paper-a3"], resolution=0.05)
+    with pytest.raises(ValueError, match="at least one RobotConfig"):
+        algorithm2_batch([], "paper-a3")

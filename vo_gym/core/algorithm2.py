@@ -19,6 +19,8 @@ __all__ = [
     "lambda_grid",
     "algorithm2",
     "GridResult",
+    "algorithm2_batch",
+    "GridBatch",
     "penalised_fitness",
     "acceptable",
     "remaining_distance",
@@ -222,3 +224,69 @@ def algorithm2(
     F = np.where(ok, res.fitness, np.inf)
     i = int(np.argmin(F))
     return GridResult(lam=float(grid[i]), index=i, grid=grid, rollout=res)
+
+
+@dataclass(frozen=True)
+class GridBatch:
+    """The outcome of :func:`algorithm2_batch`: Algorithm 2 for each of C robot configurations.
+
+    Attributes:
+        lam: the best lam of each configuration, shape ``(C,)`` (``nan`` where no lam qualifies).
+        index: its position in ``grid`` (``-1`` where none qualifies).
+        fitness: its F (``inf`` where none qualifies).
+        grid: the lam values evaluated (the same for every configuration).
+        rollout: the batched rollout, configuration ``c``'s lam ``k`` at row ``c * len(grid) + k``.
+    """
+
+    lam: np.ndarray
+    index: np.ndarray
+    fitness: np.ndarray
+    grid: np.ndarray
+    rollout: BatchResult
+
+    @property
+    def found(self) -> np.ndarray:
+        """Which configurations have a qualifying lam."""
+        return self.index >= 0
+
+
+def algorithm2_batch(
+    robots: RobotConfig | list | tuple,
+    scenarios: Scenario | str | list | tuple = "paper-a3",
+    *,
+    resolution: float = 0.01,
+    field: FieldConfig | None = None,
+    fitness: FitnessConfig | None = None,
+    planner: PlannerConfig | None = None,
+    collision_blind: bool = False,
+    record_paths: bool = False,
+) -> GridBatch:
+    """:func:`algorithm2` for many configurations (robot ``i`` on scenario ``i``, or one scenario for all) at once.
+
+    Every configuration's grid is rolled out in one :func:`vo_gym.core.planner.rollout_batch` call
+    (``C * len(grid)`` rows), and each configuration keeps the lowest F among its qualifying lam, as
+    :func:`algorithm2` does (the same lam, bit for bit). A configuration where no lam qualifies gets
+    ``lam = nan`` instead of an error (see :attr:`GridBatch.found`).
+    """
+    from vo_gym.core.planner import rollout_batch
+
+    robs = list(robots) if isinstance(robots, (list, tuple)) else [robots]
+    C = len(robs)
+    if C == 0:
+        raise ValueError("robots must hold at least one RobotConfig, got none")
+    scs = list(scenarios) if isinstance(scenarios, (list, tuple)) else [scenarios] * C
+    if len(scs) != C:
+        raise ValueError(f"scenarios must be one scenario or one per robot ({C}), got {len(scs)}")
+    grid = lambda_grid(resolution)
+    G = grid.size
+    res = rollout_batch(
+        [sc for sc in scs for _ in range(G)], [r for r in robs for _ in range(G)], np.tile(grid, C),
+        field=field, fitness=fitness, planner=planner, record_paths=record_paths,
+    )  # fmt: skip
+    ok = acceptable(res, "allow" if collision_blind else "fail").reshape(C, G)
+    F = np.where(ok, res.fitness.reshape(C, G), np.inf)
+    index = np.where(ok.any(axis=1), np.argmin(F, axis=1), -1)
+    rows = np.arange(C)
+    best = np.where(index >= 0, F[rows, np.maximum(index, 0)], np.inf)
+    lam = np.where(index >= 0, grid[np.maximum(index, 0)], np.nan)
+    return GridBatch(lam=lam, index=index, fitness=best, grid=grid, rollout=res)
