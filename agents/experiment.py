@@ -446,9 +446,15 @@ def _load_eval(exp: Experiment, design: str, scenario: str, split: str) -> list[
     """The cached evaluations of the design's seeds on ``split`` (complete runs only)."""
     out = []
     for seed in exp.train_seeds:
-        p = run_dir(exp, design, scenario, seed) / f"eval-{split}.json"
+        run = run_dir(exp, design, scenario, seed)
+        p = run / f"eval-{split}.json"
         if p.is_file():
             rec = json.loads(p.read_text())
+            steps = policy_steps(run / "policy.safetensors")
+            if steps is not None and (
+                rec.get("num_timesteps") != steps or not _complete(run, run_config(exp, design, scenario, seed))
+            ):
+                continue  # an evaluation of another policy, or a run short of this experiment's budget
             if rec.get("seeds") == exp.seeds(split):
                 rec["train_seed"] = seed
                 out.append(rec)

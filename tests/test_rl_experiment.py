@@ -307,3 +307,24 @@ def test_the_script_reports_bad_arguments_in_one_line(tmp_path, capsys):
     assert err.startswith("error: design 'nope' is not one of") and "\n" not in err
     assert mod.main(["summary", "--root", str(tmp_path), "--timesteps", "0"]) == 2
     assert "timesteps must be a whole number >= 1" in capsys.readouterr().err
+
+
+def test_an_evaluation_of_another_policy_or_a_run_short_of_the_budget_is_left_out(tmp_path):
+    from safetensors.torch import save_file
+
+    exp, _ = _fake_experiment(tmp_path)
+    run = ex.run_dir(exp, "ppo-residual", "random", 1000)
+    # the run's policy has 9 steps, its cached evaluation was of a policy of 8: stale
+    save_file({}, str(run / "policy.safetensors"), metadata={"num_timesteps": "9"})
+    (m,) = ex.build_summary(exp, ["ppo-residual"])["methods"]
+    assert [s["seed"] for s in m["seeds"]] == [0]
+    # the evaluation of this very policy, but the run is short of the experiment's 500k steps
+    save_file({}, str(run / "policy.safetensors"), metadata={"num_timesteps": "8"})
+    (m,) = ex.build_summary(exp, ["ppo-residual"])["methods"]
+    assert [s["seed"] for s in m["seeds"]] == [0]
+    save_file({}, str(run / "policy.safetensors"), metadata={"num_timesteps": "500000"})
+    (run / "eval-test.json").write_text(
+        (run / "eval-test.json").read_text().replace('"num_timesteps": 8', '"num_timesteps": 500000')
+    )
+    (m,) = ex.build_summary(exp, ["ppo-residual"])["methods"]
+    assert [s["seed"] for s in m["seeds"]] == [0, 1000]
