@@ -152,7 +152,86 @@ def _path_points(record: list, offsets: np.ndarray, appended: np.ndarray, start,
 
 
 @dataclass(frozen=True, eq=False)
-class RolloutResult:
+class _PathRows:
+    """What :class:`RolloutResult` and :class:`BatchResult` share: the outcome arrays, the rows' points,
+    terms and summaries.
+
+    A subclass adds ``_record`` and ``min_clearance``, and says in :meth:`_ends` where its paths start
+    and end (complex, shared or one per row).
+    """
+
+    lam: np.ndarray
+    reached: np.ndarray
+    collided: np.ndarray
+    stuck: np.ndarray
+    steps: np.ndarray
+    length: np.ndarray
+    end: np.ndarray
+    min_safe: np.ndarray
+    alphapath: np.ndarray
+    d: np.ndarray
+    fitness: np.ndarray
+    n_points: np.ndarray
+
+    def _ends(self):
+        raise NotImplementedError
+
+    def __len__(self) -> int:
+        return int(self.lam.shape[0])
+
+    @property
+    def has_paths(self) -> bool:
+        """Whether the points were recorded (``record_paths=True``)."""
+        return self._record is not None
+
+    @cached_property
+    def offsets(self) -> np.ndarray:
+        """Path ``i`` is ``points[offsets[i]:offsets[i + 1]]``; shape ``(B + 1,)``."""
+        if self._record is None:
+            raise ValueError("this rollout was made with record_paths=False: it holds no points")
+        offsets = np.zeros(len(self) + 1, dtype=np.int64)
+        np.cumsum(self.n_points, out=offsets[1:])
+        return offsets
+
+    @cached_property
+    def points(self) -> np.ndarray:
+        """All points, path after path, shape ``(sum of n_points, 2)``.
+
+        The rollout keeps the points in the order it made them (step after step); they are put in
+        path order on first access.
+        """
+        start, goal = self._ends()
+        return _path_points(self._record, self.offsets, self.reached & (self.n_points > self.steps + 1), start, goal)
+
+    @property
+    def terms(self) -> FitnessTerms:
+        return FitnessTerms(self.alphapath, self.d, self.fitness, self.min_safe, self.reached)
+
+    def path(self, i: int) -> np.ndarray:
+        """The points of path ``i``, shape ``(n_i, 2)``."""
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"path index {i} out of range for a batch of {len(self)}")
+        i %= len(self)
+        return self.points[self.offsets[i] : self.offsets[i + 1]]
+
+    def summary(self, i: int) -> dict[str, float | bool | int]:
+        """Plain numbers for path ``i``."""
+        return {
+            "lambda": float(self.lam[i]),
+            "fitness": float(self.fitness[i]),
+            "alphapath": float(self.alphapath[i]),
+            "d": float(self.d[i]),
+            "min_safe": float(self.min_safe[i]),
+            "min_clearance": float(self.min_clearance[i]),
+            "reached": bool(self.reached[i]),
+            "collided": bool(self.collided[i]),
+            "steps": int(self.steps[i]),
+            "length": float(self.length[i]),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class RolloutResult(_PathRows):
     """Paths of a batch of lam values on one scenario, with their fitness terms.
 
     Arrays have shape ``(B,)`` unless stated. Points are stored flat: path ``i`` is
@@ -176,67 +255,18 @@ class RolloutResult:
     robot: RobotConfig
     field: FieldConfig
     fitness_config: FitnessConfig
-    lam: np.ndarray
-    reached: np.ndarray
-    collided: np.ndarray
-    stuck: np.ndarray
-    steps: np.ndarray
-    length: np.ndarray
-    end: np.ndarray
-    min_safe: np.ndarray
-    alphapath: np.ndarray
-    d: np.ndarray
-    fitness: np.ndarray
-    n_points: np.ndarray
     planner: PlannerConfig = PlannerConfig()
     reading: Reading = MODEL_READING
     # the points in the order the rollout made them: (step, rows or None for all, xs, ys)
     _record: list | None = dataclass_field(default=None, init=False, repr=False)
 
-    @property
-    def has_paths(self) -> bool:
-        """Whether the points were recorded (``record_paths=True``)."""
-        return self._record is not None
-
-    @cached_property
-    def offsets(self) -> np.ndarray:
-        """Path ``i`` is ``points[offsets[i]:offsets[i + 1]]``; shape ``(B + 1,)``."""
-        if self._record is None:
-            raise ValueError("this rollout was made with record_paths=False: it holds no points")
-        offsets = np.zeros(len(self) + 1, dtype=np.int64)
-        np.cumsum(self.n_points, out=offsets[1:])
-        return offsets
-
-    @cached_property
-    def points(self) -> np.ndarray:
-        """All points, path after path, shape ``(sum of n_points, 2)``.
-
-        The rollout keeps the points in the order it made them (step after step); they are put in
-        path order on first access.
-        """
-        return _path_points(
-            self._record, self.offsets, self.reached & (self.n_points > self.steps + 1),
-            complex(*self.scenario.start), complex(*self.scenario.goal),
-        )
-
-    def __len__(self) -> int:
-        return int(self.lam.shape[0])
+    def _ends(self):
+        return complex(*self.scenario.start), complex(*self.scenario.goal)
 
     @property
     def min_clearance(self) -> np.ndarray:
         """The smallest ``min_i rho_i - R_r`` along each path, metres."""
         return self.min_safe + self.robot.margin
-
-    @property
-    def terms(self) -> FitnessTerms:
-        return FitnessTerms(self.alphapath, self.d, self.fitness, self.min_safe, self.reached)
-
-    def path(self, i: int) -> np.ndarray:
-        """The points of path ``i``, shape ``(n_i, 2)``."""
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"path index {i} out of range for a batch of {len(self)}")
-        i %= len(self)
-        return self.points[self.offsets[i] : self.offsets[i + 1]]
 
     @cached_property
     def paths(self) -> list[np.ndarray]:
@@ -249,20 +279,6 @@ class RolloutResult:
             raise ValueError("no path reached the goal: every fitness is +inf")
         return int(np.argmin(self.fitness))
 
-    def summary(self, i: int) -> dict[str, float | bool | int]:
-        """Plain numbers for path ``i``."""
-        return {
-            "lambda": float(self.lam[i]),
-            "fitness": float(self.fitness[i]),
-            "alphapath": float(self.alphapath[i]),
-            "d": float(self.d[i]),
-            "min_safe": float(self.min_safe[i]),
-            "min_clearance": float(self.min_clearance[i]),
-            "reached": bool(self.reached[i]),
-            "collided": bool(self.collided[i]),
-            "steps": int(self.steps[i]),
-            "length": float(self.length[i]),
-        }
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -733,7 +749,7 @@ def reroll(res: RolloutResult, rows: np.ndarray | int) -> RolloutResult:
 
 
 @dataclass(frozen=True, eq=False)
-class BatchResult:
+class BatchResult(_PathRows):
     """The paths of :func:`rollout_batch`: row ``i`` is robot ``robots[i]`` with ``lam[i]`` on ``scenarios[i]``.
 
     The outcome arrays (shape ``(B,)`` unless stated) mean what they mean in :class:`RolloutResult`, and
@@ -751,18 +767,6 @@ class BatchResult:
     fitness_config: FitnessConfig
     planner: PlannerConfig
     reading: Reading
-    lam: np.ndarray
-    reached: np.ndarray
-    collided: np.ndarray
-    stuck: np.ndarray
-    steps: np.ndarray
-    length: np.ndarray
-    end: np.ndarray
-    min_safe: np.ndarray
-    alphapath: np.ndarray
-    d: np.ndarray
-    fitness: np.ndarray
-    n_points: np.ndarray
     start: np.ndarray
     goal: np.ndarray
     distance: np.ndarray
@@ -770,9 +774,6 @@ class BatchResult:
     step: np.ndarray
     margin: np.ndarray
     _record: list | None = dataclass_field(default=None, init=False, repr=False)
-
-    def __len__(self) -> int:
-        return int(self.lam.shape[0])
 
     @cached_property
     def scenarios(self) -> tuple[Scenario, ...]:
@@ -794,57 +795,13 @@ class BatchResult:
         """``R_r`` of each row, metres."""
         return 0.5 * self.diameter
 
-    @property
-    def has_paths(self) -> bool:
-        return self._record is not None
+    def _ends(self):
+        return self.start[:, 0] + 1j * self.start[:, 1], self.goal[:, 0] + 1j * self.goal[:, 1]
 
     @property
     def min_clearance(self) -> np.ndarray:
         """The smallest ``min_i rho_i - R_r`` along each path, metres."""
         return self.min_safe + self.margin
-
-    @property
-    def terms(self) -> FitnessTerms:
-        return FitnessTerms(self.alphapath, self.d, self.fitness, self.min_safe, self.reached)
-
-    @cached_property
-    def offsets(self) -> np.ndarray:
-        """Path ``i`` is ``points[offsets[i]:offsets[i + 1]]``; shape ``(B + 1,)``."""
-        if self._record is None:
-            raise ValueError("this rollout was made with record_paths=False: it holds no points")
-        offsets = np.zeros(len(self) + 1, dtype=np.int64)
-        np.cumsum(self.n_points, out=offsets[1:])
-        return offsets
-
-    @cached_property
-    def points(self) -> np.ndarray:
-        """All points, path after path, shape ``(sum of n_points, 2)``."""
-        return _path_points(
-            self._record, self.offsets, self.reached & (self.n_points > self.steps + 1),
-            self.start[:, 0] + 1j * self.start[:, 1], self.goal[:, 0] + 1j * self.goal[:, 1],
-        )
-
-    def path(self, i: int) -> np.ndarray:
-        """The points of path ``i``, shape ``(n_i, 2)``."""
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"path index {i} out of range for a batch of {len(self)}")
-        i %= len(self)
-        return self.points[self.offsets[i] : self.offsets[i + 1]]
-
-    def summary(self, i: int) -> dict[str, float | bool | int]:
-        """Plain numbers for path ``i`` (the keys of :meth:`RolloutResult.summary`)."""
-        return {
-            "lambda": float(self.lam[i]),
-            "fitness": float(self.fitness[i]),
-            "alphapath": float(self.alphapath[i]),
-            "d": float(self.d[i]),
-            "min_safe": float(self.min_safe[i]),
-            "min_clearance": float(self.min_clearance[i]),
-            "reached": bool(self.reached[i]),
-            "collided": bool(self.collided[i]),
-            "steps": int(self.steps[i]),
-            "length": float(self.length[i]),
-        }
 
 
 def _per_row(name: str, value, B: int, convert) -> tuple[list, np.ndarray]:
