@@ -23,18 +23,7 @@ def _json(capsys, argv):
 def test_grid_output_is_unchanged(capsys):
     out = _json(capsys, ["tune", *A3, "--json"])
     g = algorithm2(RobotConfig(0.3, 0.1, 0.113), resolution=0.01).summary()
-    for key in (
-        "lambda",
-        "fitness",
-        "alphapath",
-        "d",
-        "min_safe",
-        "min_clearance",
-        "reached",
-        "collided",
-        "steps",
-        "length",
-    ):
+    for key in ("lambda", "fitness", "alphapath", "d", "min_safe", "min_clearance", "reached", "collided", "steps", "length"):
         assert out[key] == g[key]
     assert out["method"] == "grid" and out["evaluations"] == 101 and out["scenario"] == "paper-a3"
     assert main(["tune", *A3]) == 0
@@ -45,17 +34,7 @@ def test_grid_output_is_unchanged(capsys):
 @pytest.mark.parametrize("method, budget", [("ga", 60), ("tpe", 30), ("gp", 12), ("cma", 30), ("nsga2", 60)])
 def test_every_method_has_the_same_keys(capsys, method, budget):
     out = _json(capsys, ["tune", *A3, "--method", method, "--budget", str(budget), "--seed", "1", "--json"])
-    for key in (
-        "lambda",
-        "fitness",
-        "alphapath",
-        "d",
-        "min_safe",
-        "reached",
-        "method",
-        "evaluations",
-        "seed",
-    ):
+    for key in ("lambda", "fitness", "alphapath", "d", "min_safe", "reached", "method", "evaluations", "seed"):
         assert key in out
     assert out["method"] == method and out["evaluations"] == budget and out["seed"] == 1
     assert 0.3 < out["lambda"] < 0.7 and out["reached"] is True

@@ -1,4 +1,6 @@
-"""The tuner interface and the tuners: grid, GA, TPE, GP, CMA-ES, NSGA-II (issue 4, items 1, 3, 4, 7)."""
+"""The tuners (grid, GA, TPE, GP, CMA-ES, NSGA-II) find the dense grid's optimum within their budget, repeat
+themselves for a seed and report the same keys; the objective they minimise groups, averages and penalises
+as documented; Optuna studies resume and refuse another objective; no tuner returns a colliding lambda."""
 
 from __future__ import annotations
 
@@ -136,20 +138,7 @@ def test_budget_is_respected_and_history_complete(a3, method):
     for t in res.history:
         assert 0.0 <= t.params["lam"] <= 1.0 and math.isfinite(t.score)
     s = res.summary()
-    for key in (
-        "lambda",
-        "fitness",
-        "alphapath",
-        "d",
-        "min_safe",
-        "reached",
-        "min_clearance",
-        "collided",
-        "steps",
-        "length",
-        "method",
-        "evaluations",
-    ):
+    for key in ("lambda", "fitness", "alphapath", "d", "min_safe", "reached", "min_clearance", "collided", "steps", "length", "method", "evaluations"):
         assert key in s
 
 

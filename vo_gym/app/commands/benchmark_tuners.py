@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from vo_gym.app.commands import add_command
 from vo_gym.app.commands.tune import progress_from_args
 
 
@@ -25,13 +26,16 @@ def _budgets(items: list[str] | None) -> dict[str, int]:
     return out
 
 
+#: the line of ``vo-gym -h`` and the head of ``vo-gym benchmark-tuners -h``
+HELP = "benchmark every tuner against the dense grid on the paper's robots and random scenarios"
+DESCRIPTION = (
+    "Run each tuner with several seeds on the paper's three robot configurations x (paper-a3 + K "
+    "random scenarios); write results.csv, convergence.csv, table.md and convergence.png."
+)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "benchmark-tuners",
-        help="benchmark every tuner against the dense grid on the paper's robots and random scenarios",
-        description="Run each tuner with several seeds on the paper's three robot configurations x (paper-a3 + K "
-        "random scenarios); write results.csv, convergence.csv, table.md and convergence.png.",
-    )
+    p = add_command(sub, "benchmark-tuners", run, help=HELP, description=DESCRIPTION)
     p.add_argument("--out", default="benchmark-tuners", help="output folder (default ./benchmark-tuners)")
     p.add_argument(
         "--tuners", default="grid,ga,tpe,gp,cma,nsga2", help="comma-separated tuners (default all)"
@@ -56,7 +60,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar on stderr"
     )
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

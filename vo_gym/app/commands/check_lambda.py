@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from vo_gym.app.commands import add_command
 from vo_gym.app.commands.tune import (
     add_collision_argument,
     add_robot_arguments,
@@ -39,12 +40,13 @@ def _lams(text: str) -> list[float]:
     return out
 
 
+#: the line of ``vo-gym -h`` and the head of ``vo-gym check-lambda -h``
+HELP = "measure a lam on N random scenarios: success, collisions, margin violations, F, path length"
+DESCRIPTION = "Report how a lam (or several, comma-separated) does on random scenarios of the env's generator."
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "check-lambda",
-        help="measure a lam on N random scenarios: success, collisions, margin violations, F, path length",
-        description="Report how a lam (or several, comma-separated) does on random scenarios of the env's generator.",
-    )
+    p = add_command(sub, "check-lambda", run, help=HELP, description=DESCRIPTION)
     p.add_argument(
         "--lam", required=True, help="the lam to check, or several separated by commas (e.g. 0.46,0.2)"
     )
@@ -67,7 +69,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_collision_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run)
 
 
 def _pct(x) -> str:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from vo_gym.app.commands import add_command
 from vo_gym.core.extras import require
 from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.scenarios import scenario_names
@@ -23,15 +24,16 @@ from vo_gym.core.scenarios import scenario_names
 SCENARIOS = [*scenario_names(), "random", "moving"]
 
 
+#: the line of ``vo-gym -h`` and the head of ``vo-gym play -h``
+HELP = "run one episode of VirtualObstacle-v0 with a fixed lam and record it (GIF or MP4)"
+DESCRIPTION = (
+    "Run one episode of vo_gym/VirtualObstacle-v0 with a fixed lam and write its frames to "
+    "FILE.gif or FILE.mp4 (or show them in a window without --out)."
+)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "play",
-        help="run one episode of VirtualObstacle-v0 with a fixed lam and record it (GIF or MP4)",
-        description=(
-            "Run one episode of vo_gym/VirtualObstacle-v0 with a fixed lam and write its frames to "
-            "FILE.gif or FILE.mp4 (or show them in a window without --out)."
-        ),
-    )
+    p = add_command(sub, "play", run, help=HELP, description=DESCRIPTION)
     p.add_argument(
         "--scenario",
         default="paper-a3",
@@ -48,7 +50,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fps", type=int, default=10, help="frames per second of the recording (default 10)")
     p.add_argument("--size", type=int, default=600, help="frame size in pixels (default 600)")
     p.add_argument("--max-steps", type=int, help="step budget (default: the planner's)")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -5,21 +5,22 @@ from __future__ import annotations
 import argparse
 import sys
 
+from vo_gym.app.commands import add_command
 from vo_gym.app.reproduce import DEFAULT_DPI, DEFAULT_RESOLUTION, READINGS_RESOLUTION
+
+#: the line of ``vo-gym -h`` and the head of ``vo-gym reproduce -h``
+HELP = "redraw the paper's Figures A1-A7 and its table of optima from the library"
+DESCRIPTION = (
+    "Write a1.png ... a7.png (the paper's Figures A1 to A7, computed by the library), table.md "
+    "and table.csv (the paper's lambda and ours for its three robots, with clearances and margin "
+    "entries), and readings.md/.csv (lambda* under other readings of the paper, for evidence only) "
+    "into DIR, then print the table."
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``reproduce`` subcommand to ``sub``."""
-    p = sub.add_parser(
-        "reproduce",
-        help="redraw the paper's Figures A1-A7 and its table of optima from the library",
-        description=(
-            "Write a1.png ... a7.png (the paper's Figures A1 to A7, computed by the library), table.md "
-            "and table.csv (the paper's lambda and ours for its three robots, with clearances and margin "
-            "entries), and readings.md/.csv (lambda* under other readings of the paper, for evidence only) "
-            "into DIR, then print the table."
-        ),
-    )
+    p = add_command(sub, "reproduce", run, help=HELP, description=DESCRIPTION)
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if missing)")
     p.add_argument(
         "--resolution",
@@ -37,7 +38,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-figures", action="store_true", help="write the tables only (no matplotlib needed)")
     p.add_argument("--no-readings", action="store_true", help="skip the alternative readings")
     p.add_argument("--quiet", action="store_true", help="do not print the table and the files written")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 
+from vo_gym.app.commands import add_command
 from vo_gym.app.commands.tune import (
     add_objective_arguments,
     add_tuner_arguments,
@@ -17,14 +18,16 @@ from vo_gym.app.commands.tune import (
     tuner_options,
 )
 
+#: the line of ``vo-gym -h`` and the head of ``vo-gym table -h``
+HELP = "the lam table: tune every combination of diameters x steps x margins (parallel, resumable)"
+DESCRIPTION = (
+    "Tune lam for every combination of robot diameters, steps and margins; write CSV, JSON and a "
+    "heatmap. Values are comma-separated lists or START:STOP:STEP ranges (STOP included), metres."
+)
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "table",
-        help="the lam table: tune every combination of diameters x steps x margins (parallel, resumable)",
-        description="Tune lam for every combination of robot diameters, steps and margins; write CSV, JSON and a "
-        "heatmap. Values are comma-separated lists or START:STOP:STEP ranges (STOP included), metres.",
-    )
+    p = add_command(sub, "table", run, help=HELP, description=DESCRIPTION)
     p.add_argument("--diameters", required=True, help="robot diameters, e.g. 0.3,0.4,0.7 or 0.2:0.8:0.1")
     p.add_argument("--steps", required=True, help="step sizes, e.g. 0.1,0.2")
     p.add_argument("--margins", required=True, help="safety margins, e.g. 0.1,0.2,0.3")
@@ -50,7 +53,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-plot", action="store_true", help="do not draw the heatmap")
     add_tuner_arguments(p, storage=False)
     add_objective_arguments(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -15,6 +15,7 @@ import sys
 import warnings
 from typing import Any
 
+from vo_gym.app.commands import add_command
 from vo_gym.core.config import FitnessConfig, RobotConfig
 
 METHODS = ("grid", "ga", "tpe", "gp", "cma", "nsga2")
@@ -217,13 +218,16 @@ def finite_or_none(d: dict[str, Any]) -> dict[str, Any]:
 
 
 # -- the command -----------------------------------------------------------------------------------
+#: the line of ``vo-gym -h`` and the head of ``vo-gym tune -h``
+HELP = "tune lam for a robot (the paper's Algorithm 2 by default, or GA, TPE, GP, CMA-ES, NSGA-II)"
+DESCRIPTION = (
+    "Find the lam (and optionally eta, rho0) that minimises the paper's fitness F for a robot "
+    "on a scenario or a set of scenarios."
+)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "tune",
-        help="tune lam for a robot (the paper's Algorithm 2 by default, or GA, TPE, GP, CMA-ES, NSGA-II)",
-        description="Find the lam (and optionally eta, rho0) that minimises the paper's fitness F for a robot "
-        "on a scenario or a set of scenarios.",
-    )
+    p = add_command(sub, "tune", run, help=HELP, description=DESCRIPTION)
     add_robot_arguments(p)
     add_objective_arguments(p)
     add_tuner_arguments(p)
@@ -237,7 +241,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--history", metavar="FILE.csv|FILE.json", help="write every evaluation (params, F, terms, time)"
     )
-    p.set_defaults(func=run)
 
 
 def _fmt(result: dict) -> str:
