@@ -9,7 +9,7 @@ search runs in the unit cube of the parameters (log-scale ones logarithmically).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from vo_gym.agents.base import Recorder, Tuner
@@ -18,10 +18,24 @@ from vo_gym.agents.objective import Objective
 from vo_gym.core.config import check_real
 from vo_gym.core.extras import require
 
-__all__ = ["GATuner"]
+__all__ = ["GATuner", "PymooTuner"]
 
 
-class GATuner(Tuner):
+class PymooTuner(Tuner):
+    """A tuner on a pymoo algorithm (the ``tune`` extra) with ``pop_size`` individuals per generation,
+    a whole number of at least ``min_pop_size``."""
+
+    min_pop_size: ClassVar[int] = 2
+
+    def __init__(self, *, seed: int | None = 0, progress: bool = False, pop_size: int = 20) -> None:
+        require("pymoo", "tune", f"the {self.name} tuner")
+        super().__init__(seed=seed, progress=progress)
+        self.pop_size = int(check_real("pop_size", pop_size, positive=True, integer=True))
+        if self.pop_size < self.min_pop_size:
+            raise ValueError(f"pop_size must be >= {self.min_pop_size}, got {pop_size!r}")
+
+
+class GATuner(PymooTuner):
     """pymoo's GA over the unit cube of the tuned parameters.
 
     Args:
@@ -34,13 +48,6 @@ class GATuner(Tuner):
     """
 
     name = "ga"
-
-    def __init__(self, *, seed: int | None = 0, progress: bool = False, pop_size: int = 20) -> None:
-        require("pymoo", "tune", "the ga tuner")
-        super().__init__(seed=seed, progress=progress)
-        self.pop_size = int(check_real("pop_size", pop_size, positive=True, integer=True))
-        if self.pop_size < 2:
-            raise ValueError(f"pop_size must be >= 2, got {pop_size!r}")
 
     def default_budget(self, n_params: int) -> int:
         return 300 + 100 * (n_params - 1)

@@ -17,10 +17,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from vo_gym.agents.base import Recorder, Tuner, TuneResult
+from vo_gym.agents.base import Recorder, TuneResult
+from vo_gym.agents.ga import PymooTuner
 from vo_gym.agents.objective import Evaluations, Objective
 
-from vo_gym.core.config import check_real
 from vo_gym.core.extras import require
 
 __all__ = ["NSGA2Tuner", "pareto_front", "plot_pareto"]
@@ -47,7 +47,7 @@ def pareto_front(result: TuneResult) -> np.ndarray:
     return front[np.argsort([h[i].alphapath for i in front], kind="stable")]
 
 
-class NSGA2Tuner(Tuner):
+class NSGA2Tuner(PymooTuner):
     """pymoo's NSGA-II over (alphapath, d); the best is the weighted optimum of the evaluations.
 
     Args:
@@ -60,13 +60,10 @@ class NSGA2Tuner(Tuner):
     """
 
     name = "nsga2"
+    min_pop_size = 4
 
     def __init__(self, *, seed: int | None = 0, progress: bool = False, pop_size: int = 40) -> None:
-        require("pymoo", "tune", "the nsga2 tuner")
-        super().__init__(seed=seed, progress=progress)
-        self.pop_size = int(check_real("pop_size", pop_size, positive=True, integer=True))
-        if self.pop_size < 4:
-            raise ValueError(f"pop_size must be >= 4, got {pop_size!r}")
+        super().__init__(seed=seed, progress=progress, pop_size=pop_size)
 
     def default_budget(self, n_params: int) -> int:
         return 400 + 200 * (n_params - 1)

@@ -675,6 +675,17 @@ class _RowsRollout(_Rollout):
             ))  # fmt: skip
 
 
+def _settings(reading, limits, fitness, planner) -> tuple[Reading, WorkLimits, FitnessConfig, PlannerConfig]:
+    """The optional arguments of :func:`rollout` and :func:`rollout_batch`, defaulted and checked."""
+    rd = MODEL_READING if reading is None else reading
+    if not isinstance(rd, Reading):
+        raise ValueError(f"reading must be a Reading, got {reading!r}")
+    lim = WorkLimits() if limits is None else limits
+    if not isinstance(lim, WorkLimits):
+        raise ValueError(f"limits must be a WorkLimits, got {limits!r}")
+    return rd, lim, fitness or FitnessConfig(), planner or PlannerConfig()
+
+
 def rollout(
     scenario: Scenario | str,
     robot: RobotConfig,
@@ -707,15 +718,8 @@ def rollout(
     sc = get_scenario(scenario)
     if not isinstance(robot, RobotConfig):
         raise ValueError(f"robot must be a RobotConfig, got {robot!r}")
-    rd = MODEL_READING if reading is None else reading
-    if not isinstance(rd, Reading):
-        raise ValueError(f"reading must be a Reading, got {reading!r}")
-    lim = WorkLimits() if limits is None else limits
-    if not isinstance(lim, WorkLimits):
-        raise ValueError(f"limits must be a WorkLimits, got {limits!r}")
+    rd, lim, fit, pc = _settings(reading, limits, fitness, planner)
     fc = field or sc.field_config
-    fit = fitness or FitnessConfig()
-    pc = planner or PlannerConfig()
     lams = np.array([np.inf]) if lam is None else check_lambdas(lam)
     B = lams.shape[0]
     if robot.step < lim.min_step_ratio * sc.distance:  # before computing a budget that may be huge
@@ -857,16 +861,9 @@ def rollout_batch(
     B = lams.shape[0]
     u_scs, sc_of = _per_row("scenarios", scenarios, B, get_scenario)
     u_robs, rob_of = _per_row("robots", robots, B, _robot)
-    rd = MODEL_READING if reading is None else reading
-    if not isinstance(rd, Reading):
-        raise ValueError(f"reading must be a Reading, got {reading!r}")
-    lim = WorkLimits() if limits is None else limits
-    if not isinstance(lim, WorkLimits):
-        raise ValueError(f"limits must be a WorkLimits, got {limits!r}")
+    rd, lim, fit, pc = _settings(reading, limits, fitness, planner)
     if field is not None and not isinstance(field, FieldConfig):
         raise ValueError(f"field must be a FieldConfig or None, got {field!r}")
-    fit = fitness or FitnessConfig()
-    pc = planner or PlannerConfig()
     diameter = np.array([r.diameter for r in u_robs])[rob_of]
     step = np.array([r.step for r in u_robs])[rob_of]
     margin = np.array([r.margin for r in u_robs])[rob_of]
