@@ -124,10 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     print("vo-gym LambdaTuning-v0 benchmark: episodes/s (one reset + one whole-path step)")
     print(f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, "
           f"cores {sorted(os.sched_getaffinity(0))}")  # fmt: skip
-    header = (
-        f"{'case':<14} {'N':>5} {'single (make)':>14} {'sync':>10} {'native':>10} {'native same':>12} "
-        f"{'native/single':>13} {'native/sync':>11} {'evaluate rows/s':>16}"
-    )
+    header = f"{'case':<14} {'N':>5} {'single (make)':>14} {'sync':>10} {'native':>10} {'native same':>12} {'native/single':>13} {'native/sync':>11} {'evaluate rows/s':>16}"
     print(header)
     print("-" * len(header))
     for case in cases:

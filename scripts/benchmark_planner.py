@@ -52,10 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"vo-gym planner benchmark: paper-a3, {ROBOT}")
     print(f"python {platform.python_version()}, numpy {np.__version__}, cores {sorted(os.sched_getaffinity(0))}")
     rollout("paper-a3", ROBOT, np.linspace(0, 1, 64))  # warm up
-    header = (
-        f"{'batch':>7} {'batch paths/s':>14} {'+ path order':>13} {'scores only':>12} "
-        f"{'one-at-a-time paths/s':>22} {'ratio':>8} {'mean steps':>10}"
-    )
+    header = f"{'batch':>7} {'batch paths/s':>14} {'+ path order':>13} {'scores only':>12} {'one-at-a-time paths/s':>22} {'ratio':>8} {'mean steps':>10}"
     print(header)
     print("-" * len(header))
     for B in sizes:

@@ -22,6 +22,13 @@ from vo_gym.sim.wrappers import RescaleLambda
 ENV_ID = "vo_gym/VirtualObstacle-v0"
 
 
+def one_obstacle(name: str, start: list, goal: list, center: list, radius: float) -> Scenario:
+    """A scenario with one obstacle (of radius 0: a point), coordinates in metres."""
+    return Scenario(
+        name=name, start=np.array(start), goal=np.array(goal), centers=np.array([center]), radii=np.array([radius])
+    )
+
+
 def run_episode(env, actions=None, seed=0, options=None):
     """Run one episode; return the observations, rewards, infos and the end flags."""
     obs, info = env.reset(seed=seed, options=options)
@@ -348,13 +355,7 @@ def test_moving_scenarios_move_and_stay_in_the_space():
 
 
 def test_waypoint_loops_in_the_env():
-    sc = Scenario(
-        name="loop",
-        start=np.array([-2.0, 0.0]),
-        goal=np.array([2.0, 0.0]),
-        centers=np.array([[0.0, 1.5]]),
-        radii=np.array([0.2]),
-    )
+    sc = one_obstacle("loop", [-2.0, 0.0], [2.0, 0.0], [0.0, 1.5], 0.2)
     env = VirtualObstacleEnv(sc, loops={0: [[0.0, -1.5]]}, loop_speed=0.5, lam=0.5)
     env.reset(seed=0)
     for _ in range(10):
@@ -417,13 +418,7 @@ def test_collision_without_termination_goes_on():
 
 def test_stuck_terminates():
     """An exact zero of the force at the start: attraction 6 against a repulsion of 6."""
-    sc = Scenario(
-        name="stuck",
-        start=np.array([0.0, 0.0]),
-        goal=np.array([6.0, 0.0]),
-        centers=np.array([[0.5, 0.0]]),
-        radii=np.array([0.0]),
-    )
+    sc = one_obstacle("stuck", [0.0, 0.0], [6.0, 0.0], [0.5, 0.0], 0.0)
     env = VirtualObstacleEnv(sc, sensing="exact", lam=0.5)
     _, _, infos, terminated, truncated = run_episode(env)
     assert terminated and infos[-1]["stuck"] and len(infos) == 2
@@ -515,13 +510,7 @@ def test_bad_reset_options(options, match):
 
 
 def test_start_overlapping_an_obstacle_is_refused():
-    sc = Scenario(
-        name="tight",
-        start=np.array([0.0, 0.0]),
-        goal=np.array([2.0, 0.0]),
-        centers=np.array([[0.2, 0.0]]),
-        radii=np.array([0.1]),
-    )
+    sc = one_obstacle("tight", [0.0, 0.0], [2.0, 0.0], [0.2, 0.0], 0.1)
     env = VirtualObstacleEnv(sc)
     with pytest.raises(ValueError, match="overlaps obstacle 0"):
         env.reset(seed=0)
@@ -676,13 +665,7 @@ def test_fitness_in_info_matches_the_core_on_lidar_paths():
 def test_blocked_final_move_still_ends_the_episode():
     """A goal the robot cannot occupy (a point 0.1 m from it, robot radius 0.15) without termination on
     contact: the failed final moves count against the budget, so the episode is truncated."""
-    sc = Scenario(
-        name="blocked",
-        start=np.array([0.0, 0.0]),
-        goal=np.array([1.0, 0.0]),
-        centers=np.array([[1.1, 0.0]]),
-        radii=np.array([0.0]),
-    )
+    sc = one_obstacle("blocked", [0.0, 0.0], [1.0, 0.0], [1.1, 0.0], 0.0)
     env = VirtualObstacleEnv(sc, sensing="exact", lam=0.0, terminate_on_collision=False, max_steps=40)
     _, _, infos, terminated, truncated = run_episode(env)
     assert truncated and not terminated and not infos[-1]["reached"]
@@ -771,8 +754,7 @@ def test_step_after_a_failed_reset_needs_a_reset():
 
     from vo_gym.sim.envs.virtual_obstacle import ResetNeeded
 
-    bad = Scenario(name="blocked", start=np.array([0.0, 0.0]), goal=np.array([3.0, 0.0]),
-                   centers=np.array([[0.1, 0.0]]), radii=np.array([0.05]))
+    bad = one_obstacle("blocked", [0.0, 0.0], [3.0, 0.0], [0.1, 0.0], 0.05)
     env = VirtualObstacleEnv("paper-a3", lam=0.5)
     env.reset(seed=0)
     env.step(None)

@@ -53,12 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, default=100, help="number of random scenarios (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random scenarios (default 0)")
     p.add_argument("--obstacles", type=int, default=10, help="obstacles per random scenario (default 10)")
-    p.add_argument(
-        "--scenario",
-        action="append",
-        metavar="NAME|FILE",
-        help="check on these scenarios instead of random ones (repeatable)",
-    )
+    p.add_argument("--scenario", action="append", metavar="NAME|FILE", help="check on these scenarios instead of random ones (repeatable)")
     add_robot_arguments(p, required=False)
     p.add_argument(
         "--oracle",

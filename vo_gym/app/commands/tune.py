@@ -229,15 +229,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_objective_arguments(p)
     add_tuner_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument(
-        "--plot",
-        metavar="FILE.png",
-        help="write a figure: the paper's Figure A6 (grid over lam), the Pareto front (nsga2), "
-        "or the tuning history (other methods)",
-    )
-    p.add_argument(
-        "--history", metavar="FILE.csv|FILE.json", help="write every evaluation (params, F, terms, time)"
-    )
+    p.add_argument("--plot", metavar="FILE.png", help="write a figure: the paper's Figure A6 (grid over lam), the Pareto front (nsga2), or the tuning history (other methods)")
+    p.add_argument("--history", metavar="FILE.csv|FILE.json", help="write every evaluation (params, F, terms, time)")
 
 
 def _fmt(result: dict) -> str:
