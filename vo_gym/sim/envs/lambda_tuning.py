@@ -29,6 +29,7 @@ from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotC
 from vo_gym.core.generators import random_scenario
 from vo_gym.core.planner import BatchResult, RolloutResult, rollout, rollout_batch
 from vo_gym.core.scenarios import Scenario, get_scenario
+from vo_gym.sim.envs.seeds import vector_seeds
 
 __all__ = [
     "LambdaTuningEnv",
@@ -634,14 +635,7 @@ class LambdaTuningVectorEnv(VectorEnv):
         Gymnasium's sync env does.
         """
         N = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * N
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(N)]
-        elif isinstance(seed, Sequence) and not isinstance(seed, str) and len(seed) == N:
-            seeds = list(seed)
-        else:
-            raise ValueError(f"seed must be None, an int or a list of {N} seeds, got {seed!r}")
+        seeds = vector_seeds(seed, N)
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"options must be a dict or None, got {options!r}")
         options = dict(options or {})

@@ -22,7 +22,7 @@ from vo_gym.core.scenarios import Scenario, get_scenario, scenario_names
 from vo_gym.sim.sensing import Lidar, LidarReading, exact_directions, exact_geometry
 from vo_gym.sim.world import Controller, World
 
-__all__ = ["VirtualObstacleEnv", "ResetNeeded", "scenario_choices"]
+__all__ = ["VirtualObstacleEnv", "ResetNeeded", "scenario_choices", "check_start"]
 
 _GENERATED = ("random", "moving")
 
@@ -39,6 +39,27 @@ def scenario_choices() -> list[str]:
     return [*scenario_names(), *_GENERATED]
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
+
+
+def check_start(sc: Scenario, R: float) -> None:
+    """Raise a ``ValueError`` unless a robot of radius ``R`` (metres) fits at ``sc``'s start: clear of every
+    obstacle and inside the bounds."""
+    rho_start = np.hypot(*(sc.start - sc.centers).T) - sc.radii if sc.n_obstacles else np.zeros(0)
+    if sc.n_obstacles and rho_start.min() < R:
+        i = int(np.argmin(rho_start))
+        raise ValueError(
+            f"scenario {sc.name!r}: the robot (radius {R} m) at the start {sc.start.tolist()} overlaps "
+            f"obstacle {i} (center {sc.centers[i].tolist()}, radius {sc.radii[i]}): expected at least "
+            f"{R} m of free space around the start"
+        )
+    if sc.bounds is not None:
+        xmin, ymin, xmax, ymax = sc.bounds
+        x, y = sc.start
+        if not (xmin + R <= x <= xmax - R and ymin + R <= y <= ymax - R):
+            raise ValueError(
+                f"scenario {sc.name!r}: the robot (radius {R} m) at the start {sc.start.tolist()} does "
+                f"not fit inside the bounds {sc.bounds}"
+            )
 
 
 class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -407,22 +428,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         sc = self._make_scenario(spec)
         robot = self.robot
         R = robot.radius
-        rho_start = np.hypot(*(sc.start - sc.centers).T) - sc.radii if sc.n_obstacles else np.zeros(0)
-        if sc.n_obstacles and rho_start.min() < R:
-            i = int(np.argmin(rho_start))
-            raise ValueError(
-                f"scenario {sc.name!r}: the robot (radius {R} m) at the start {sc.start.tolist()} overlaps "
-                f"obstacle {i} (center {sc.centers[i].tolist()}, radius {sc.radii[i]}): expected at least "
-                f"{R} m of free space around the start"
-            )
-        if sc.bounds is not None:
-            xmin, ymin, xmax, ymax = sc.bounds
-            x, y = sc.start
-            if not (xmin + R <= x <= xmax - R and ymin + R <= y <= ymax - R):
-                raise ValueError(
-                    f"scenario {sc.name!r}: the robot (radius {R} m) at the start {sc.start.tolist()} does "
-                    f"not fit inside the bounds {sc.bounds}"
-                )
+        check_start(sc, R)
         self.scenario = sc
         self.world = World(
             sc, robot, dt=self.dt, substeps=self.substeps, loops=self.loops, loop_speed=self.loop_speed
