@@ -29,7 +29,7 @@ from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotC
 from vo_gym.core.generators import random_scenario
 from vo_gym.core.planner import BatchResult, RolloutResult, rollout, rollout_batch
 from vo_gym.core.scenarios import Scenario, get_scenario
-from vo_gym.sim.envs.seeds import vector_seeds
+from vo_gym.sim.envs.native import check_vector_arguments, refuse_render_mode, vector_seeds
 
 __all__ = [
     "LambdaTuningEnv",
@@ -596,18 +596,8 @@ class LambdaTuningVectorEnv(VectorEnv):
     def __init__(
         self, num_envs: int = 1, *, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, **kwargs: Any
     ) -> None:
-        n_envs = check_real("num_envs", num_envs, positive=True, integer=True)
-        try:
-            mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
-        except ValueError:
-            mode = None
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode must be 'NextStep' or 'SameStep', got {autoreset_mode!r}")
-        if kwargs.get("render_mode") is not None:
-            raise ValueError(
-                f"render_mode={kwargs['render_mode']!r} is not supported by the native vector env: use "
-                "gym.make_vec(..., vectorization_mode='sync')"
-            )
+        n_envs, mode = check_vector_arguments(num_envs, autoreset_mode)
+        refuse_render_mode(kwargs)
         self.kwargs = dict(kwargs)
         # one single env holds the configuration (and checks every argument); it is never stepped
         self.single_env = env = LambdaTuningEnv(**kwargs)

@@ -1,0 +1,45 @@
+"""What the native vector envs (``LambdaTuningVectorEnv``, ``VirtualObstacleVectorEnv``) share: the checks of
+their own arguments and the seed each env gets at a reset."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode
+
+from vo_gym.core.config import check_real
+
+
+def check_vector_arguments(num_envs: Any, autoreset_mode: Any) -> tuple[float, AutoresetMode]:
+    """``num_envs`` (a whole number >= 1) and ``autoreset_mode`` (``"NextStep"`` or ``"SameStep"``), checked."""
+    n_envs = check_real("num_envs", num_envs, positive=True, integer=True)
+    try:
+        mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+    except ValueError:
+        mode = None
+    if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+        raise ValueError(f"autoreset_mode must be 'NextStep' or 'SameStep', got {autoreset_mode!r}")
+    return n_envs, mode
+
+
+def refuse_render_mode(kwargs: Mapping[str, Any]) -> None:
+    """Raise a ``ValueError`` if the single env's keyword arguments ``kwargs`` ask for a render mode."""
+    if kwargs.get("render_mode") is not None:
+        raise ValueError(
+            f"render_mode={kwargs['render_mode']!r} is not supported by the native vector env: use "
+            "gym.make_vec(..., vectorization_mode='sync')"
+        )
+
+
+def vector_seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
+    """The seed of each of ``n`` envs: ``None`` for all, ``seed + i`` for an int, or a list of ``n`` seeds
+    (Gymnasium's rule for a vector env's reset)."""
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        return [int(seed) + i for i in range(n)]
+    if isinstance(seed, Sequence) and not isinstance(seed, str) and len(seed) == n:
+        return list(seed)
+    raise ValueError(f"seed must be None, an int or a list of {n} seeds, got {seed!r}")
