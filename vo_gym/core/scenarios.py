@@ -266,40 +266,35 @@ class Scenario:
         )
 
 
+def _paper(name: str, start: list, goal: list, obstacle: list, description: str) -> Scenario:
+    """One of the paper's scenarios: a single point obstacle at ``obstacle`` (metres)."""
+    return Scenario(
+        name=name, start=np.array(start), goal=np.array(goal), centers=np.array([obstacle]), radii=np.array([0.0]),
+        description=description,
+    )
+
+
 PAPER_SCENARIOS: dict[str, Scenario] = {
-    "paper-a1": Scenario(
-        name="paper-a1",
-        start=np.array([0.0, 0.0]),
-        goal=np.array([3.0, 0.0]),
-        centers=np.array([[3.5, 0.0]]),
-        radii=np.array([0.0]),
-        description=(
+    sc.name: sc
+    for sc in (
+        _paper(
+            "paper-a1", [0.0, 0.0], [3.0, 0.0], [3.5, 0.0],
             "Figure A1, the GNRON line: goal (3, 0) with an obstacle behind it at (3.5, 0). Without "
             "the virtual obstacle the field has a local minimum at (2.5, 0). The start (0, 0) is our "
-            "choice; the paper draws the line only."
+            "choice; the paper draws the line only.",
         ),
-    ),
-    "paper-a2": Scenario(
-        name="paper-a2",
-        start=np.array([0.5, 1.0]),
-        goal=np.array([2.0, 1.0]),
-        centers=np.array([[1.5, 1.05]]),
-        radii=np.array([0.0]),
-        description=(
+        _paper(
+            "paper-a2", [0.5, 1.0], [2.0, 1.0], [1.5, 1.05],
             "Figure A2: robot (0.5, 1), obstacle (1.5, 1), goal (2, 1). The three are collinear in "
             "the paper, where a robot on the line would meet the point obstacle head on; we offset "
             "the obstacle by 0.05 m in y (as the paper itself does, by 0.1 m, in its test case) so "
-            "that the path goes around it."
+            "that the path goes around it.",
         ),
-    ),
-    "paper-a3": Scenario(
-        name="paper-a3",
-        start=np.array([-2.0, 0.0]),
-        goal=np.array([0.5, 0.0]),
-        centers=np.array([[0.0, 0.1]]),
-        radii=np.array([0.0]),
-        description="Figure A3, the paper's test case: start (-2, 0), point obstacle (0, 0.1), goal (0.5, 0).",
-    ),
+        _paper(
+            "paper-a3", [-2.0, 0.0], [0.5, 0.0], [0.0, 0.1],
+            "Figure A3, the paper's test case: start (-2, 0), point obstacle (0, 0.1), goal (0.5, 0).",
+        ),
+    )
 }
 
 
