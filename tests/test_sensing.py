@@ -373,3 +373,26 @@ def test_lidar_with_few_wide_beams_matches_pymunk(n_beams):
         ref = pymunk_scan(space, px, py, lidar, rays_per_beam=401)
         assert np.all(reading.ranges <= ref + 1e-9)
         np.testing.assert_allclose(reading.ranges, ref, atol=2e-3)
+
+
+def test_scan_batch_takes_any_layout_and_dtype_and_leaves_its_inputs_alone():
+    """Transposed (non C-ordered) views, integer radii and read-only inputs scan as C-ordered float64
+    copies do, bit for bit; neither the geometry nor the walls passed in are written to."""
+    rng = np.random.default_rng(11)
+    lidar = Lidar(36, 3.0)
+    px, py = rng.uniform(-1, 1, 5), rng.uniform(-1, 1, 5)
+    cx, cy = rng.uniform(-3, 3, (7, 5)).T, rng.uniform(-3, 3, (7, 5)).T  # (5, 7), Fortran-ordered
+    radii = rng.integers(0, 2, (7, 5)).T  # integer radii: 0 or 1 m
+    ex, ey, dist, rho = exact_geometry_batch(px, py, cx, cy, radii.astype(np.float64))
+    walls = lidar.wall_ranges_batch(px, py, np.tile([-2.0, -2.0, 2.0, 2.0], (5, 1)))
+    c_order = [np.ascontiguousarray(a, dtype=np.float64) for a in (ex, ey, dist, rho, radii, walls)]
+    want = lidar.scan_batch(*c_order)
+    args = [np.asfortranarray(a) for a in (ex, ey, dist, rho)] + [radii, np.asfortranarray(walls)]
+    kept = [a.copy() for a in args]
+    for a in args:
+        a.flags.writeable = False
+    got = lidar.scan_batch(*args)
+    assert not args[0].flags.c_contiguous and args[4].dtype.kind == "i"
+    assert all(np.array_equal(g, w) for g, w in zip(got, want)) and got[2].dtype == np.intp
+    assert all(np.array_equal(a, k) for a, k in zip(args, kept))
+    assert (got[2] >= 0).any() and (got[2] == -1).any() and got[0].min() < 3.0  # some seen, some not

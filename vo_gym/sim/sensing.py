@@ -33,11 +33,14 @@ Consequences:
 Walls. The arena's walls (if it has bounds) end the beams and appear in the scan, but they are not
 obstacles of the potential field (docs/model.md's obstacles are circles): they never give a ``rho``.
 
-Speed. A scan is the envs' hot path. :meth:`Lidar.scan_batch` is the one kernel, in numpy, for a
-batch of robots (each among its own obstacles): the single env calls it with a batch of one
-(:meth:`Lidar.sense`), the native vector env with all its robots. Per obstacle only the sectors
-within its angular half-width of its centre direction are computed, all of them (over every robot
-and obstacle) in one flat array, and the sectors' minima are taken with one ``np.minimum.at``.
+Speed. A scan is the envs' hot path. :meth:`Lidar.scan_batch` is the one kernel, for a batch of
+robots (each among its own obstacles): the single env calls it with a batch of one
+(:meth:`Lidar.sense`), the native vector env with all its robots. Its body, ``_scan_kernel``, is
+compiled with numba (``@njit(cache=True)``), which removes numpy's per-call overhead at a batch of
+one: per robot and obstacle in range, only the sectors within its angular half-width of its centre
+direction are computed, in loops. The first call ever compiles it (about 1.5 s) and writes the
+machine code to numba's cache (``__pycache__`` beside this file, or ``NUMBA_CACHE_DIR``); each new
+process then loads it on its first call (about 0.4 s, numba's start-up included).
 
 Lengths are in metres, angles in radians.
 """
@@ -49,6 +52,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from vo_gym.core.config import check_real
 
@@ -189,6 +193,8 @@ class Lidar:
         self._inv_wall = np.vstack((inv, np.full(self.n_beams, self.max_range)))
         self._bounds: tuple[float, float, float, float] | None = None
         self._empty = [self.max_range] * self.n_beams
+        self._kernel_args = (self.n_beams, float(self.max_range), self.cos, self.sin)
+        self._kernel_args += (self._cos_half, self._sin_half, self._per_rad, self._half)
 
     def __repr__(self) -> str:
         return f"Lidar(n_beams={self.n_beams}, max_range={self.max_range})"
@@ -288,97 +294,122 @@ class Lidar:
 
         Returns ``(ranges, obstacle_range, obstacle_beam)``: the first echo of each beam ``(m,
         n_beams)``, the sensed ``rho_i`` of each obstacle ``(m, n)`` (``inf`` if unseen) and the beam
-        that measured it (``-1`` if unseen). Only the sectors that each obstacle meets are computed,
-        as one flat array over all robots and obstacles.
+        that measured it (``-1`` if unseen). Only the sectors that each obstacle meets are computed
+        (in ``_scan_kernel``, compiled by numba; the inputs are converted to C-ordered float64).
         """
-        n_beams, max_range = self.n_beams, self.max_range
-        m, n = rho.shape
+        m = rho.shape[0]
         if walls is None:
-            scan = np.full((m, n_beams), max_range)
+            scan = np.full((m, self.n_beams), self.max_range)
         else:
-            scan = np.array(walls, dtype=np.float64).reshape(m, n_beams)
-        ob_range = np.full((m, n), math.inf)
-        ob_beam = np.full((m, n), -1, dtype=np.intp)
-        if n == 0:
-            return scan, ob_range, ob_beam
-        rf = rho.reshape(-1)
-        near = rf < max_range
-        sel = np.flatnonzero(near & (rf > 0.0))  # the (robot, obstacle) pairs in range, outside
-        flat_scan = scan.reshape(-1)
-        if sel.size:
-            rh = rf[sel]
-            d = dist.reshape(-1)[sel]
-            r = radii.reshape(-1)[sel]
-            gx = -ex.reshape(-1)[sel]  # from the robot to the centre
-            gy = -ey.reshape(-1)[sel]
-            phi = np.arctan2(gy, gx)  # the centres' directions
-            t = phi * self._per_rad
-            kc = np.rint(t).astype(np.intp)  # the central sector
-            # the sectors closer than asin(r / d) + w / 2 to phi meet the circle
-            a = np.arcsin(r / d)
-            a += self._half
-            a *= self._per_rad
-            k0 = np.ceil(t - a).astype(np.intp)
-            count = np.floor(t + a).astype(np.intp) - k0 + 1
-            start = np.cumsum(count) - count
-            p = np.repeat(np.arange(sel.size), count)  # one row per (robot, obstacle, sector)
-            # the sector, wrapped into [0, n_beams) (k0 >= -n_beams and count <= n_beams / 2 + 2)
-            kk = np.arange(p.size) + (k0 + n_beams * (k0 < 0) - start)[p]
-            kk -= n_beams * (kk >= n_beams)
-            cb, sb = self.cos[kk], self.sin[kk]  # the sector's axis
-            qx, qy = gx[p], gy[p]
-            # with alpha the angle from phi to the axis and de = |alpha| - w/2 the angle to the
-            # sector's nearest edge: d cos(alpha), d sin|alpha|, then d sin(de) and d cos(de)
-            dca = cb * qx
-            dca += sb * qy
-            dsa = sb * qx
-            dsa -= cb * qy
-            np.abs(dsa, out=dsa)
-            sd = dsa * self._cos_half
-            sd -= dca * self._sin_half
-            dc = dca * self._cos_half
-            dc += dsa * self._sin_half
-            h = (r * r)[p] - sd * sd
-            v = dc - np.sqrt(np.maximum(h, 0.0))  # along the nearest edge: the first hit of the circle
-            v[h < 0.0] = math.inf  # the sector's nearest ray misses the circle
-            # the central sector holds phi: it sees the nearest point, at rho (a sector whose edge is
-            # phi gets the same from the formula)
-            v[start + (kc - k0)] = rh
-            row = (sel // n) * n_beams
-            idx = row[p] + kk
-            np.minimum.at(flat_scan, idx, v)
-            # an obstacle is seen where it is the first echo: at its centre direction if unhidden,
-            # else at its smallest return among the sectors where it comes first
-            kcn = kc + n_beams * (kc < 0)
-            central = rh <= flat_scan[row + kcn]
-            pr = np.where(central, rh, math.inf)
-            pb = np.where(central, kcn, -1)
-            hid = np.flatnonzero(~central)
-            if hid.size:
-                th = np.flatnonzero(~central[p])  # the rows of the hidden pairs, in order
-                vh = v[th]
-                vh[vh > flat_scan[idx[th]]] = math.inf  # where it is not the first echo
-                hstart = np.cumsum(count[hid]) - count[hid]
-                best = np.minimum.reduceat(vh, hstart)
-                pos = np.where(vh == best.repeat(count[hid]), np.arange(th.size), -1)
-                last = np.maximum.reduceat(pos, hstart)  # ties: the last, on the +1 side
-                ok = np.isfinite(best)
-                pr[hid[ok]] = best[ok]
-                pb[hid[ok]] = kk[th[last[ok]]]
-            ob_range.reshape(-1)[sel] = pr
-            ob_beam.reshape(-1)[sel] = pb
-        if rf.min() <= 0.0:
-            inside = (near & (rf <= 0.0)).reshape(m, n)
-            # a sensor inside an obstacle: every beam reads 0 and only that obstacle (the first) is seen
-            rows = np.flatnonzero(inside.any(axis=1))
-            i0 = np.argmax(inside[rows], axis=1)
-            phi0 = np.arctan2(-ey[rows, i0], -ex[rows, i0])
-            scan[rows] = 0.0
-            ob_range[rows] = math.inf
-            ob_beam[rows] = -1
-            ob_range[rows, i0] = 0.0
-            ob_beam[rows, i0] = np.rint(phi0 * self._per_rad).astype(np.intp) % n_beams
+            scan = np.array(walls, dtype=np.float64).reshape(m, self.n_beams)
+        f, f8 = np.ascontiguousarray, np.float64
+        ob_range, ob_beam = _scan_kernel(
+            f(ex, f8), f(ey, f8), f(dist, f8), f(rho, f8), f(radii, f8), scan, *self._kernel_args
+        )
         return scan, ob_range, ob_beam
+
+
+@njit(cache=True)
+def _scan_kernel(
+    ex, ey, dist, rho, radii, scan, n_beams, max_range, cos, sin, cos_half, sin_half, per_rad, half
+):  # pragma: no cover - compiled (numba); its results are tested through Lidar.scan_batch
+    """The laser model (the module's docstring) of ``m`` robots; ``scan`` holds the walls' ranges and
+    receives the first echoes. Returns ``(obstacle_range, obstacle_beam)``.
+
+    Per robot: the sectors that each obstacle in range meets get the first hit of its circle along
+    the sector's nearest edge (the central sector, which holds the centre direction, its ``rho``);
+    then an obstacle is seen by its central sector if it is the first echo there, else by the sector
+    of its smallest return among those where it is the first echo (ties: the last, on the +1 side).
+    """
+    m, n = rho.shape
+    ob_range = np.full((m, n), np.inf)
+    ob_beam = np.full((m, n), -1, dtype=np.intp)
+    k0s = np.empty(n, dtype=np.intp)
+    k1s = np.empty(n, dtype=np.intp)
+    kcs = np.empty(n, dtype=np.intp)
+    hit = np.empty(n, dtype=np.bool_)  # in range: on the scan
+    for q in range(m):
+        inside = -1
+        for i in range(n):
+            if rho[q, i] <= 0.0:
+                inside = i
+                break
+        if inside >= 0:
+            # a sensor inside an obstacle: every beam reads 0 and only that obstacle (the first) is seen
+            for k in range(n_beams):
+                scan[q, k] = 0.0
+            phi = math.atan2(-ey[q, inside], -ex[q, inside])
+            ob_range[q, inside] = 0.0
+            ob_beam[q, inside] = int(np.rint(phi * per_rad)) % n_beams
+            continue
+        # the first echoes: each obstacle in range on the sectors it meets
+        for i in range(n):
+            rh = rho[q, i]
+            hit[i] = False
+            if not (rh < max_range):  # out of range (or padding: inf)
+                continue
+            gx = -ex[q, i]  # from the robot to the centre
+            gy = -ey[q, i]
+            r = radii[q, i]
+            t = math.atan2(gy, gx) * per_rad
+            kc = int(np.rint(t))  # the central sector
+            # the sectors closer than asin(r / d) + w / 2 to the centre direction meet the circle
+            a = (math.asin(r / dist[q, i]) + half) * per_rad
+            k0 = int(math.ceil(t - a))
+            k1 = int(math.floor(t + a))
+            k0s[i], k1s[i], kcs[i] = k0, k1, kc
+            hit[i] = True
+            for k in range(k0, k1 + 1):
+                kk = k % n_beams
+                v = _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half)
+                if v < scan[q, kk]:
+                    scan[q, kk] = v
+        # who is seen: the first echo at its centre direction, else at its smallest first echo
+        for i in range(n):
+            if not hit[i]:
+                continue
+            kc = kcs[i]
+            rh = rho[q, i]
+            kcn = kc % n_beams
+            if rh <= scan[q, kcn]:
+                ob_range[q, i] = rh
+                ob_beam[q, i] = kcn
+                continue
+            gx = -ex[q, i]
+            gy = -ey[q, i]
+            r = radii[q, i]
+            best = np.inf
+            kb = -1
+            for k in range(k0s[i], k1s[i] + 1):
+                kk = k % n_beams
+                v = _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half)
+                if v <= scan[q, kk] and v <= best:
+                    best = v
+                    kb = kk
+            if best < np.inf:
+                ob_range[q, i] = best
+                ob_beam[q, i] = kb
+    return ob_range, ob_beam
+
+
+@njit(cache=True, inline="always")
+def _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half):  # pragma: no cover - compiled
+    """The first hit of the circle (centre ``g`` from the robot, radius ``r``) in sector ``kk``: ``rh``
+    in the central sector ``kc``, else along the sector's nearest edge (``inf`` if that edge misses)."""
+    if k == kc:
+        return rh
+    cb = cos[kk]
+    sb = sin[kk]
+    # with alpha the angle from the centre direction to the axis and de = |alpha| - w/2 the angle to
+    # the sector's nearest edge: d cos(alpha), d sin|alpha|, then d sin(de) and d cos(de)
+    dca = cb * gx + sb * gy
+    dsa = abs(sb * gx - cb * gy)
+    sd = dsa * cos_half - dca * sin_half
+    dc = dca * cos_half + dsa * sin_half
+    h = r * r - sd * sd
+    if h < 0.0:
+        return np.inf
+    return dc - math.sqrt(h)
 
 
 def pymunk_scan(
