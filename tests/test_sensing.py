@@ -120,7 +120,7 @@ def test_lidar_axis_rays_hit_where_pymunk_says():
 
 
 def test_lidar_nearest_obstacle_within_a_centimetre_on_random_scenarios():
-    """The issue's requirement: circles of radius >= 0.1 m, default lidar, nearest obstacle within 1 cm."""
+    """Circles of radius >= 0.1 m, the default lidar: the nearest obstacle is found within 1 cm."""
     rng = np.random.default_rng(2)
     lidar = Lidar()  # the env's default: 90 beams, 4 m
     worst = 0.0
