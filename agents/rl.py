@@ -9,7 +9,10 @@ The work is split by what it does:
 - :mod:`vo_gym.agents.policy_io`: saving a policy as ``policy.safetensors`` and loading it without
   unpickling anything (:func:`load_run`);
 - :mod:`vo_gym.agents.evaluation` and :mod:`vo_gym.agents.run_evaluation`: the held-out evaluation of
-  ``vo-gym evaluate``; :mod:`vo_gym.agents.amortised`: the amortised tuner.
+  ``vo-gym evaluate``; :mod:`vo_gym.agents.amortised`: the amortised tuner;
+- :mod:`vo_gym.agents.rl_wrappers`: the designs' frame stacking and discrete λ, and the SB3 vector
+  versions used with ``vec_env: native``; :mod:`vo_gym.agents.experiment`: designs over training
+  seeds against the best static λ (``scripts/rl_experiment.py``).
 
 The wrappers themselves are in :mod:`vo_gym.sim.wrappers`. This module re-exports the names that
 callers use most.
@@ -39,6 +42,7 @@ from vo_gym.agents.training import (
     latest_checkpoint,
     make_env,
     make_vec,
+    native_vec,
     train,
     versions,
 )
@@ -54,6 +58,7 @@ __all__ = [
     "apply_overrides",
     "make_env",
     "make_vec",
+    "native_vec",
     "train",
     "TrainResult",
     "latest_checkpoint",
