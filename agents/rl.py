@@ -10,7 +10,7 @@ The work is split by what it does:
   unpickling anything (:func:`load_run`);
 - :mod:`vo_gym.agents.evaluation` and :mod:`vo_gym.agents.run_evaluation`: the held-out evaluation of
   ``vo-gym evaluate``; :mod:`vo_gym.agents.amortised`: the amortised tuner;
-- :mod:`vo_gym.agents.rl_wrappers`: the designs' frame stacking and discrete λ, and the SB3 vector
+- :mod:`vo_gym.sim.wrappers`: the designs' frame stacking and discrete λ, and the SB3 vector
   versions used with ``vec_env: native``; :mod:`vo_gym.agents.experiment`: designs over training
   seeds against the best static λ (``scripts/rl_experiment.py``).
 

@@ -17,12 +17,12 @@ one-key mapping ``{name: {kwarg: value}}`` (:data:`WRAPPERS`; the classes are in
 - ``collision_penalty``: :class:`~vo_gym.sim.wrappers.CollisionPenalty` (``penalty``),
 - ``residual_lambda``: :class:`~vo_gym.sim.wrappers.ResidualLambda` (``base``, ``scale``),
 - ``flatten``: gymnasium's ``FlattenObservation``;
-- ``frame_stack``: :class:`~vo_gym.agents.rl_wrappers.FrameStack` (``n``), the last ``n`` observations;
-- ``discrete_lambda``: :class:`~vo_gym.agents.rl_wrappers.DiscreteLambda` (``values``), λ from a list.
+- ``frame_stack``: :class:`~vo_gym.sim.wrappers.FrameStack` (``n``), the last ``n`` observations;
+- ``discrete_lambda``: :class:`~vo_gym.sim.wrappers.DiscreteLambda` (``values``), λ from a list.
 
 ``vec_env`` is ``dummy`` (SB3's ``DummyVecEnv``), ``subproc`` (``SubprocVecEnv``) or ``native`` (the
 native vector env of ``VirtualObstacle-v0``, :func:`vo_gym.sim.sb3.native_vec_env`, whose wrappers are
-vector versions of the same ones, see :mod:`vo_gym.agents.rl_wrappers`).
+vector versions of the same ones, see :mod:`vo_gym.sim.wrappers`).
 
 Needs pyyaml (the ``rl`` extra); a missing one is reported in one line by
 :func:`vo_gym.core.extras.require`.
@@ -41,10 +41,16 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from vo_gym.agents.rl_wrappers import DiscreteLambda, FrameStack
 
 from vo_gym.core.extras import require
-from vo_gym.sim.wrappers import CollisionPenalty, FitnessReward, RescaleLambda, ResidualLambda
+from vo_gym.sim.wrappers import (
+    CollisionPenalty,
+    DiscreteLambda,
+    FitnessReward,
+    FrameStack,
+    RescaleLambda,
+    ResidualLambda,
+)
 
 __all__ = [
     "ALGOS",

@@ -131,15 +131,15 @@ def native_vec(cfg: Mapping[str, Any], n_envs: int, seed: int):
 
     ``fitness_reward`` and ``rescale_action`` are the native env's vector wrappers; ``collision_penalty``,
     ``residual_lambda``, ``discrete_lambda`` and ``frame_stack`` are applied to the SB3 ``VecEnv``
-    (:func:`vo_gym.agents.rl_wrappers.sb3_vec_wrapper`): the same rewards, actions and observations per
+    (:func:`vo_gym.sim.wrappers.sb3_vec_wrapper`): the same rewards, actions and observations per
     sub-env as the single-env wrappers in a ``DummyVecEnv`` (tested). The rewards are additive and
     the observation wrapper acts on observations only, so they commute with the rest; the list may
     hold one action wrapper at most (``rescale_action``, ``residual_lambda`` or ``discrete_lambda``)."""
     from stable_baselines3.common.vec_env import VecMonitor
-    from vo_gym.agents.rl_wrappers import VEC_LEVEL_WRAPPERS, sb3_vec_wrapper
     from vo_gym.agents.run_config import wrapper_spec
 
     from vo_gym.sim.sb3 import VECTOR_WRAPPERS, native_vec_env
+    from vo_gym.sim.wrappers import VEC_LEVEL_WRAPPERS, sb3_vec_wrapper
 
     env_id = cfg["env_id"].split(":")[-1]
     if env_id != "vo_gym/VirtualObstacle-v0":

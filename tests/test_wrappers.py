@@ -215,4 +215,14 @@ def test_the_wrapper_names_of_run_configurations_are_the_classes_of_this_module(
     assert WRAPPERS["rescale_action"] is wrappers.RescaleLambda
     assert WRAPPERS["collision_penalty"] is wrappers.CollisionPenalty
     assert WRAPPERS["residual_lambda"] is wrappers.ResidualLambda
-    assert set(WRAPPERS) == {"fitness_reward", "rescale_action", "collision_penalty", "residual_lambda", "flatten"}
+    assert WRAPPERS["frame_stack"] is wrappers.FrameStack
+    assert WRAPPERS["discrete_lambda"] is wrappers.DiscreteLambda
+    assert set(WRAPPERS) == {
+        "fitness_reward",
+        "rescale_action",
+        "collision_penalty",
+        "residual_lambda",
+        "frame_stack",
+        "discrete_lambda",
+        "flatten",
+    }
