@@ -36,12 +36,13 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from vo_gym.core.config import FieldConfig, check_real
+from vo_gym.core.config import FieldConfig
 from vo_gym.core.fitness import closest_term, turn_term, window_term
 from vo_gym.core.forces import direction_xy, lambda_weights
 from vo_gym.core.geometry import outside_box, segment_hits_circle
 from vo_gym.core.scenarios import Scenario
-from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
+from vo_gym.sim.envs.native import check_vector_arguments, refuse_render_mode, vector_seeds
+from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv, check_start
 from vo_gym.sim.sensing import exact_directions_batch, exact_geometry_batch
 from vo_gym.sim.world import ObstacleMotion, World
 
@@ -67,23 +68,13 @@ class VirtualObstacleVectorEnv(VectorEnv):
     CONTACT_TOLERANCE = 1e-7
 
     def __init__(self, num_envs: int = 1, *, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, **kwargs: Any):
-        n_envs = check_real("num_envs", num_envs, positive=True, integer=True)
-        try:
-            mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
-        except ValueError:
-            mode = None
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode must be 'NextStep' or 'SameStep', got {autoreset_mode!r}")
+        n_envs, mode = check_vector_arguments(num_envs, autoreset_mode)
         if kwargs.get("terminate_on_collision", True) is False:
             raise ValueError(
                 "terminate_on_collision=False is not supported by the native vector env (pymunk resolves "
                 "every contact): use gym.make_vec(..., vectorization_mode='sync')"
             )
-        if kwargs.get("render_mode") is not None:
-            raise ValueError(
-                f"render_mode={kwargs['render_mode']!r} is not supported by the native vector env: use "
-                "gym.make_vec(..., vectorization_mode='sync')"
-            )
+        refuse_render_mode(kwargs)
         if kwargs.get("loops"):
             raise ValueError(
                 "loops (waypoint loops of moving obstacles) are not supported by the native vector env: use "
@@ -159,14 +150,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         """Reset every robot (seeds ``seed + i``, or a list of seeds, or None); ``options`` as the single env's."""
         N = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * N
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(N)]
-        elif isinstance(seed, Sequence) and not isinstance(seed, str) and len(seed) == N:
-            seeds = list(seed)
-        else:
-            raise ValueError(f"seed must be None, an int or a list of {N} seeds, got {seed!r}")
+        seeds = vector_seeds(seed, N)
         spec = self._spec(options)
         if seeds[0] is not None and isinstance(seed, (int, np.integer)):
             super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's envs seed it
@@ -298,7 +282,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
                 self._rngs[i], _ = seeding.np_random()
             env._np_random = self._rngs[i]
             sc = env._make_scenario(spec)
-            _check_start(sc, R)
+            check_start(sc, R)
             scs.append(sc)
         self._alloc(max(sc.n_obstacles for sc in scs) if scs else 0)
         n, K = self._slots, len(scs)
@@ -576,22 +560,3 @@ class VirtualObstacleVectorEnv(VectorEnv):
         """Each robot's positions so far in its episode, arrays of shape ``(n, 2)`` (metres)."""
         return [self._pbuf[i, : self._plen[i]].copy() for i in range(self.num_envs)]
 
-
-def _check_start(sc: Scenario, R: float) -> None:
-    """The single env's checks of a scenario's start (the same errors)."""
-    rho_start = np.hypot(*(sc.start - sc.centers).T) - sc.radii if sc.n_obstacles else np.zeros(0)
-    if sc.n_obstacles and rho_start.min() < R:
-        i = int(np.argmin(rho_start))
-        raise ValueError(
-            f"scenario {sc.name!r}: the robot (radius {R} m) at the start {sc.start.tolist()} overlaps "
-            f"obstacle {i} (center {sc.centers[i].tolist()}, radius {sc.radii[i]}): expected at least "
-            f"{R} m of free space around the start"
-        )
-    if sc.bounds is not None:
-        xmin, ymin, xmax, ymax = sc.bounds
-        x, y = sc.start
-        if not (xmin + R <= x <= xmax - R and ymin + R <= y <= ymax - R):
-            raise ValueError(
-                f"scenario {sc.name!r}: the robot (radius {R} m) at the start {sc.start.tolist()} does "
-                f"not fit inside the bounds {sc.bounds}"
-            )
