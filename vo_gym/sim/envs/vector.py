@@ -259,16 +259,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
 
     # -- reset -------------------------------------------------------------------------------------
     def _spec(self, options: Mapping[str, Any] | None) -> str | Scenario:
-        spec = self.single_env.scenario_spec
-        if options:
-            if not isinstance(options, Mapping):
-                raise ValueError(f"options must be a dict, got {options!r}")
-            unknown = sorted(set(options) - {"scenario"})
-            if unknown:
-                raise ValueError(f"reset options: unknown key(s) {unknown}; expected 'scenario'")
-            if "scenario" in options:
-                spec = self.single_env._check_scenario_spec(options["scenario"], "options['scenario']")
-        return spec
+        return self.single_env._reset_spec(options)
 
     def _reset_ids(self, ids: np.ndarray, seeds: list[int | None] | None, spec: str | Scenario) -> None:
         env = self.single_env

@@ -410,12 +410,9 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         gen = random_scenario if spec == "random" else moving_scenario
         return gen(self.np_random, self.n_obstacles, **self.scenario_options)
 
-    # -- gymnasium API -----------------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        # until this reset succeeds there is no episode to step (not even the previous one)
-        self._done = True
-        self._why_done = "the last reset() raised an error"
-        super().reset(seed=seed)
+    def _reset_spec(self, options: Mapping[str, Any] | None) -> str | Scenario:
+        """The scenario (or its name) a reset with ``options`` plays: ``options["scenario"]``, checked, else
+        the env's own."""
         spec = self.scenario_spec
         if options:
             if not isinstance(options, Mapping):
@@ -425,7 +422,15 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
                 raise ValueError(f"reset options: unknown key(s) {unknown}; expected 'scenario'")
             if "scenario" in options:
                 spec = self._check_scenario_spec(options["scenario"], "options['scenario']")
-        sc = self._make_scenario(spec)
+        return spec
+
+    # -- gymnasium API -----------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        # until this reset succeeds there is no episode to step (not even the previous one)
+        self._done = True
+        self._why_done = "the last reset() raised an error"
+        super().reset(seed=seed)
+        sc = self._make_scenario(self._reset_spec(options))
         robot = self.robot
         R = robot.radius
         check_start(sc, R)
