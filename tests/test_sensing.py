@@ -82,23 +82,27 @@ def test_exact_directions_on_a_centre_is_zero():
 # -- the lidar: agreement with pymunk's segment queries ---------------------------------------------
 
 
+def _assert_scans_match_pymunk(lidar, sc, rng, *, points, rays_per_beam, atol):
+    """At ``points`` free positions of ``sc`` the scan is the limit, from above, of many thin pymunk rays."""
+    lidar.set_walls(sc.bounds)
+    space = _space(sc)
+    cx, cy, r = _lists(sc)
+    for px, py in _free_points(sc, rng, points):
+        ex, ey, dist, rho = exact_geometry(px, py, cx, cy, r)
+        reading = lidar.scan(ex, ey, dist, rho, r, lidar.wall_ranges(px, py))
+        ref = pymunk_scan(space, px, py, lidar, rays_per_beam=rays_per_beam)
+        assert np.all(reading.ranges <= ref + 1e-9)  # a limit from above
+        np.testing.assert_allclose(reading.ranges, ref, atol=atol)
+        assert np.all((reading.ranges >= 0) & (reading.ranges <= lidar.max_range))
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_lidar_matches_pymunk_segment_queries(seed):
     """Each beam's echo is the nearest surface in its sector: the limit of many thin rays (pymunk)."""
     rng = np.random.default_rng(seed)
     lidar = Lidar(90, 4.0)
     for _ in range(3):
-        sc = random_scenario(rng, 10)
-        lidar.set_walls(sc.bounds)
-        space = _space(sc)
-        cx, cy, r = _lists(sc)
-        for px, py in _free_points(sc, rng, 3):
-            ex, ey, dist, rho = exact_geometry(px, py, cx, cy, r)
-            reading = lidar.scan(ex, ey, dist, rho, r, lidar.wall_ranges(px, py))
-            ref = pymunk_scan(space, px, py, lidar, rays_per_beam=33)
-            assert np.all(reading.ranges <= ref + 1e-9)  # a limit from above
-            np.testing.assert_allclose(reading.ranges, ref, atol=2e-4)
-            assert np.all((reading.ranges >= 0) & (reading.ranges <= lidar.max_range))
+        _assert_scans_match_pymunk(lidar, random_scenario(rng, 10), rng, points=3, rays_per_beam=33, atol=2e-4)
 
 
 def test_lidar_axis_rays_hit_where_pymunk_says():
@@ -363,16 +367,7 @@ def test_lidar_with_few_wide_beams_matches_pymunk(n_beams):
     """Wide sectors (the wrap-around of sector indices): still the limit of many thin rays."""
     rng = np.random.default_rng(n_beams)
     lidar = Lidar(n_beams, 3.0)
-    sc = random_scenario(rng, 8)
-    lidar.set_walls(sc.bounds)
-    space = _space(sc)
-    cx, cy, r = _lists(sc)
-    for px, py in _free_points(sc, rng, 4):
-        ex, ey, dist, rho = exact_geometry(px, py, cx, cy, r)
-        reading = lidar.scan(ex, ey, dist, rho, r, lidar.wall_ranges(px, py))
-        ref = pymunk_scan(space, px, py, lidar, rays_per_beam=401)
-        assert np.all(reading.ranges <= ref + 1e-9)
-        np.testing.assert_allclose(reading.ranges, ref, atol=2e-3)
+    _assert_scans_match_pymunk(lidar, random_scenario(rng, 8), rng, points=4, rays_per_beam=401, atol=2e-3)
 
 
 def test_scan_batch_takes_any_layout_and_dtype_and_leaves_its_inputs_alone():
