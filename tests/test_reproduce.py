@@ -313,3 +313,50 @@ def test_collinear_a2_case_never_reaches_the_goal() -> None:
     for p in res.paths:
         assert np.all(p[:, 1] == 1.0) and p[:, 0].max() < 1.5
     assert rollout(sc, robot, np.array([0.1, 0.3, 0.5, 1.0]), record_paths=False).reached.all()
+
+
+def test_a_new_run_removes_the_temporaries_a_killed_run_left(tmp_path):
+    """Temporaries of the atomic writer for reproduce's own files go; other files stay."""
+    stale = [tmp_path / ".a6.png.k2j4x9.tmp", tmp_path / ".table.md.abc123.tmp"]
+    keep = [tmp_path / ".notes.txt.abc123.tmp", tmp_path / "a6.png.tmp"]
+    for f in stale + keep:
+        f.write_text("half a file")
+    R.reproduce(tmp_path, resolution=0.05, figures=False, readings=False)
+    assert not any(f.exists() for f in stale)
+    assert all(f.exists() for f in keep)
+
+
+def test_sigterm_unwinds_the_command_and_leaves_no_temporary(tmp_path):
+    """SIGTERM during a write: the command exits 143 and the atomic writer's temporary is gone."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = (
+        "import sys, time\n"
+        "import vo_gym.app.cli as cli\n"
+        "from vo_gym.core.io import write_atomic\n"
+        "def slow(fh):\n"
+        "    fh.write(b'part')\n"
+        "    print('writing', flush=True)\n"
+        "    time.sleep(30)\n"
+        "def run(args):\n"
+        f"    write_atomic({str(tmp_path / 'a6.png')!r}, slow)\n"
+        "    return 0\n"
+        "import argparse\n"
+        "def build():\n"
+        "    p = argparse.ArgumentParser(); s = p.add_subparsers(dest='command')\n"
+        "    s.add_parser('reproduce').set_defaults(func=run); return p\n"
+        "cli.build_parser = build\n"
+        "sys.exit(cli.main(['reproduce']))\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout.readline().strip() == b"writing"
+    assert list(tmp_path.glob(".a6.png.*.tmp"))
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 143
+    assert err.decode().strip() == "vo-gym reproduce: terminated"
+    time.sleep(0.05)
+    assert not list(tmp_path.glob(".*.tmp")) and not (tmp_path / "a6.png").exists()

@@ -6,7 +6,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import signal
 import sys
+import threading
 
 from vo_gym import __version__
 from vo_gym.core.extras import MissingExtraError
@@ -58,8 +60,12 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    previous = _unwind_on_sigterm()
     try:
         return int(args.func(args) or 0)
+    except Terminated:
+        print(f"vo-gym {args.command}: terminated", file=sys.stderr)
+        return 143
     except MissingExtraError as exc:
         return _error(args.command, str(exc))
     except ValueError as exc:  # bad input, refused where it was read (one line by convention)
@@ -69,6 +75,25 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"vo-gym {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(BaseException):
+    """Raised in the main thread on SIGTERM, so that ``finally`` blocks and the atomic writer's
+    clean-up run (Python's default for SIGTERM ends the process without unwinding)."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+def _unwind_on_sigterm():
+    """Install :func:`_raise_terminated` for SIGTERM (main thread only); returns the previous handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
 
 
 if __name__ == "__main__":  # pragma: no cover

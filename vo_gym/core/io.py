@@ -6,13 +6,14 @@ Every result file of the project (tables, figures, configurations, histories) go
 
 from __future__ import annotations
 
+import glob
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["write_atomic", "write_text_atomic"]
+__all__ = ["write_atomic", "write_text_atomic", "remove_stale_temporaries"]
 
 
 def _current_umask() -> int:
@@ -59,3 +60,25 @@ def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes |
 def write_text_atomic(path: str | Path, text: str) -> Path:
     """:func:`write_atomic` for text."""
     return write_atomic(path, text)
+
+
+def remove_stale_temporaries(directory: str | Path, names: Iterable[str]) -> list[Path]:
+    """Delete the temporary files that :func:`write_atomic` left in ``directory`` for ``names``.
+
+    A write cut short by SIGKILL (or a crash of the interpreter) cannot clean up after itself; a
+    command that writes known files calls this at its start, so that ``.a6.png.k2j4x9.tmp`` and the
+    like do not pile up. Only files named ``.{name}.*.tmp`` for the given names are touched.
+    Returns the paths removed.
+    """
+    d = Path(directory)
+    removed: list[Path] = []
+    if not d.is_dir():
+        return removed
+    for name in names:
+        for tmp in d.glob(f".{glob.escape(name)}.*.tmp"):
+            try:
+                tmp.unlink()
+            except FileNotFoundError:
+                continue
+            removed.append(tmp)
+    return removed

@@ -27,7 +27,7 @@ from vo_gym.app.reproduce.table import (
     table_markdown,
 )
 from vo_gym.core.config import check_real
-from vo_gym.core.io import write_atomic
+from vo_gym.core.io import remove_stale_temporaries, write_atomic
 
 __all__ = ["Reproduction", "reproduce"]
 
@@ -47,6 +47,16 @@ class Reproduction:
     readings: list[ReadingRow]
     gnron: GnronLine | None
     files: list[Path] = field(default_factory=list)
+
+
+#: Every file :func:`reproduce` may write into its output directory.
+OUTPUT_FILES: tuple[str, ...] = (
+    "table.md",
+    "table.csv",
+    "readings.md",
+    "readings.csv",
+    *(f"a{k}.png" for k in range(1, 8)),
+)
 
 
 def _prepare_out(out: str | Path) -> Path:
@@ -100,6 +110,7 @@ def reproduce(
         raise ValueError(f"dpi must be between 30 and 600, got {dpi!r}")
     dpi = int(d)
     outdir = _prepare_out(out)
+    remove_stale_temporaries(outdir, OUTPUT_FILES)  # left by a run killed part way
     say = log or (lambda _line: None)
     table = reproduce_table(res)
     rep = Reproduction(out=outdir, table=table, readings=[], gnron=None)
