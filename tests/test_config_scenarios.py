@@ -200,3 +200,183 @@ def test_a_directory_is_not_a_scenario_file(tmp_path):
     (tmp_path / "x.toml").mkdir()
     with pytest.raises(ValueError, match="is a directory"):
         load_scenario(tmp_path / "x.toml")
+
+
+# -- the random scenarios: the same for a generator state as before they were drawn in blocks --------
+
+_GENERATOR_CASES = {
+    "random-default": ("random", 10, {}),
+    "random-none": ("random", 0, {}),
+    "random-one-fixed-radius": ("random", 1, {"radius_range": (0.2, 0.2)}),
+    "random-crowded": ("random", 25, {"radius_range": (0.1, 0.5)}),
+    "random-wide": ("random", 20, {"arena": 5, "clearance": 0.3, "wall_clearance": 0.5, "min_distance": 2.0}),
+    "random-far-apart": ("random", 5, {"min_distance": 6.0}),
+    "random-moving": ("random", 10, {"n_moving": 10, "max_speed": 0.5}),
+    "random-ints": ("random", 3, {"radius_range": (0, 1), "arena": 4, "clearance": 0, "wall_clearance": 1}),
+    "moving-default": ("moving", 8, {}),
+    "random-lambda-tuning": ("random", 10, {"wall_clearance": 0.4}),
+}
+
+
+def _generator_fingerprint(bit_generator: str, seeds: range) -> dict[str, str]:
+    """sha256 (16 digits) per case of every scenario drawn (two per seed, a 32-bit integer drawn between
+    them on odd seeds), a failing draw's message, and the generator's state after them."""
+    import hashlib
+
+    from vo_gym.core.generators import moving_scenario, random_scenario
+
+    out = {}
+    for key, (kind, n, kw) in _GENERATOR_CASES.items():
+        fn = random_scenario if kind == "random" else moving_scenario
+        h = hashlib.sha256()
+        for seed in seeds:
+            rng = np.random.Generator(getattr(np.random, bit_generator)(seed))
+            for j in range(2):
+                sc = fn(rng, n, **kw)
+                h.update(json.dumps(sc.to_dict(), sort_keys=True).encode())
+                h.update(repr(sc.velocities.tolist()).encode())
+                if j == 0 and seed % 2:
+                    h.update(str(rng.integers(0, 2**31 - 1, dtype=np.int32)).encode())
+            with pytest.raises(ValueError, match="could not (draw a start|place 200 obstacles)") as exc:
+                fn(rng, 200, radius_range=(0.5, 0.9), max_tries=1)
+            h.update(str(exc.value).encode())
+            h.update(json.dumps(rng.bit_generator.state, sort_keys=True, default=str).encode())
+        out[key] = h.hexdigest()[:16]
+    return out
+
+
+#: recorded with the generator that drew every value by a call of ``rng.uniform``
+_GOLDEN_PCG64 = {
+    "random-default": "7c484ce63c96b9c2",
+    "random-none": "ed22d60a8305f753",
+    "random-one-fixed-radius": "5cc5c35d0a78ae28",
+    "random-crowded": "9a618619516910a8",
+    "random-wide": "65b94fafc30bb120",
+    "random-far-apart": "7139f172f4cc5b1e",
+    "random-moving": "860bc8da83626093",
+    "random-ints": "52ff5d45c1fa6391",
+    "moving-default": "1b25801fa89648e4",
+    "random-lambda-tuning": "d4b1e9a881b78380",
+}
+_GOLDEN_MT19937 = {
+    "random-default": "307fed7694ebaf10",
+    "random-none": "2241eb181871715f",
+    "random-one-fixed-radius": "003a628810c5068c",
+    "random-crowded": "e4b943abfce6e079",
+    "random-wide": "681e3c65f413c72e",
+    "random-far-apart": "e553d48f462f1735",
+    "random-moving": "83a7bcda65d996af",
+    "random-ints": "b31f93118c77f9b7",
+    "moving-default": "4c9fa8e41b1d0b2d",
+    "random-lambda-tuning": "9e46b0c1050fdf77",
+}
+
+
+def test_random_scenarios_and_generator_states_are_those_of_one_draw_at_a_time():
+    """PCG64 (drawn in blocks, then stepped back over the unused doubles, a buffered 32-bit half kept)."""
+    assert _generator_fingerprint("PCG64", range(120)) == _GOLDEN_PCG64
+
+
+def test_random_scenarios_from_other_bit_generators_are_unchanged():
+    """A bit generator that cannot step back draws exactly the doubles used."""
+    assert _generator_fingerprint("MT19937", range(30)) == _GOLDEN_MT19937
+
+
+def test_a_failed_draw_leaves_the_generator_where_one_draw_at_a_time_would():
+    from vo_gym.core.generators import random_scenario
+
+    rng = np.random.default_rng(3)
+    with pytest.raises(ValueError, match="could not draw a start and a goal 7.5 m apart"):
+        random_scenario(rng, 2, min_distance=7.5, max_tries=5)
+    ref = np.random.default_rng(3)
+    ref.random(20)  # five tries of four coordinates
+    assert rng.bit_generator.state == ref.bit_generator.state
+
+
+_INF, _NAN = float("inf"), float("nan")
+_CAP = "must lie within 1e+06 m of the origin (vo_gym.core.scenarios.MAX_COORDINATE; raise it to go beyond), got"
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"name": ""}, "name must be a non-empty string, got ''"),
+        ({"name": 3}, "name must be a non-empty string, got 3"),
+        ({"start": [0.0]}, "start must be a pair of numbers [x, y], got [0.0]"),
+        ({"start": "ab"}, "start must be a pair of numbers [x, y], got 'ab'"),
+        ({"start": [_NAN, 0.0]}, "start must be finite, got [nan, 0.0]"),
+        ({"start": [2e6, 0.0]}, f"start {_CAP} [2000000.0, 0.0]"),
+        ({"goal": [0.0, _INF]}, "goal must be finite, got [0.0, inf]"),
+        ({"goal": [0.0, -3e6]}, f"goal {_CAP} [0.0, -3000000.0]"),
+        ({"goal": [0.0, 0.0]}, "goal must differ from start, both are [0.0, 0.0]"),
+        ({"goal": [-0.0, 0.0]}, "goal must differ from start, both are [0.0, 0.0]"),
+        ({"centers": [[1.0, 2.0]], "radii": [0.1, 0.2]}, "centers and radii must have the same length, got 1 centres and 2 radii"),
+        ({"centers": "x", "radii": [0.1]}, "centers must be an (n, 2) array and radii an (n,) array, got 'x' and [0.1]"),
+        ({"centers": [[2.0, 2.0], [_NAN, 1.0]], "radii": [0.1, 0.1]}, "obstacles[1].center must be finite, got [nan, 1.0]"),
+        ({"centers": [[2.0, 2.0], [3.0, _INF]], "radii": [0.1, 0.1]}, "obstacles[1].center must be finite, got [3.0, inf]"),
+        ({"centers": [[2.0, 2.0], [3.0, 3.0]], "radii": [0.1, -0.1]}, "obstacles[1].radius must be finite and >= 0, got np.float64(-0.1)"),
+        ({"centers": [[2.0, 2.0], [3.0, 3.0]], "radii": [_NAN, 0.1]}, "obstacles[0].radius must be finite and >= 0, got np.float64(nan)"),
+        ({"centers": [[2.0, 2.0], [3.0, 3.0]], "radii": [0.1, _INF]}, "obstacles[1].radius must be finite and >= 0, got np.float64(inf)"),
+        ({"centers": [[2.0, 2.0], [3e6, 3.0]], "radii": [0.1, 0.1]}, f"obstacles[1].center {_CAP} [3000000.0, 3.0]"),
+        ({"centers": [[2.0, 2.0], [3.0, 3.0]], "radii": [0.1, 2e6]}, f"obstacles[1].radius {_CAP} [2000000.0]"),
+        (
+            {"centers": [[2.0, 2.0], [0.05, 0.0]], "radii": [0.1, 0.1]},
+            "obstacles[1] (center [0.05, 0.0], radius 0.1) contains the start [0.0, 0.0]: expected the start outside every obstacle",
+        ),
+        (
+            {"centers": [[2.0, 2.0], [1.0, 0.0]], "radii": [0.1, 0.0]},
+            "obstacles[1] (center [1.0, 0.0], radius 0.0) contains the goal [1.0, 0.0]: expected the goal outside every obstacle",
+        ),
+        (
+            {"centers": [[2.0, 2.0], [1.0, 0.5]], "radii": [0.1, 0.5]},
+            "obstacles[1] (center [1.0, 0.5], radius 0.5) contains the goal [1.0, 0.0]: expected the goal outside every obstacle",
+        ),
+        (
+            {"centers": [[0.0, 0.5], [1.0, 0.0]], "radii": [0.5, 0.1]},
+            "obstacles[0] (center [0.0, 0.5], radius 0.5) contains the start [0.0, 0.0]: expected the start outside every obstacle",
+        ),
+        (
+            {"centers": [[5.0, 5.0], [1.0, 0.0], [_NAN, 0.0]], "radii": [0.1, 0.1, 0.1]},
+            "obstacles[1] (center [1.0, 0.0], radius 0.1) contains the goal [1.0, 0.0]: expected the goal outside every obstacle",
+        ),
+        ({"centers": [[5.0, 5.0], [9.0, 0.0], [1.0, 0.0]], "radii": [-1.0, 0.1, 0.1]}, "obstacles[0].radius must be finite and >= 0, got np.float64(-1.0)"),
+        ({"centers": [[3e6, 5.0], [0.0, 0.0]], "radii": [0.1, 0.1]}, f"obstacles[0].center {_CAP} [3000000.0, 5.0]"),
+        ({"centers": [[2.0, 2.0]], "radii": [0.1], "velocities": [1.0, 2.0, 3.0]}, "velocities must have the shape of centers (1, 2), got [1.0, 2.0, 3.0]"),
+        ({"centers": [[2.0, 2.0]], "radii": [0.1], "velocities": [[_NAN, 0.0]]}, "velocities must be finite, got [[nan, 0.0]]"),
+        ({"centers": [[2.0, 2.0]], "radii": [0.1], "velocities": [[0.0, _INF]]}, "velocities must be finite, got [[0.0, inf]]"),
+        ({"gains": {"zeta": 1.0}}, "gains must be a FieldConfig or None, got {'zeta': 1.0}"),
+        ({"bounds": (0.0, 0.0, 1.0)}, "bounds must be (xmin, ymin, xmax, ymax) with xmin < xmax and ymin < ymax, got (0.0, 0.0, 1.0)"),
+        ({"bounds": 5}, "bounds must be (xmin, ymin, xmax, ymax), got 5"),
+        ({"bounds": (0, 0, "x", 1)}, "bounds[2] must be a real number, got 'x' of type str"),
+        ({"bounds": (-1.0, -1.0, 1.0, -2.0)}, "bounds must be (xmin, ymin, xmax, ymax) with xmin < xmax and ymin < ymax, got (-1.0, -1.0, 1.0, -2.0)"),
+        ({"bounds": (-1.0, -1.0, 2e6, 1.0)}, f"bounds {_CAP} [-1.0, -1.0, 2000000.0, 1.0]"),
+        ({"bounds": (-1.0, _NAN, 2.0, 1.0)}, "bounds[1] must be finite, got nan"),
+        ({"bounds": (-1.0, -1.0, 1.0, 1.0, 3.0)}, "bounds must be (xmin, ymin, xmax, ymax) with xmin < xmax and ymin < ymax, got (-1.0, -1.0, 1.0, 1.0, 3.0)"),
+    ],
+)
+def test_every_bad_scenario_input_raises_its_one_line_message(kwargs, message):
+    """The first failing check in the order start, goal, then obstacle by obstacle (centre finite, radius
+    finite and >= 0, centre and radius within MAX_COORDINATE, start and goal outside), then velocities
+    and bounds; checked on all the obstacles at once, the offender then located."""
+    with pytest.raises(ValueError) as exc:
+        Scenario(**{"name": "t", "start": [0.0, 0.0], "goal": [1.0, 0.0], **kwargs})
+    assert str(exc.value) == message
+
+
+def test_raising_the_coordinate_cap_admits_larger_scenarios(monkeypatch):
+    from vo_gym.core import scenarios
+
+    kwargs = {"name": "t", "start": [0.0, 0.0], "goal": [2e6, 0.0], "centers": [[3e6, 0.0]], "radii": [5e5]}
+    with pytest.raises(ValueError, match="goal must lie within"):
+        Scenario(**kwargs)
+    monkeypatch.setattr(scenarios, "MAX_COORDINATE", 1e7)
+    sc = Scenario(**kwargs, bounds=(-4e6, -1.0, 4e6, 1.0))
+    assert sc.radii.tolist() == [5e5] and sc.bounds == (-4e6, -1.0, 4e6, 1.0)
+
+
+def test_obstacle_just_touching_the_start_is_refused_and_just_clear_accepted():
+    """The containment test is ``distance <= radius``: a start on the circle is inside."""
+    with pytest.raises(ValueError, match=r"obstacles\[0\].*contains the start"):
+        Scenario(name="t", start=[0.0, 0.0], goal=[10.0, 0.0], centers=[[3.0, 4.0]], radii=[5.0])
+    sc = Scenario(name="t", start=[0.0, 0.0], goal=[10.0, 0.0], centers=[[3.0, 4.0]], radii=[np.nextafter(5.0, 0.0)])
+    assert sc.n_obstacles == 1

@@ -6,6 +6,8 @@ from a seed (``np.random.default_rng(seed)`` or an env's ``self.np_random``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from vo_gym.core.config import check_real
@@ -65,39 +67,11 @@ def random_scenario(
         raise ValueError(f"n_moving must be <= n_obstacles ({n}), got {nm}")
     speed = check_real("max_speed", max_speed, nonnegative=True)
     max_tries = int(check_real("max_tries", max_tries, positive=True, integer=True))
-    for _ in range(max_tries):
-        start = rng.uniform(-inner, inner, 2)
-        goal = rng.uniform(-inner, inner, 2)
-        if np.hypot(*(goal - start)) >= dmin:
-            break
-    else:
-        raise ValueError(
-            f"could not draw a start and a goal {dmin} m apart in [-{inner}, {inner}]^2 in {max_tries} "
-            "tries: a smaller min_distance or wall_clearance, or a larger arena"
-        )
-    centers = np.zeros((n, 2))
-    radii = np.zeros(n)
-    k = 0
-    tries = 0
-    while k < n:
-        tries += 1
-        if tries > max_tries * max(n, 1):
-            raise ValueError(
-                f"could not place {n} obstacles of radius {radius_range} in an arena of half width "
-                f"{a} with clearance {clear}: fewer or smaller obstacles, or a larger arena"
-            )
-        r = rng.uniform(rmin, rmax)
-        c = rng.uniform(-a + r, a - r, 2)
-        if np.hypot(*(c - start)) < r + clear or np.hypot(*(c - goal)) < r + clear:
-            continue
-        centers[k] = c
-        radii[k] = r
-        k += 1
-    velocities = np.zeros((n, 2))
-    if nm and speed > 0:
-        ang = rng.uniform(-np.pi, np.pi, nm)
-        sp = rng.uniform(0.5 * speed, speed, nm)
-        velocities[:nm] = np.stack((np.cos(ang), np.sin(ang)), axis=1) * sp[:, None]
+    stream = _Stream(rng)
+    try:
+        start, goal, centers, radii, velocities = _draw(stream, n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries, radius_range)
+    finally:
+        stream.close()
     return Scenario(
         name=name,
         start=start,
@@ -108,6 +82,129 @@ def random_scenario(
         bounds=(-a, -a, a, a),
         description=f"{n} random circles ({nm} moving) in [-{a}, {a}]^2",
     )
+
+
+class _Stream:
+    """The generator's uniform doubles (``rng.random()``, which ``rng.uniform(lo, hi)`` scales as
+    ``lo + (hi - lo) * u``), drawn in blocks: :attr:`buf` holds them, :attr:`at` is the next one to use.
+
+    For a PCG64 generator a block is drawn ahead and :meth:`close` steps the generator back over the doubles
+    not used, so that it ends exactly where drawing them one by one would have left it; other bit
+    generators cannot step back, and their doubles are drawn exactly as many as asked for.
+    """
+
+    __slots__ = ("rng", "bits", "buf", "at", "ahead", "saved")
+
+    BLOCK = 64
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.bits = rng.bit_generator
+        self.ahead = type(self.bits) is np.random.PCG64
+        self.saved = self.bits.state if self.ahead else None
+        self.buf: list[float] = []
+        self.at = 0
+
+    def more(self, k: int) -> list[float]:
+        """:attr:`buf` with at least ``k`` doubles from :attr:`at` on (drawn if needed)."""
+        short = self.at + k - len(self.buf)
+        if short > 0:
+            self.buf = self.buf[self.at :] + self.rng.random(max(short, self.BLOCK) if self.ahead else short).tolist()
+            self.at = 0
+        return self.buf
+
+    def close(self) -> None:
+        """Step the generator back over the doubles drawn ahead but not used."""
+        unused = len(self.buf) - self.at
+        if self.ahead and unused:
+            self.bits.advance(-unused)  # modulo the period 2**128: back ``unused`` draws
+            saved = self.saved
+            if saved["has_uint32"]:  # advance() forgets a buffered 32-bit half: restore it
+                state = self.bits.state
+                state["has_uint32"], state["uinteger"] = saved["has_uint32"], saved["uinteger"]
+                self.bits.state = state
+        self.buf, self.at = [], 0
+
+
+# ``math.hypot`` and numpy's ``hypot`` (what the generator used before, and what decides) may differ in
+# the last bits: where ``math.hypot`` is within ``_NEAR`` (relative, a few ulps) of a limit, numpy's decides.
+_NEAR = 1e-15
+
+
+def _draw(st: _Stream, n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries, radius_range):
+    """The draws of :func:`random_scenario`: the order and the arithmetic of ``rng.uniform``, one by one."""
+    hypot = math.hypot
+    lo, span = -inner, inner - -inner
+    buf, i = st.buf, st.at
+    for _ in range(max_tries):
+        if i + 4 > len(buf):
+            st.at = i
+            buf, i = st.more(4), st.at
+        sx, sy = lo + span * buf[i], lo + span * buf[i + 1]
+        gx, gy = lo + span * buf[i + 2], lo + span * buf[i + 3]
+        i += 4
+        dx, dy = gx - sx, gy - sy
+        h = hypot(dx, dy)
+        if abs(h - dmin) <= _NEAR * (h + dmin):
+            h = float(np.hypot(dx, dy))
+        if h >= dmin:
+            break
+    else:
+        st.at = i
+        raise ValueError(
+            f"could not draw a start and a goal {dmin} m apart in [-{inner}, {inner}]^2 in {max_tries} "
+            "tries: a smaller min_distance or wall_clearance, or a larger arena"
+        )
+    cs: list[float] = []
+    rs: list[float] = []
+    k = 0
+    tries = 0
+    rspan = rmax - rmin
+    limit = max_tries * max(n, 1)
+    while k < n:
+        tries += 1
+        if tries > limit:
+            st.at = i
+            raise ValueError(
+                f"could not place {n} obstacles of radius {radius_range} in an arena of half width "
+                f"{a} with clearance {clear}: fewer or smaller obstacles, or a larger arena"
+            )
+        if i + 3 > len(buf):
+            st.at = i
+            buf, i = st.more(3), st.at
+        r = rmin + rspan * buf[i]
+        clo = -a + r
+        cspan = (a - r) - clo
+        cx, cy = clo + cspan * buf[i + 1], clo + cspan * buf[i + 2]
+        i += 3
+        need = r + clear
+        ax, ay = cx - sx, cy - sy
+        h = hypot(ax, ay)
+        if abs(h - need) <= _NEAR * (h + need):
+            h = float(np.hypot(ax, ay))
+        if h < need:
+            continue
+        ax, ay = cx - gx, cy - gy
+        h = hypot(ax, ay)
+        if abs(h - need) <= _NEAR * (h + need):
+            h = float(np.hypot(ax, ay))
+        if h < need:
+            continue
+        cs += (cx, cy)
+        rs.append(r)
+        k += 1
+    velocities = np.zeros((n, 2))
+    if nm and speed > 0:
+        st.at = i
+        buf, i = st.more(2 * nm), st.at
+        ang = -np.pi + (np.pi - -np.pi) * np.array(buf[i : i + nm])
+        half = 0.5 * speed
+        sp = half + (speed - half) * np.array(buf[i + nm : i + 2 * nm])
+        velocities[:nm] = np.stack((np.cos(ang), np.sin(ang)), axis=1) * sp[:, None]
+        i += 2 * nm
+    st.at = i
+    centers = np.array(cs, dtype=np.float64).reshape(n, 2)
+    return np.array((sx, sy)), np.array((gx, gy)), centers, np.array(rs, dtype=np.float64), velocities
 
 
 def moving_scenario(rng: np.random.Generator, n_obstacles: int = 8, **kwargs) -> Scenario:

@@ -40,9 +40,10 @@ def _point(name: str, value: Any) -> np.ndarray:
         raise ValueError(f"{name} must be a pair of numbers [x, y], got {value!r}") from exc
     if arr.shape != (2,):
         raise ValueError(f"{name} must be a pair of numbers [x, y], got {value!r}")
-    if not np.all(np.isfinite(arr)):
+    x, y = arr.tolist()
+    if not (math.isfinite(x) and math.isfinite(y)):
         raise ValueError(f"{name} must be finite, got {value!r}")
-    _check_size(name, arr)
+    _check_size_values(name, (x, y))
     return arr
 
 
@@ -52,6 +53,33 @@ def _check_size(name: str, arr: np.ndarray) -> None:
             f"{name} must lie within {MAX_COORDINATE:g} m of the origin "
             f"(vo_gym.core.scenarios.MAX_COORDINATE; raise it to go beyond), got {np.asarray(arr).tolist()!r}"
         )
+
+
+def _check_size_values(name: str, values: tuple[float, ...]) -> None:
+    """:func:`_check_size` of a few finite Python floats, without numpy."""
+    if max(abs(v) for v in values) > MAX_COORDINATE:
+        _check_size(name, np.array(values, dtype=np.float64))
+
+
+def _first_bad_obstacle(centers: np.ndarray, radii: np.ndarray, start: np.ndarray, goal: np.ndarray) -> None:
+    """Raise the error of the first obstacle that fails a check of :class:`Scenario` (in the order of the
+    checks, obstacle by obstacle): a centre not finite, a radius not finite or negative, a centre or a
+    radius too far out, an obstacle that contains the start or the goal."""
+    for i in range(len(radii)):
+        if not np.all(np.isfinite(centers[i])):
+            raise ValueError(f"obstacles[{i}].center must be finite, got {centers[i].tolist()}")
+        r = radii[i]
+        if not math.isfinite(r) or r < 0:
+            raise ValueError(f"obstacles[{i}].radius must be finite and >= 0, got {r!r}")
+        _check_size(f"obstacles[{i}].center", centers[i])
+        _check_size(f"obstacles[{i}].radius", radii[i : i + 1])
+        for label, p in (("start", start), ("goal", goal)):
+            dist = float(np.hypot(*(p - centers[i])))
+            if dist <= r:
+                raise ValueError(
+                    f"obstacles[{i}] (center {centers[i].tolist()}, radius {r}) contains the "
+                    f"{label} {p.tolist()}: expected the {label} outside every obstacle"
+                )
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -91,7 +119,9 @@ class Scenario:
             raise ValueError(f"name must be a non-empty string, got {self.name!r}")
         start = _point("start", self.start)
         goal = _point("goal", self.goal)
-        if np.array_equal(start, goal):
+        sx, sy = start.tolist()
+        gx, gy = goal.tolist()
+        if sx == gx and sy == gy:
             raise ValueError(f"goal must differ from start, both are {start.tolist()}")
         try:
             centers = np.asarray(self.centers, dtype=np.float64).reshape(-1, 2)
@@ -101,26 +131,25 @@ class Scenario:
                 f"centers must be an (n, 2) array and radii an (n,) array, got {self.centers!r} "
                 f"and {self.radii!r}"
             ) from exc
-        if centers.shape[0] != radii.shape[0]:
+        n = centers.shape[0]
+        if n != radii.shape[0]:
             raise ValueError(
-                f"centers and radii must have the same length, got {centers.shape[0]} centres and "
+                f"centers and radii must have the same length, got {n} centres and "
                 f"{radii.shape[0]} radii"
             )
-        for i in range(len(radii)):
-            if not np.all(np.isfinite(centers[i])):
-                raise ValueError(f"obstacles[{i}].center must be finite, got {centers[i].tolist()}")
-            r = radii[i]
-            if not math.isfinite(r) or r < 0:
-                raise ValueError(f"obstacles[{i}].radius must be finite and >= 0, got {r!r}")
-            _check_size(f"obstacles[{i}].center", centers[i])
-            _check_size(f"obstacles[{i}].radius", radii[i : i + 1])
-            for label, p in (("start", start), ("goal", goal)):
-                dist = float(np.hypot(*(p - centers[i])))
-                if dist <= r:
-                    raise ValueError(
-                        f"obstacles[{i}] (center {centers[i].tolist()}, radius {r}) contains the "
-                        f"{label} {p.tolist()}: expected the {label} outside every obstacle"
-                    )
+        if n:
+            # every check on all the obstacles at once (NaN fails each comparison); the first offender
+            # is looked for, obstacle by obstacle, only when one of them fails
+            cap = MAX_COORDINATE
+            ends = np.array(((sx, sy), (gx, gy)))[:, None, :]
+            d = centers - ends  # (2, n, 2): centre minus start, centre minus goal
+            if not (
+                float(np.abs(centers).max()) <= cap
+                and 0.0 <= float(radii.min())
+                and float(radii.max()) <= cap
+                and bool((np.hypot(d[..., 0], d[..., 1]) > radii).all())
+            ):
+                _first_bad_obstacle(centers, radii, start, goal)
         if self.velocities is None:
             velocities = np.zeros_like(centers)
         else:
@@ -130,7 +159,7 @@ class Scenario:
                 raise ValueError(
                     f"velocities must have the shape of centers {centers.shape}, got {self.velocities!r}"
                 ) from exc
-            if not np.all(np.isfinite(velocities)):
+            if n and not math.isfinite(float(np.abs(velocities).max())):
                 raise ValueError(f"velocities must be finite, got {velocities.tolist()}")
         if self.gains is not None and not isinstance(self.gains, FieldConfig):
             raise ValueError(f"gains must be a FieldConfig or None, got {self.gains!r}")
@@ -141,7 +170,7 @@ class Scenario:
             except TypeError as exc:
                 raise ValueError(f"bounds must be (xmin, ymin, xmax, ymax), got {self.bounds!r}") from exc
             if len(bounds) == 4:
-                _check_size("bounds", np.array(bounds))
+                _check_size_values("bounds", bounds)
             if len(bounds) != 4 or not (bounds[0] < bounds[2] and bounds[1] < bounds[3]):
                 raise ValueError(
                     f"bounds must be (xmin, ymin, xmax, ymax) with xmin < xmax and ymin < ymax, "
