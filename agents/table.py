@@ -18,6 +18,13 @@ address of a running cluster, whose nodes must have vo-gym installed). Only the 
 writes, holding an exclusive lock on the journal. Every row is computed by :func:`tune_row` from its
 task alone, so local and Ray runs give the same table (the ``seconds`` column aside).
 
+Batches. With the grid method on one scenario with lam alone (the default table), the rows are
+computed by :func:`tune_rows` in batches instead: the grids of as many rows as fit the planner's chunk
+(``WorkLimits().chunk`` paths; 162 rows of 101 points) in one
+:func:`vo_gym.core.algorithm2.algorithm2_batch` rollout, whose rows equal the per-row rollouts bit for bit,
+so the table is the same cell for cell. A batch's rows are journalled together when it ends (a run
+killed mid-batch loses that batch only, and resumes as above).
+
 Step larger than the radius. The paper assumes ``step <= radius`` (its assumption 4;
 :class:`vo_gym.core.config.StepSizeWarning`). Such combinations are kept by default, with
 ``step_le_radius = False`` in their row and one warning for all of them; ``skip_step_over_radius``
@@ -45,7 +52,17 @@ from vo_gym.agents.objective import Objective, make_robot
 
 from vo_gym.core.config import StepSizeWarning, check_real
 
-__all__ = ["TableSpec", "make_table", "tune_row", "parse_values", "read_rows", "plot_heatmap", "COLUMNS"]
+__all__ = [
+    "TableSpec",
+    "make_table",
+    "tune_row",
+    "tune_rows",
+    "batched_grid",
+    "parse_values",
+    "read_rows",
+    "plot_heatmap",
+    "COLUMNS",
+]
 
 #: The CSV columns, in order (the tuned eta/rho0 columns follow ``lambda`` when tuned).
 BASE_COLUMNS = [
@@ -228,6 +245,106 @@ def tune_row(task: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+def _grid_lams(task: dict[str, Any]) -> tuple[float, np.ndarray] | None:
+    """``(resolution, grid)`` when the grid tuner of ``task`` evaluates Algorithm 2's grid
+    (:func:`vo_gym.core.algorithm2.lambda_grid` over [0, 1]) on one scenario with lam alone; else None."""
+    from vo_gym.agents.grid import GridTuner
+
+    from vo_gym.core.algorithm2 import lambda_grid
+
+    objective: Objective = task["objective"]
+    if task["method"] != "grid" or objective.dim != 1 or len(objective.scenarios) != 1:
+        return None
+    p0 = objective.params[0]
+    if (p0.low, p0.high) != (0.0, 1.0):
+        return None
+    tuner = GridTuner(**dict(task["tuner_options"]))
+    budget = tuner.default_budget(1) if task["budget"] is None else task["budget"]
+    points = tuner.points(objective, budget)[:, 0]
+    if tuner.resolution is not None:
+        r = tuner.resolution
+    elif budget >= 2:
+        r = 1.0 / (budget - 1)
+    else:
+        return None
+    grid = lambda_grid(r)
+    return (r, grid) if np.array_equal(grid, points) else None
+
+
+def batched_grid(spec: TableSpec) -> bool:
+    """Whether :func:`make_table` computes the rows of ``spec`` in batches (:func:`tune_rows`): the
+    grid method on one scenario with lam alone, over [0, 1]."""
+    if spec.method != "grid":
+        return False
+    task = {"objective": spec.objective, "method": spec.method, "budget": spec.budget,
+            "tuner_options": spec.tuner_options}  # fmt: skip
+    return _grid_lams(task) is not None
+
+
+def _rows_per_batch(grid_points: int) -> int:
+    """Rows of one :func:`tune_rows` batch: as many grids as fit the planner's chunk (``WorkLimits().chunk``)."""
+    from vo_gym.core.planner import WorkLimits
+
+    return max(1, WorkLimits().chunk // grid_points)
+
+
+def tune_rows(tasks: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows of several grid tasks (one :func:`~vo_gym.core.algorithm2.algorithm2_batch` rollout for all
+    of them), equal cell for cell to :func:`tune_row`'s (the ``seconds`` column aside: each row gets
+    an equal share of the batch's time).
+
+    Every task must be one that :func:`batched_grid` accepts, with the same objective, budget and
+    options (the tasks of one table); the others go to :func:`tune_row`, one by one. The best lam of a
+    row is the grid tuner's: the lowest score of the objective (its penalised F, with its penalty and
+    collision rule; ties to the smallest lam), among every lam, failures included.
+    """
+    from vo_gym.core.algorithm2 import algorithm2_batch, penalised_fitness
+
+    tasks = list(tasks)
+    if not tasks:
+        return []
+    first = _grid_lams(tasks[0])
+    if first is None:
+        return [tune_row(t) for t in tasks]
+    resolution, grid = first
+    t0 = time.perf_counter()
+    objective: Objective = tasks[0]["objective"]
+    robots = []
+    for t in tasks:
+        d, s, m = t["combo"]
+        robot = make_robot(d, s, m, warn=False)
+        objective.with_robot(robot)  # the objective's own checks (the start clear of obstacles)
+        robots.append(robot)
+    G = grid.size
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StepSizeWarning)
+        batch = algorithm2_batch(
+            robots, objective.scenarios[0], resolution=resolution, field=objective.field,
+            fitness=objective.fitness, planner=objective.planner,
+            collision_blind=objective.collisions == "allow", record_paths=False,
+        )  # fmt: skip
+    res = batch.rollout
+    score = penalised_fitness(res, objective.penalty, objective.collisions).reshape(len(tasks), G)
+    best = np.argmin(score, axis=1) + G * np.arange(len(tasks))  # the first minimum: the smallest lam
+    share = (time.perf_counter() - t0) / len(tasks)
+    rows = []
+    for t, robot, j in zip(tasks, robots, best.tolist()):
+        d, s, m = t["combo"]
+        summ = res.summary(j)
+        ok = bool(res.reached[j]) and (objective.collisions == "allow" or not bool(res.collided[j]))
+        rows.append(
+            {
+                "diameter": d, "step": s, "margin": m, "radius": robot.radius, "step_le_radius": s <= robot.radius,
+                "method": "grid", "seed": None, "lambda": float(grid[j % G]), "fitness": float(score.flat[j]),
+                "alphapath": summ["alphapath"], "d": summ["d"], "min_safe": summ["min_safe"],
+                "min_clearance": summ["min_clearance"], "reached": summ["reached"],
+                "success_rate": 1.0 if ok else 0.0, "collided": summ["collided"], "steps": summ["steps"],
+                "length": summ["length"], "evaluations": G, "seconds": round(share, 4),
+            }
+        )  # fmt: skip
+    return rows
+
+
 # -- the journal -----------------------------------------------------------------------------------
 def _format(v: Any) -> str:
     if v is None:
@@ -393,8 +510,16 @@ def make_table(
     progress: bool = False,
     plot: bool = True,
     log=None,
+    batch: bool = True,
 ) -> dict[str, Any]:
     """Compute (or finish) the table of ``spec`` into ``out`` (see the module docstring).
+
+    ``batch`` (default): with the grid method on one scenario with lam alone (:func:`batched_grid`),
+    the rows are computed in batches by :func:`tune_rows`, each one batched rollout of as many rows'
+    grids as fit the planner's chunk (``WorkLimits().chunk`` paths), in this process unless the table
+    holds more than :data:`PARALLEL_MIN_PATHS` paths; each batch's rows are journalled as it ends.
+    The rows equal :func:`tune_row`'s (``batch=False``, one tuner per row) cell for cell, ``seconds``
+    aside.
 
     Returns ``{"rows": [...], "computed": k, "resumed": j, "csv": ..., "json": ..., "png": ...}``.
     """
@@ -470,8 +595,23 @@ def make_table(
             if bar is not None:
                 bar.update(1)
 
+        def write_all(rows_: list[dict[str, Any]]) -> None:
+            for row in rows_:
+                write(row)
+
         try:
-            if tasks:
+            if tasks and batch and batched_grid(spec):
+                G = _grid_lams(tasks[0])[1].size  # type: ignore[index]
+                per = _rows_per_batch(G)
+                batches = [tasks[i : i + per] for i in range(0, len(tasks), per)]
+                if ray is not None:
+                    _run_ray(batches, write_all, ray, nw, fn=tune_rows)
+                elif nw == 1 or len(batches) == 1 or len(tasks) * G < PARALLEL_MIN_PATHS:
+                    for b in batches:
+                        write_all(tune_rows(b))
+                else:
+                    _run_processes(batches, write_all, nw, fn=tune_rows)
+            elif tasks:
                 if ray is not None:
                     _run_ray(tasks, write, ray, nw)
                 elif nw == 1 or len(tasks) == 1:
@@ -512,6 +652,10 @@ def make_table(
     return result
 
 
+#: Batched grid tables (see :func:`make_table`) of fewer paths (rows x grid points) than this run in the
+#: calling process: spawning workers costs more than rolling out about a million paths on one core.
+PARALLEL_MIN_PATHS: int = 1 << 20
+
 #: How often (seconds) a worker's watchdog checks that its parent is alive.
 WATCHDOG_SECONDS = 0.5
 
@@ -547,7 +691,9 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="vo-gym-parent-watchdog", daemon=True).start()
 
 
-def _run_processes(tasks: list[dict[str, Any]], write, workers: int) -> None:
+def _run_processes(tasks: list[Any], write, workers: int, fn=None) -> None:
+    """``fn(task)`` (default :func:`tune_row`) of every task in spawned worker processes; ``write`` each result."""
+    fn = tune_row if fn is None else fn
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -557,7 +703,7 @@ def _run_processes(tasks: list[dict[str, Any]], write, workers: int) -> None:
         initializer=_die_with_parent,
         initargs=(os.getpid(),),
     ) as pool:
-        pending = {pool.submit(tune_row, t) for t in tasks}
+        pending = {pool.submit(fn, t) for t in tasks}
         try:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -569,7 +715,9 @@ def _run_processes(tasks: list[dict[str, Any]], write, workers: int) -> None:
             raise
 
 
-def _run_ray(tasks: list[dict[str, Any]], write, address: str, workers: int) -> None:
+def _run_ray(tasks: list[Any], write, address: str, workers: int, fn=None) -> None:
+    """``fn(task)`` (default :func:`tune_row`) of every task as Ray tasks; ``write`` each result."""
+    fn = tune_row if fn is None else fn
     try:
         import ray
     except ImportError as exc:  # pragma: no cover - depends on the install
@@ -584,7 +732,7 @@ def _run_ray(tasks: list[dict[str, Any]], write, address: str, workers: int) -> 
             except Exception as exc:
                 raise ValueError(f"cannot connect to the Ray cluster at {address!r}: {exc}") from exc
     try:
-        remote = ray.remote(tune_row)
+        remote = ray.remote(fn)
         refs = [remote.remote(t) for t in tasks]
         try:
             while refs:

@@ -26,7 +26,7 @@ def _spec(method: str = "grid", budget: int | None = None, **kw) -> TableSpec:
         steps=kw.pop("steps", (0.1, 0.2)),
         margins=kw.pop("margins", (0.113, 0.2)),
         method=method,
-        objective=Objective(("paper-a3",), make_robot(0.3, 0.1, 0.113)),
+        objective=kw.pop("objective", None) or Objective(("paper-a3",), make_robot(0.3, 0.1, 0.113)),
         budget=budget,
         **kw,
     )
@@ -294,3 +294,108 @@ def test_workers_exit_when_their_parent_dies(tmp_path, sig):
         for w in workers:
             if _alive(w):
                 os.kill(w, signal.SIGKILL)
+
+
+# -- grid tables in batches (tune_rows) ------------------------------------------------------------
+
+
+def _cells(path: Path) -> list[list[str]]:
+    """The CSV's cells as written, the ``seconds`` column left out."""
+    import csv as csv_mod
+
+    lines = list(csv_mod.reader(path.read_text(encoding="utf-8").splitlines()))
+    k = lines[0].index("seconds")
+    return [line[:k] + line[k + 1 :] for line in lines]
+
+
+_AXES = {"diameters": (0.3, 0.4, 0.7), "steps": (0.1, 0.2, 0.35), "margins": (0.113, 0.245, 0.4)}
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        {"budget": 21},
+        {"tuner_options": (("resolution", 0.05),)},
+        {"objective": Objective(("paper-a3",), make_robot(0.3, 0.1, 0.113), collisions="allow", penalty=50.0)},
+        {"objective": Objective(("paper-a2",), make_robot(0.3, 0.1, 0.113))},
+    ],
+    ids=["default", "budget", "resolution", "collision-blind", "paper-a2"],
+)
+def test_a_batched_grid_table_equals_the_per_row_table_cell_for_cell(tmp_path, monkeypatch, changes):
+    import vo_gym.agents.table as table
+
+    spec = _spec(**{**_AXES, **changes})
+    assert table.batched_grid(spec)
+    calls = []
+    real = table.tune_rows
+    monkeypatch.setattr(table, "_rows_per_batch", lambda g: 4)  # several batches, the last one short
+    monkeypatch.setattr(table, "tune_rows", lambda tasks: calls.append(len(tasks)) or real(tasks))
+    batched = make_table(spec, tmp_path / "b", workers=1, plot=False, log=lambda m: None)
+    assert calls == [4] * 6 + [3]
+    per_row = make_table(spec, tmp_path / "p", workers=1, plot=False, log=lambda m: None, batch=False)
+    assert len(calls) == 7  # the per-row table did not batch
+    assert _strip(batched["rows"]) == _strip(per_row["rows"])
+    assert _cells(tmp_path / "b.csv") == _cells(tmp_path / "p.csv")
+    b_json, p_json = (json.loads((tmp_path / n).read_text()) for n in ("b.json", "p.json"))
+    assert _strip(b_json["rows"]) == _strip(p_json["rows"]) and b_json["settings"] == p_json["settings"]
+    assert all(r["evaluations"] == batched["rows"][0]["evaluations"] for r in batched["rows"])
+
+
+def test_the_batched_rows_include_failures_as_the_per_row_tuner_scores_them():
+    from vo_gym.agents.table import tune_row, tune_rows
+
+    spec = _spec(diameters=(0.4, 1.0, 1.2), steps=(0.1, 0.4), margins=(0.0, 0.4))  # large robots that never arrive
+    tasks = [
+        {"combo": c, "objective": spec.objective, "method": "grid", "budget": None, "seed": 0, "tuner_options": ()}
+        for c in spec.combos()
+    ]
+    rows = tune_rows(tasks)
+    assert _strip(rows) == _strip([tune_row(t) for t in tasks])
+    failed = [r for r in rows if r["success_rate"] == 0.0]
+    assert failed and all(r["fitness"] >= 1000.0 for r in failed)  # the penalised score of a failure
+    assert any(r["success_rate"] == 1.0 for r in rows)
+
+
+def test_only_one_scenario_grid_tables_over_lam_alone_are_batched():
+    from vo_gym.agents.table import batched_grid
+
+    assert batched_grid(_spec())
+    assert not batched_grid(_spec(method="ga", budget=10))
+    assert not batched_grid(_spec(budget=1))
+    robot = make_robot(0.3, 0.1, 0.113)
+    assert not batched_grid(_spec(objective=Objective(("paper-a3", "paper-a2"), robot)))
+    assert not batched_grid(_spec(objective=Objective(("paper-a3",), robot, params="lam,eta")))
+    from vo_gym.agents.objective import Param
+
+    assert not batched_grid(_spec(objective=Objective(("paper-a3",), robot, params=(Param("lam", 0.2, 0.8),))))
+
+
+def test_an_interrupted_batched_table_resumes_without_recomputing_its_batches(tmp_path, monkeypatch):
+    import vo_gym.agents.table as table
+
+    spec = _spec(**_AXES)
+    real = table.tune_rows
+    done = []
+
+    def interrupted(tasks):
+        if len(done) == 2:
+            raise KeyboardInterrupt
+        done.append([t["combo"] for t in tasks])
+        return real(tasks)
+
+    monkeypatch.setattr(table, "_rows_per_batch", lambda g: 5)
+    monkeypatch.setattr(table, "tune_rows", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        make_table(spec, tmp_path / "t", workers=1, plot=False, log=lambda m: None)
+    before = read_rows(tmp_path / "t.csv")
+    assert len(before) == 10  # two whole batches journalled
+    monkeypatch.setattr(table, "tune_rows", lambda tasks: done.append([t["combo"] for t in tasks]) or real(tasks))
+    res = make_table(spec, tmp_path / "t", workers=1, plot=False, log=lambda m: None)
+    assert res["resumed"] == 10 and res["computed"] == 17
+    redone = {c for batch in done[2:] for c in batch}
+    assert len(redone) == 17 and not redone & {c for batch in done[:2] for c in batch}
+    for r in before:
+        assert r in res["rows"]  # kept as written, timings too
+    fresh = make_table(spec, tmp_path / "fresh", workers=1, plot=False, log=lambda m: None, batch=False)
+    assert _strip(res["rows"]) == _strip(fresh["rows"])

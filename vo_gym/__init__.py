@@ -9,7 +9,15 @@ __version__ = "0.1.0"
 from vo_gym.core.algorithm2 import GridBatch, algorithm2_batch
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, StepSizeWarning
 from vo_gym.core.fitness import FitnessTerms, FitnessTracker, path_fitness
-from vo_gym.core.planner import BatchResult, Reading, RolloutResult, WorkLimits, reroll, rollout, rollout_batch
+from vo_gym.core.planner import (
+    BatchResult,
+    Reading,
+    RolloutResult,
+    WorkLimits,
+    reroll,
+    rollout,
+    rollout_batch,
+)
 from vo_gym.core.scenarios import PAPER_SCENARIOS, Scenario, get_scenario, load_scenario
 from vo_gym.sim import envs as _envs  # noqa: E402,F401  (registers the envs)
 
