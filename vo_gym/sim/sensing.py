@@ -33,14 +33,21 @@ Consequences:
 Walls. The arena's walls (if it has bounds) end the beams and appear in the scan, but they are not
 obstacles of the potential field (docs/model.md's obstacles are circles): they never give a ``rho``.
 
-Speed. A scan is the envs' hot path. :meth:`Lidar.scan_batch` is the one kernel, for a batch of
-robots (each among its own obstacles): the single env calls it with a batch of one
-(:meth:`Lidar.sense`), the native vector env with all its robots. Its body, ``_scan_kernel``, is
-compiled with numba (``@njit(cache=True)``), which removes numpy's per-call overhead at a batch of
-one: per robot and obstacle in range, only the sectors within its angular half-width of its centre
-direction are computed, in loops. The first call ever compiles it (about 1.5 s) and writes the
-machine code to numba's cache (``__pycache__`` beside this file, or ``NUMBA_CACHE_DIR``); each new
-process then loads it on its first call (about 0.4 s, numba's start-up included).
+Speed. Sensing is the envs' hot path. It is compiled with numba (``@njit(cache=True)``), which removes
+numpy's per-call overhead at a batch of one and the temporaries of a batch of many. Each formula is
+written once, for one robot (``_geometry_row``: the geometry, ``_walls_row``: the walls' ranges,
+``_scan_row``: the scan; per obstacle in range only the sectors within its angular half-width of its
+centre direction are computed); the entry points only chain them and loop over robots:
+
+- :meth:`Lidar.sense_robot`: one robot's geometry, walls and scan in one call (the single env's step);
+- :meth:`Lidar.sense_batch`: walls, scan and directions of a batch (the native vector env);
+- :func:`exact_geometry_batch`, :meth:`Lidar.wall_ranges_batch`, :meth:`Lidar.scan_batch`: the pieces
+  alone, for a batch (:func:`exact_geometry`, :meth:`Lidar.wall_ranges` and :meth:`Lidar.sense` with a
+  batch of one).
+
+The first call ever compiles them (a few seconds) and writes the machine code to numba's cache
+(``__pycache__`` beside this file, or ``NUMBA_CACHE_DIR``); each new process then loads it on its first
+calls (numba's start-up included, well under a second).
 
 Lengths are in metres, angles in radians.
 """
@@ -67,6 +74,7 @@ __all__ = [
 ]
 
 _BIG = 1e12  # "no wall in this sector": a range far beyond any max_range, never inf nor NaN
+_NO_WALLS = np.array([-math.inf, -math.inf, math.inf, math.inf])  # the bounds of an arena without walls
 
 
 def exact_geometry(
@@ -77,12 +85,14 @@ def exact_geometry(
     Returns lists ``(ex, ey, dist, rho)``: ``e = q - c`` (from the centres to the robot),
     ``dist = |e|`` and ``rho = dist - r`` (negative inside an obstacle). The operations are the core
     planner's (``sqrt(ex * ex + ey * ey)``), so the results are bit-identical to it.
+    :func:`exact_geometry_batch` with a batch of one.
     """
-    sqrt = math.sqrt
-    ex = [px - x for x in cx]
-    ey = [py - y for y in cy]
-    dist = [sqrt(a * a + b * b) for a, b in zip(ex, ey)]
-    rho = [d - r for d, r in zip(dist, radii)]
+    cx = np.asarray(cx, dtype=np.float64).reshape(1, -1)
+    g = exact_geometry_batch(
+        np.array([px], dtype=np.float64), np.array([py], dtype=np.float64), cx,
+        np.asarray(cy, dtype=np.float64).reshape(1, -1), np.asarray(radii, dtype=np.float64).reshape(1, -1),
+    )
+    ex, ey, dist, rho = (a[0].tolist() for a in g)
     return ex, ey, dist, rho
 
 
@@ -106,13 +116,21 @@ def exact_geometry_batch(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`exact_geometry` of ``m`` robots at ``(px, py)`` (shape ``(m,)``) among their obstacles.
 
-    ``cx, cy, radii`` have shape ``(m, n)`` (each robot its own obstacles); the results too, with
-    the same floating-point operations as :func:`exact_geometry`.
+    ``cx, cy, radii`` have shape ``(m, n)`` (each robot its own obstacles); the results too (four
+    views of one new block), with the core planner's floating-point operations (compiled by numba).
     """
-    ex = px[:, None] - cx
-    ey = py[:, None] - cy
-    dist = np.sqrt(ex * ex + ey * ey)
-    return ex, ey, dist, dist - radii
+    cx, cy = _f64(cx), _f64(cy)
+    if cx.ndim != 2:
+        raise ValueError(f"cx must have shape (m, n), got {cx.shape}")
+    m = cx.shape[0]
+    px, py = _f64(px), _f64(py)
+    _check_shape("px", px, (m,))
+    _check_shape("py", py, (m,))
+    _check_shape("cy", cy, cx.shape)
+    radii = _f64(np.broadcast_to(radii, cx.shape))
+    out = np.empty((4, *cx.shape))
+    _geometry_kernel(px, py, cx, cy, radii, out)
+    return out[0], out[1], out[2], out[3]
 
 
 def exact_directions_batch(
@@ -168,17 +186,16 @@ class Lidar:
         self.width = 2.0 * math.pi / self.n_beams  #: angular width of a beam's sector, radians
         self._half = 0.5 * self.width
         self._per_rad = self.n_beams / (2.0 * math.pi)
-        self._cos_half = math.cos(self._half)
-        self._sin_half = math.sin(self._half)
         k = np.arange(self.n_beams)
         self.angles = k * self.width
         self.cos = np.cos(self.angles)
         self.sin = np.sin(self.angles)
         self._cos = self.cos.tolist()
         self._sin = self.sin.tolist()
-        # for the walls: over each sector, the largest component of a unit vector along +x, -x, +y,
-        # -y; a wall at perpendicular distance d ahead is at d / that (the nearest point of the wall
-        # in the sector), or nowhere in the sector if it is <= 0
+        # the kernels' tables: rows cos, sin, then for the walls, over each sector, 1 / the largest
+        # component of a unit vector along +x, -x, +y, -y (_BIG where that is <= 0): a wall at
+        # perpendicular distance d ahead is d times that away (the nearest point of the wall in the
+        # sector), or nowhere in the sector
         lo = self.angles - self._half
         comps = []
         for axis in (0.0, math.pi, 0.5 * math.pi, -0.5 * math.pi):
@@ -189,12 +206,15 @@ class Lidar:
             comps.append(np.cos(np.minimum(best, math.pi)))
         c = np.array(comps)
         inv = np.where(c > 1e-12, 1.0 / np.where(c > 1e-12, c, 1.0), _BIG)
-        # a fifth row, times 1, clips the ranges to max_range in the same reduction
-        self._inv_wall = np.vstack((inv, np.full(self.n_beams, self.max_range)))
+        self._table = np.ascontiguousarray(np.vstack((self.cos, self.sin, inv)))
+        self._params = np.array(
+            [self.max_range, math.cos(self._half), math.sin(self._half), self._per_rad, self._half]
+        )
         self._bounds: tuple[float, float, float, float] | None = None
-        self._empty = [self.max_range] * self.n_beams
-        self._kernel_args = (self.n_beams, float(self.max_range), self.cos, self.sin)
-        self._kernel_args += (self._cos_half, self._sin_half, self._per_rad, self._half)
+        self._bounds_row = _NO_WALLS
+        self._geo = np.empty((8, 0))
+        self._beam = np.empty(0, dtype=np.intp)
+        self._scratch = np.empty(self.n_beams, dtype=np.float32)
 
     def __repr__(self) -> str:
         return f"Lidar(n_beams={self.n_beams}, max_range={self.max_range})"
@@ -203,13 +223,14 @@ class Lidar:
     def set_walls(self, bounds: tuple[float, float, float, float] | None) -> None:
         """The arena's walls ``(xmin, ymin, xmax, ymax)`` (or None): set once per episode."""
         self._bounds = None if bounds is None else tuple(float(b) for b in bounds)  # type: ignore[assignment]
+        self._bounds_row = _NO_WALLS if bounds is None else np.array(self._bounds, dtype=np.float64)
 
     def wall_ranges(self, px: float, py: float) -> list[float]:
-        """Each beam's nearest wall point in metres, clipped to ``[0, max_range]``."""
-        b = self._bounds
-        if b is None:
-            return list(self._empty)
-        return self.wall_ranges_batch(np.array([px]), np.array([py]), np.array([b]))[0].tolist()
+        """Each beam's nearest wall point in metres, clipped to ``[0, max_range]`` (from :meth:`set_walls`)."""
+        out = np.empty((1, self.n_beams))
+        _walls_kernel(np.array([px], dtype=np.float64), np.array([py], dtype=np.float64),
+                      self._bounds_row.reshape(1, 4), out, self._table, self._params)
+        return out[0].tolist()
 
     def wall_ranges_batch(self, px: np.ndarray, py: np.ndarray, bounds: np.ndarray) -> np.ndarray:
         """:meth:`wall_ranges` of ``m`` robots at ``(px, py)`` (shape ``(m,)``), each in its arena.
@@ -217,12 +238,14 @@ class Lidar:
         ``bounds`` has shape ``(m, 4)`` (rows ``xmin, ymin, xmax, ymax``; ``-inf, -inf, inf, inf``
         for a robot without walls). Returns the ranges, shape ``(m, n_beams)``, in ``[0, max_range]``.
         """
-        # a wall at perpendicular distance d ahead is d / (the sector's largest component along it)
-        # away (or nowhere in the sector); the fifth row of _inv_wall clips the ranges to max_range
-        d = np.stack((bounds[:, 2] - px, px - bounds[:, 0], bounds[:, 3] - py, py - bounds[:, 1]), axis=1)
-        np.maximum(d, 0.0, out=d)
-        out = (self._inv_wall[:4] * d[:, :, None]).min(axis=1)
-        return np.minimum(out, self._inv_wall[4], out=out)
+        px, py, bounds = _f64(px), _f64(py), _f64(bounds)
+        m = px.shape[0]
+        _check_shape("px", px, (m,))
+        _check_shape("py", py, (m,))
+        _check_shape("bounds", bounds, (m, 4))
+        out = np.empty((m, self.n_beams))
+        _walls_kernel(px, py, bounds, out, self._table, self._params)
+        return out
 
     # -- the scan ----------------------------------------------------------------------------------
     def scan(
@@ -269,6 +292,38 @@ class Lidar:
                 uy.append(-sin[k])
         return LidarReading(ranges[0], obr, obb), srho, ux, uy
 
+    def sense_robot(
+        self, px: float, py: float, cxy: np.ndarray, radii: np.ndarray, obs: np.ndarray | None = None
+    ) -> tuple[LidarReading, list[float], list[float], list[float], list[float]]:
+        """One robot's geometry, walls (:meth:`set_walls`) and scan in one compiled call (the single env's step).
+
+        ``cxy`` holds the obstacles' centres, shape ``(2, n)`` (rows x and y), ``radii`` shape ``(n,)``,
+        both C-ordered float64. Returns ``(reading, rho, srho, ux, uy)``: the reading, the true
+        distances ``rho`` of :func:`exact_geometry` (bit for bit) and the seen obstacles' ``rho, ux,
+        uy`` (as :meth:`sense`). Afterwards :attr:`geometry` holds ``ex, ey, dist, rho`` (rows). If
+        ``obs`` (float32, at least ``n_beams`` long) is given, its first ``n_beams`` entries receive
+        ``ranges / max_range``.
+        """
+        n = radii.shape[0]
+        geo = self._geo
+        if geo.shape[1] != n:
+            geo = self._geo = np.empty((8, n))
+            self._beam = np.empty(n, dtype=np.intp)
+        beam = self._beam
+        scan = np.empty(self.n_beams)
+        seen = _robot_kernel(
+            px, py, cxy, radii, self._bounds_row, geo, beam, scan,
+            self._scratch if obs is None else obs, self._table, self._params,
+        )
+        rho, obr = geo[3:5].tolist()
+        srho, ux, uy = geo[5:8, :seen].tolist()
+        return LidarReading(scan, obr, beam.tolist()), rho, srho, ux, uy
+
+    @property
+    def geometry(self) -> np.ndarray:
+        """``ex, ey, dist, rho`` (rows, shape ``(4, n)``) of the last :meth:`sense_robot`: a view, overwritten by the next."""
+        return self._geo[:4]
+
     def directions(self, ob_beam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unit vectors from the sensed obstacles towards the robot: minus their beams' axes (0 if unseen)."""
         seen = ob_beam >= 0
@@ -284,7 +339,7 @@ class Lidar:
         radii: np.ndarray,
         walls: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The scan of ``m`` robots at once: the one kernel of the laser model (the module's docstring).
+        """The scan of ``m`` robots at once: the laser model (the module's docstring).
 
         Args:
             ex, ey, dist, rho: the true geometry of :func:`exact_geometry_batch`, shape ``(m, n)``
@@ -295,101 +350,117 @@ class Lidar:
         Returns ``(ranges, obstacle_range, obstacle_beam)``: the first echo of each beam ``(m,
         n_beams)``, the sensed ``rho_i`` of each obstacle ``(m, n)`` (``inf`` if unseen) and the beam
         that measured it (``-1`` if unseen). Only the sectors that each obstacle meets are computed
-        (in ``_scan_kernel``, compiled by numba; the inputs are converted to C-ordered float64).
+        (compiled by numba; the inputs are converted to C-ordered float64).
         """
         m = rho.shape[0]
         if walls is None:
             scan = np.full((m, self.n_beams), self.max_range)
         else:
             scan = np.array(walls, dtype=np.float64).reshape(m, self.n_beams)
-        f, f8 = np.ascontiguousarray, np.float64
-        ob_range, ob_beam = _scan_kernel(
-            f(ex, f8), f(ey, f8), f(dist, f8), f(rho, f8), f(radii, f8), scan, *self._kernel_args
-        )
+        ex, ey, dist, rho, radii = _f64(ex), _f64(ey), _f64(dist), _f64(rho), _f64(radii)
+        ob_range = np.empty(rho.shape)
+        ob_beam = np.empty(rho.shape, dtype=np.intp)
+        _scan_kernel(ex, ey, dist, rho, radii, scan, ob_range, ob_beam, self._table, self._params)
         return scan, ob_range, ob_beam
 
+    def sense_batch(
+        self,
+        px: np.ndarray,
+        py: np.ndarray,
+        bounds: np.ndarray,
+        ex: np.ndarray,
+        ey: np.ndarray,
+        dist: np.ndarray,
+        rho: np.ndarray,
+        radii: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``scan_batch(ex, ey, dist, rho, radii, wall_ranges_batch(px, py, bounds))`` and ``directions``
+        of its ``obstacle_beam``, in one compiled call (the same numbers).
 
-@njit(cache=True)
-def _scan_kernel(
-    ex, ey, dist, rho, radii, scan, n_beams, max_range, cos, sin, cos_half, sin_half, per_rad, half
-):  # pragma: no cover - compiled (numba); its results are tested through Lidar.scan_batch
-    """The laser model (the module's docstring) of ``m`` robots; ``scan`` holds the walls' ranges and
-    receives the first echoes. Returns ``(obstacle_range, obstacle_beam)``.
+        Shapes: ``px, py`` ``(m,)``, ``bounds`` ``(m, 4)``, the rest ``(m, n)``. Returns ``(ranges,
+        obstacle_range, obstacle_beam, ux, uy)``.
+        """
+        px, py, bounds = _f64(px), _f64(py), _f64(bounds)
+        ex, ey, dist, rho, radii = _f64(ex), _f64(ey), _f64(dist), _f64(rho), _f64(radii)
+        m, n = rho.shape
+        _check_shape("px", px, (m,))
+        _check_shape("py", py, (m,))
+        _check_shape("bounds", bounds, (m, 4))
+        scan = np.empty((m, self.n_beams))
+        ob_range = np.empty((m, n))
+        ob_beam = np.empty((m, n), dtype=np.intp)
+        ux = np.empty((m, n))
+        uy = np.empty((m, n))
+        _sense_kernel(px, py, bounds, ex, ey, dist, rho, radii, scan, ob_range, ob_beam, ux, uy,
+                      self._table, self._params)
+        return scan, ob_range, ob_beam, ux, uy
 
-    Per robot: the sectors that each obstacle in range meets get the first hit of its circle along
-    the sector's nearest edge (the central sector, which holds the centre direction, its ``rho``);
-    then an obstacle is seen by its central sector if it is the first echo there, else by the sector
-    of its smallest return among those where it is the first echo (ties: the last, on the +1 side).
+
+def _f64(a: Any) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _check_shape(name: str, a: np.ndarray, shape: tuple[int, ...]) -> None:
+    if a.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
+
+
+# ---------------------------------------------------------------------------------------------------
+# the compiled kernels (numba). Each formula is written once, in a function for one robot (_geometry_row,
+# _walls_row, _scan_row); the entry points below only loop over robots and chain them. The ``tab``
+# argument is Lidar._table (rows cos, sin, then the walls' inverse components along +x, -x, +y, -y),
+# ``par`` Lidar._params (max_range, cos(w/2), sin(w/2), n_beams / 2 pi, w/2).
+# ---------------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _geometry_row(px, py, cx, cy, radii, ex, ey, dist, rho):  # pragma: no cover - compiled
+    """``e = q - c``, ``dist = sqrt(ex * ex + ey * ey)``, ``rho = dist - r``: the core planner's operations."""
+    for i in range(cx.shape[0]):
+        a = px - cx[i]
+        b = py - cy[i]
+        d = math.sqrt(a * a + b * b)
+        ex[i] = a
+        ey[i] = b
+        dist[i] = d
+        rho[i] = d - radii[i]
+
+
+@njit(cache=True, inline="always")
+def _walls_row(px, py, b, tab, max_range, out):  # pragma: no cover - compiled
+    """Each beam's nearest point of the walls ``b = (xmin, ymin, xmax, ymax)``, clipped to ``[0, max_range]``.
+
+    A wall at perpendicular distance ``d >= 0`` ahead is ``d / c`` away in a sector, ``c`` the
+    sector's largest component along the wall's normal (``tab[2:6]`` holds ``1 / c``, or a huge
+    number where ``c <= 0``); infinite bounds give ``max_range``.
     """
-    m, n = rho.shape
-    ob_range = np.full((m, n), np.inf)
-    ob_beam = np.full((m, n), -1, dtype=np.intp)
-    k0s = np.empty(n, dtype=np.intp)
-    k1s = np.empty(n, dtype=np.intp)
-    kcs = np.empty(n, dtype=np.intp)
-    hit = np.empty(n, dtype=np.bool_)  # in range: on the scan
-    for q in range(m):
-        inside = -1
-        for i in range(n):
-            if rho[q, i] <= 0.0:
-                inside = i
-                break
-        if inside >= 0:
-            # a sensor inside an obstacle: every beam reads 0 and only that obstacle (the first) is seen
-            for k in range(n_beams):
-                scan[q, k] = 0.0
-            phi = math.atan2(-ey[q, inside], -ex[q, inside])
-            ob_range[q, inside] = 0.0
-            ob_beam[q, inside] = int(np.rint(phi * per_rad)) % n_beams
-            continue
-        # the first echoes: each obstacle in range on the sectors it meets
-        for i in range(n):
-            rh = rho[q, i]
-            hit[i] = False
-            if not (rh < max_range):  # out of range (or padding: inf)
-                continue
-            gx = -ex[q, i]  # from the robot to the centre
-            gy = -ey[q, i]
-            r = radii[q, i]
-            t = math.atan2(gy, gx) * per_rad
-            kc = int(np.rint(t))  # the central sector
-            # the sectors closer than asin(r / d) + w / 2 to the centre direction meet the circle
-            a = (math.asin(r / dist[q, i]) + half) * per_rad
-            k0 = int(math.ceil(t - a))
-            k1 = int(math.floor(t + a))
-            k0s[i], k1s[i], kcs[i] = k0, k1, kc
-            hit[i] = True
-            for k in range(k0, k1 + 1):
-                kk = k % n_beams
-                v = _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half)
-                if v < scan[q, kk]:
-                    scan[q, kk] = v
-        # who is seen: the first echo at its centre direction, else at its smallest first echo
-        for i in range(n):
-            if not hit[i]:
-                continue
-            kc = kcs[i]
-            rh = rho[q, i]
-            kcn = kc % n_beams
-            if rh <= scan[q, kcn]:
-                ob_range[q, i] = rh
-                ob_beam[q, i] = kcn
-                continue
-            gx = -ex[q, i]
-            gy = -ey[q, i]
-            r = radii[q, i]
-            best = np.inf
-            kb = -1
-            for k in range(k0s[i], k1s[i] + 1):
-                kk = k % n_beams
-                v = _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half)
-                if v <= scan[q, kk] and v <= best:
-                    best = v
-                    kb = kk
-            if best < np.inf:
-                ob_range[q, i] = best
-                ob_beam[q, i] = kb
-    return ob_range, ob_beam
+    d0 = b[2] - px
+    d1 = px - b[0]
+    d2 = b[3] - py
+    d3 = py - b[1]
+    d0 = d0 if not d0 < 0.0 else 0.0
+    d1 = d1 if not d1 < 0.0 else 0.0
+    d2 = d2 if not d2 < 0.0 else 0.0
+    d3 = d3 if not d3 < 0.0 else 0.0
+    for k in range(out.shape[0]):
+        v = tab[2, k] * d0
+        w = tab[3, k] * d1
+        v = v if v <= w else w
+        w = tab[4, k] * d2
+        v = v if v <= w else w
+        w = tab[5, k] * d3
+        v = v if v <= w else w
+        out[k] = v if v <= max_range else max_range
+
+
+@njit(cache=True, inline="always")
+def _wrap(k, n):  # pragma: no cover - compiled
+    """``k % n`` for ``-n <= k < 2 n`` (a sector index), without a division."""
+    if k < 0:
+        return k + n
+    if k >= n:
+        return k - n
+    return k
 
 
 @njit(cache=True, inline="always")
@@ -410,6 +481,150 @@ def _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half):  # prag
     if h < 0.0:
         return np.inf
     return dc - math.sqrt(h)
+
+
+@njit(cache=True, inline="always")
+def _scan_row(ex, ey, dist, rho, radii, scan, ob_range, ob_beam, tab, par, ks):  # pragma: no cover - compiled
+    """The laser model (the module's docstring) for one robot; ``scan`` holds the walls' ranges and
+    receives the first echoes, ``ob_range`` and ``ob_beam`` the obstacles' (``ks``: scratch ``(4, n)``).
+
+    The sectors that each obstacle in range meets get the first hit of its circle along the sector's
+    nearest edge (the central sector, which holds the centre direction, its ``rho``); then an
+    obstacle is seen by its central sector if it is the first echo there, else by the sector of its
+    smallest return among those where it is the first echo (ties: the last, on the +1 side).
+    """
+    n = rho.shape[0]
+    n_beams = scan.shape[0]
+    cos = tab[0]
+    sin = tab[1]
+    max_range, cos_half, sin_half, per_rad, half = par[0], par[1], par[2], par[3], par[4]
+    for i in range(n):
+        ob_range[i] = np.inf
+        ob_beam[i] = -1
+    for i in range(n):
+        if rho[i] <= 0.0:
+            # a sensor inside an obstacle: every beam reads 0 and only that obstacle (the first) is seen
+            for k in range(n_beams):
+                scan[k] = 0.0
+            phi = math.atan2(-ey[i], -ex[i])
+            ob_range[i] = 0.0
+            ob_beam[i] = int(np.rint(phi * per_rad)) % n_beams
+            return
+    # the first echoes: each obstacle in range on the sectors it meets
+    for i in range(n):
+        rh = rho[i]
+        ks[3, i] = 0  # not on the scan
+        if not (rh < max_range):  # out of range (or padding: inf)
+            continue
+        gx = -ex[i]  # from the robot to the centre
+        gy = -ey[i]
+        r = radii[i]
+        t = math.atan2(gy, gx) * per_rad
+        kc = int(np.rint(t))  # the central sector
+        # the sectors closer than asin(r / d) + w / 2 to the centre direction meet the circle
+        a = (math.asin(r / dist[i]) + half) * per_rad
+        k0 = int(math.ceil(t - a))
+        k1 = int(math.floor(t + a))
+        ks[0, i], ks[1, i], ks[2, i], ks[3, i] = k0, k1, kc, 1
+        for k in range(k0, k1 + 1):
+            kk = _wrap(k, n_beams)
+            v = _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half)
+            if v < scan[kk]:
+                scan[kk] = v
+    # who is seen: the first echo at its centre direction, else at its smallest first echo
+    for i in range(n):
+        if ks[3, i] == 0:
+            continue
+        k0, k1, kc = ks[0, i], ks[1, i], ks[2, i]
+        rh = rho[i]
+        kcn = _wrap(kc, n_beams)
+        if rh <= scan[kcn]:
+            ob_range[i] = rh
+            ob_beam[i] = kcn
+            continue
+        gx = -ex[i]
+        gy = -ey[i]
+        r = radii[i]
+        best = np.inf
+        kb = -1
+        for k in range(k0, k1 + 1):
+            kk = _wrap(k, n_beams)
+            v = _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half)
+            if v <= scan[kk] and v <= best:
+                best = v
+                kb = kk
+        if best < np.inf:
+            ob_range[i] = best
+            ob_beam[i] = kb
+
+
+@njit(cache=True)
+def _geometry_kernel(px, py, cx, cy, radii, out):  # pragma: no cover - compiled
+    """:func:`exact_geometry_batch`: ``out[0..3]`` receive ``ex, ey, dist, rho``, shape ``(m, n)`` each."""
+    for q in range(cx.shape[0]):
+        _geometry_row(px[q], py[q], cx[q], cy[q], radii[q], out[0, q], out[1, q], out[2, q], out[3, q])
+
+
+@njit(cache=True)
+def _walls_kernel(px, py, bounds, out, tab, par):  # pragma: no cover - compiled
+    """:meth:`Lidar.wall_ranges_batch` into ``out`` ``(m, n_beams)``."""
+    for q in range(px.shape[0]):
+        _walls_row(px[q], py[q], bounds[q], tab, par[0], out[q])
+
+
+@njit(cache=True)
+def _scan_kernel(ex, ey, dist, rho, radii, scan, ob_range, ob_beam, tab, par):  # pragma: no cover - compiled
+    """:meth:`Lidar.scan_batch`: ``scan`` holds the walls' ranges and receives the first echoes."""
+    ks = np.empty((4, rho.shape[1]), dtype=np.intp)
+    for q in range(rho.shape[0]):
+        _scan_row(ex[q], ey[q], dist[q], rho[q], radii[q], scan[q], ob_range[q], ob_beam[q], tab, par, ks)
+
+
+@njit(cache=True)
+def _sense_kernel(
+    px, py, bounds, ex, ey, dist, rho, radii, scan, ob_range, ob_beam, ux, uy, tab, par
+):  # pragma: no cover - compiled
+    """:meth:`Lidar.sense_batch`: the walls, the scan and the seen obstacles' directions of ``m`` robots."""
+    ks = np.empty((4, rho.shape[1]), dtype=np.intp)
+    cos = tab[0]
+    sin = tab[1]
+    for q in range(rho.shape[0]):
+        _walls_row(px[q], py[q], bounds[q], tab, par[0], scan[q])
+        _scan_row(ex[q], ey[q], dist[q], rho[q], radii[q], scan[q], ob_range[q], ob_beam[q], tab, par, ks)
+        for i in range(rho.shape[1]):
+            k = ob_beam[q, i]
+            if k >= 0:
+                ux[q, i] = -cos[k]
+                uy[q, i] = -sin[k]
+            else:
+                ux[q, i] = 0.0
+                uy[q, i] = 0.0
+
+
+@njit(cache=True)
+def _robot_kernel(px, py, cxy, radii, bounds, geo, beam, scan, obs, tab, par):  # pragma: no cover - compiled
+    """:meth:`Lidar.sense_robot`: one robot's geometry (``geo[0..3]``), walls and scan (``scan``,
+    ``geo[4]``, ``beam``), the seen obstacles' ``rho, ux, uy`` packed in ``geo[5..7]`` and
+    ``obs[:n_beams] = scan / max_range``. Returns the number of seen obstacles."""
+    n = radii.shape[0]
+    _geometry_row(px, py, cxy[0], cxy[1], radii, geo[0], geo[1], geo[2], geo[3])
+    max_range = par[0]
+    _walls_row(px, py, bounds, tab, max_range, scan)
+    ks = np.empty((4, n), dtype=np.intp)
+    _scan_row(geo[0], geo[1], geo[2], geo[3], radii, scan, geo[4], beam, tab, par, ks)
+    cos = tab[0]
+    sin = tab[1]
+    seen = 0
+    for i in range(n):
+        k = beam[i]
+        if k >= 0:
+            geo[5, seen] = geo[4, i]
+            geo[6, seen] = -cos[k]
+            geo[7, seen] = -sin[k]
+            seen += 1
+    for k in range(scan.shape[0]):
+        obs[k] = scan[k] / max_range
+    return seen
 
 
 def pymunk_scan(

@@ -274,6 +274,7 @@ class World:
         self.centers = centers
         self.cx = centers[:, 0].tolist()  #: current obstacle centres (lists, metres)
         self.cy = centers[:, 1].tolist()
+        self.cxy = np.ascontiguousarray(centers.T, dtype=np.float64)  #: the same, rows x and y (for the lidar)
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

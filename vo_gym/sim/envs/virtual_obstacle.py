@@ -332,6 +332,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         self._done = True
         self._why_done = "reset() was never called"
         self._path: list[tuple[float, float]] = []
+        self._obs: np.ndarray | None = None  # the next observation, its beams written by _sense
         if isinstance(self.scenario_spec, Scenario):
             self._check_budget(self.scenario_spec)
         else:  # a generated scenario: its start-goal distance is at most the arena's diagonal
@@ -573,28 +574,34 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         return 0.0 if v < 0.0 else 1.0 if v > 1.0 else v
 
     def _sense(self, px: float, py: float) -> None:
-        """Geometry and sensing at the robot's new position."""
+        """Geometry and sensing at the robot's new position (with the lidar, one compiled call that also
+        writes the next observation's beams)."""
         world = self.world
-        ex, ey, dist, rho = exact_geometry(px, py, world.cx, world.cy, self._radii)
-        self._rho = rho
-        self._safe = min(rho) - self._offset_safe if rho else math.inf
         lidar = self.lidar
         if lidar is not None:
-            walls = lidar.wall_ranges(px, py) if self._walled else None
-        if self.sensing == "exact":
-            ux, uy = exact_directions(ex, ey, dist)
-            self._c_rho, self._c_ux, self._c_uy = rho, ux, uy
-            self._reading = lidar.scan(ex, ey, dist, rho, self._radii, walls) if lidar else None
+            obs = self._obs = np.empty(self._n_beams + 4, dtype=np.float32)
+            self._reading, rho, srho, ux, uy = lidar.sense_robot(px, py, world.cxy, world.radii, obs)
+            if self.sensing == "exact":
+                ex, ey, dist = lidar.geometry[:3].tolist()
+                ux, uy = exact_directions(ex, ey, dist)
+                srho = rho
         else:
-            self._reading, self._c_rho, self._c_ux, self._c_uy = lidar.sense(
-                ex, ey, dist, rho, self._radii, walls
-            )
+            ex, ey, dist, rho = exact_geometry(px, py, world.cx, world.cy, self._radii)
+            ux, uy = exact_directions(ex, ey, dist)
+            srho = rho
+            self._reading = None
+        self._rho = rho
+        self._c_rho, self._c_ux, self._c_uy = srho, ux, uy
+        self._safe = min(rho) - self._offset_safe if rho else math.inf
 
     def _observation(self) -> np.ndarray:
         n = self._n_beams
-        obs = np.empty(n + 4, dtype=np.float32)
-        if n:
-            np.divide(self._reading.ranges, self.lidar.max_range, out=obs[:n], casting="unsafe")
+        obs = self._obs  # the beams are written by _sense, once per position (a new array each time)
+        self._obs = None
+        if obs is None:
+            obs = np.empty(n + 4, dtype=np.float32)
+            if n:
+                np.divide(self._reading.ranges, self.lidar.max_range, out=obs[:n], casting="unsafe")
         px, py = self.world.px, self.world.py
         dgx, dgy = self._gx - px, self._gy - py
         rho_g = self._rho_g
