@@ -356,3 +356,53 @@ def test_obstacles_moving_without_walls_equal_the_single_env():
     )
     counts = _compare(3, 80, scenario=sc, policy=lambda rng, n: rng.uniform(0.0, 0.3, (n, 1)).astype(np.float32))
     assert counts["ended"] > 0
+
+
+@pytest.mark.parametrize(
+    "options, first_bad_seed",
+    [({"wall_clearance": 0.05}, 17), ({"clearance": 0.0}, 5)],
+)
+def test_a_start_the_robot_does_not_fit_raises_the_single_envs_error(options, first_bad_seed):
+    """The starts of a reset are checked together; the first robot whose start fails raises its error."""
+    single = gym.make(ID, scenario="random", scenario_options=options)
+    for seed in range(first_bad_seed):
+        single.reset(seed=seed)
+    with pytest.raises(ValueError) as expected:
+        single.reset(seed=first_bad_seed)
+    env = _native(first_bad_seed + 3, scenario="random", scenario_options=options)
+    with pytest.raises(ValueError) as got:
+        env.reset(seed=0)
+    assert str(got.value) == str(expected.value)
+    assert "overlaps obstacle" in str(got.value) or "does not fit inside the bounds" in str(got.value)
+
+
+def test_reset_budgets_fields_and_obstacle_slots_equal_the_single_envs():
+    """Per-robot budgets, field configurations (the env's, a scenario's own gains, the defaults) and
+    obstacle slots (fewer obstacles than slots padded) after a reset with mixed scenarios."""
+    from vo_gym.core.config import FieldConfig
+
+    own = Scenario(
+        name="own-gains", start=(0.0, 0.0), goal=(2.0, 1.0), centers=[(1.0, 1.5)], radii=[0.2],
+        gains=FieldConfig(eta=2.0, rho0=1.5),
+    )
+    env = _native(4, scenario="random")
+    env.reset(seed=0)
+    venv = env.unwrapped
+    venv.reset(seed=[0, 1, None, 2], options={"scenario": own})
+    fields = [venv._fields[k] for k in venv._field_of.tolist()]
+    assert fields == [FieldConfig(eta=2.0, rho0=1.5)] * 4
+    single = gym.make(ID, scenario="random").unwrapped
+    single.reset(seed=3)
+    venv.reset(seed=3)
+    for i in range(4):
+        single.reset(seed=3 + i)
+        assert venv.budget[i] == single.budget
+        assert venv._fields[venv._field_of[i]] == single.field_config == FieldConfig()
+        k = single.scenario.n_obstacles
+        np.testing.assert_array_equal(venv.radii[i, :k], single.scenario.radii)
+    fixed = _native(2, scenario="random", field={"eta": 3.0}).unwrapped
+    fixed.reset(seed=0)
+    assert [fixed._fields[k] for k in fixed._field_of.tolist()] == [FieldConfig(eta=3.0)] * 2
+    # one scenario, with fewer obstacles than the slots: the empty slots are padded
+    venv.reset(seed=0, options={"scenario": "paper-a3"})
+    assert np.all(venv.pad[:, 1:] == math.inf) and np.all(venv.pad[:, 0] == 0.0)

@@ -97,6 +97,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self._scenarios: list[Scenario | None] = [None] * self.num_envs
         self._fields: list[FieldConfig] = []  # the distinct field configurations in use
         self._field_of = np.zeros(self.num_envs, dtype=np.intp)  # each robot's, an index into _fields
+        self._default_field = -1  # the index of FieldConfig() in _fields, once there
         self._slots = -1
         self._started = False
         self._alloc(max(env.n_obstacles, 0) if isinstance(env.scenario_spec, str) else env.scenario_spec.n_obstacles)
@@ -265,36 +266,74 @@ class VirtualObstacleVectorEnv(VectorEnv):
         env = self.single_env
         robot = env.robot
         R = robot.radius
+        rngs = self._rngs
+        make = env._make_scenario
         scs = []
         for j, i in enumerate(ids.tolist()):
-            if seeds is not None and (seeds[j] is not None or self._rngs[i] is None):
-                self._rngs[i], _ = seeding.np_random(seeds[j])
-            elif self._rngs[i] is None:
-                self._rngs[i], _ = seeding.np_random()
-            env._np_random = self._rngs[i]
-            sc = env._make_scenario(spec)
-            check_start(sc, R)
-            scs.append(sc)
-        self._alloc(max(sc.n_obstacles for sc in scs) if scs else 0)
-        n, K = self._slots, len(scs)
-        C, V = np.zeros((K, n, 2)), np.zeros((K, n, 2))
-        radii, pad = np.zeros((K, n)), np.full((K, n), math.inf)
-        bounds = np.tile(np.array([-math.inf, -math.inf, math.inf, math.inf]), (K, 1))
-        start, goal = np.zeros((K, 2)), np.zeros((K, 2))
-        budget = np.zeros(K, dtype=np.int64)
-        for j, (i, sc) in enumerate(zip(ids.tolist(), scs)):
-            k = sc.n_obstacles
+            if seeds is not None and (seeds[j] is not None or rngs[i] is None):
+                rngs[i], _ = seeding.np_random(seeds[j])
+            elif rngs[i] is None:
+                rngs[i], _ = seeding.np_random()
+            env._np_random = rngs[i]
+            scs.append(make(spec))
+        K = len(scs)
+        counts = [sc.n_obstacles for sc in scs]
+        self._alloc(max(counts, default=0))
+        n = self._slots
+        if K and min(counts) == n:  # every scenario fills the slots (generated ones: always)
+            C = np.array([sc.centers for sc in scs]).reshape(K, n, 2)
+            V = np.array([sc.velocities for sc in scs]).reshape(K, n, 2)
+            radii = np.array([sc.radii for sc in scs]).reshape(K, n)
+            pad = np.zeros((K, n))
+        else:
+            C, V = np.zeros((K, n, 2)), np.zeros((K, n, 2))
+            radii, pad = np.zeros((K, n)), np.full((K, n), math.inf)
+            for j, (sc, k) in enumerate(zip(scs, counts)):
+                C[j, :k], V[j, :k], radii[j, :k], pad[j, :k] = sc.centers, sc.velocities, sc.radii, 0.0
+        start = np.array([sc.start for sc in scs]).reshape(K, 2)
+        goal = np.array([sc.goal for sc in scs]).reshape(K, 2)
+        no_bounds = (-math.inf, -math.inf, math.inf, math.inf)
+        bounds = np.array([no_bounds if sc.bounds is None else sc.bounds for sc in scs]).reshape(K, 4)
+        # check_start on all of them at once (the same arithmetic); the first that fails raises its error
+        rho_start = np.hypot(start[:, None, 0] - C[..., 0], start[:, None, 1] - C[..., 1]) - radii + pad
+        bad = (
+            (rho_start < R).any(axis=1)
+            | ~(bounds[:, 0] + R <= start[:, 0])
+            | ~(start[:, 0] <= bounds[:, 2] - R)
+            | ~(bounds[:, 1] + R <= start[:, 1])
+            | ~(start[:, 1] <= bounds[:, 3] - R)
+        )
+        if bad.any():
+            for j in np.flatnonzero(bad).tolist():
+                check_start(scs[j], R)
+        # the moving obstacles' fit in the arena (ObstacleMotion) and the step budgets (VirtualObstacleEnv.
+        # _check_budget), each checked where it may fail, robot by robot as the single env would
+        planner = env.planner
+        moving = (V != 0.0).any(axis=(1, 2)) & np.isfinite(bounds[:, 0])
+        if planner.max_steps is not None:
+            b = np.full(K, float(planner.max_steps))
+        else:
+            dist = np.hypot(goal[:, 0] - start[:, 0], goal[:, 1] - start[:, 1])
+            b = np.maximum(np.ceil(planner.budget_factor * dist / robot.step), 1.0)
+        over = b > env.MAX_BUDGET
+        for j in np.flatnonzero(moving | over).tolist():
+            sc = scs[j]
+            if moving[j]:
+                ObstacleMotion(sc.centers, sc.radii, sc.velocities, sc.bounds)  # checks that they fit
+            if over[j]:
+                env._check_budget(sc)  # raises its error
+        budget = b.astype(np.int64)
+        # the field configuration of each (an index into _fields)
+        if env.field is not None:
+            fields = [self._field_index(env.field)] * K
+        else:
+            if self._default_field < 0:
+                self._default_field = self._field_index(FieldConfig())
+            d = self._default_field
+            fields = [d if sc.gains is None else self._field_index(sc.gains) for sc in scs]
+        self._field_of[ids] = fields
+        for i, sc in zip(ids.tolist(), scs):
             self._scenarios[i] = sc
-            self._field_of[i] = self._field_index(env.field or sc.field_config)
-            C[j, :k], V[j, :k], radii[j, :k], pad[j, :k] = sc.centers, sc.velocities, sc.radii, 0.0
-            start[j], goal[j] = sc.start, sc.goal
-            if sc.bounds is not None:
-                bounds[j] = sc.bounds
-                if not sc.is_static:
-                    ObstacleMotion(sc.centers, sc.radii, sc.velocities, sc.bounds)  # checks that they fit
-            budget[j] = env._check_budget(sc) if hasattr(env, "_check_budget") else env.planner.budget(
-                sc.distance, robot.step
-            )
         line = np.hypot(V[..., 0], V[..., 1]) > 0  # moving in a straight line
         self.c0x[ids], self.c0y[ids] = C[..., 0], C[..., 1]
         self.cx[ids], self.cy[ids] = C[..., 0], C[..., 1]
