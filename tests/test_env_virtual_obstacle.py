@@ -957,3 +957,62 @@ def test_env_and_core_planner_agree_on_collided():
             agree += 1
             collided += env_collided
     assert agree == 32 and 0 < collided < 32
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"scenario": "random"},
+        {"scenario": "moving"},
+        {"scenario": "random", "sensing": "exact"},
+        {"scenario": "moving", "lidar_beams": 7, "lidar_range": 1.0, "terminate_on_collision": False},
+        {"scenario": "paper-a3"},  # no walls
+    ],
+)
+def test_sensing_along_episodes_is_the_separate_pieces_and_observations_are_new_arrays(kwargs):
+    """At every position the env's one compiled sensing call equals exact_geometry, wall_ranges and
+    Lidar.sense (the observation's beams bit for bit); an observation is never changed by later steps."""
+    from vo_gym.sim.sensing import Lidar, exact_directions, exact_geometry
+
+    env = VirtualObstacleEnv(**kwargs)
+    u = env
+    ref = Lidar(u.lidar.n_beams, u.lidar.max_range)
+    rng = np.random.default_rng(0)
+    for ep in range(4):
+        obs, info = env.reset(seed=ep)
+        kept = [(obs, obs.copy())]
+        ref.set_walls(env.scenario.bounds)
+        while True:
+            w = env.world
+            g = exact_geometry(w.px, w.py, w.cx, w.cy, env.scenario.radii.tolist())
+            walls = ref.wall_ranges(w.px, w.py) if env.scenario.bounds is not None else None
+            reading, srho, ux, uy = ref.sense(*g, env.scenario.radii.tolist(), walls)
+            if env.sensing == "exact":
+                srho, (ux, uy) = g[3], exact_directions(*g[:3])
+            n = ref.n_beams
+            beams = np.empty(n, dtype=np.float32)
+            np.divide(reading.ranges, ref.max_range, out=beams, casting="unsafe")
+            assert obs[:n].tobytes() == beams.tobytes()
+            assert env.reading.ranges.tobytes() == reading.ranges.tobytes()
+            assert env.reading.obstacle_beam == reading.obstacle_beam
+            assert (env._c_rho, env._c_ux, env._c_uy) == (srho, ux, uy)
+            assert info["safe"] == (min(g[3]) - (env.robot.radius + env.robot.margin) if g[3] else math.inf)
+            obs, _, te, tr, info = env.step(rng.uniform(0, 1, 1).astype(np.float32))
+            kept.append((obs, obs.copy()))
+            if te or tr:
+                break
+        assert len({id(o) for o, _ in kept}) == len(kept)
+        assert all(o.tobytes() == c.tobytes() for o, c in kept)
+
+
+def test_the_observation_of_a_stuck_step_is_a_new_array():
+    """The robot cannot move (no new sensing): the observation is still a new array, the last one intact."""
+    sc = one_obstacle("stuck", [0.0, 0.0], [6.0, 0.0], [0.5, 0.0], 0.0)
+    env = VirtualObstacleEnv(sc, lam=0.5)  # the lidar sees the point straight ahead, exactly
+    obs0, _ = env.reset(seed=0)
+    copy0 = obs0.copy()
+    obs1, _, terminated, _, info = env.step(None)
+    assert terminated and info["stuck"]
+    assert obs1 is not obs0 and obs0.tobytes() == copy0.tobytes()
+    n = env.lidar.n_beams
+    assert obs1[:n].tobytes() == obs0[:n].tobytes() and obs1[n + 3] == np.float32(0.5)

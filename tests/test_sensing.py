@@ -391,3 +391,190 @@ def test_scan_batch_takes_any_layout_and_dtype_and_leaves_its_inputs_alone():
     assert all(np.array_equal(g, w) for g, w in zip(got, want)) and got[2].dtype == np.intp
     assert all(np.array_equal(a, k) for a, k in zip(args, kept))
     assert (got[2] >= 0).any() and (got[2] == -1).any() and got[0].min() < 3.0  # some seen, some not
+
+
+# -- the compiled kernels against their references ---------------------------------------------------
+
+
+def _reference_wall_ranges(lidar, px, py, bounds):
+    """The walls' ranges with numpy (the formulation the compiled kernel replaced, kept as the reference):
+    each wall at perpendicular distance ``d >= 0`` is ``d / c`` away in a sector, ``c`` the sector's largest
+    component along the wall's normal (none where ``c <= 0``), clipped to ``max_range``."""
+    half = 0.5 * lidar.width
+    lo = lidar.angles - half
+    inv = []
+    for axis in (0.0, math.pi, 0.5 * math.pi, -0.5 * math.pi):
+        off = np.mod(axis - lo + math.pi, 2 * math.pi) - math.pi
+        inside = (off >= 0) & (off <= lidar.width)
+        best = np.where(inside, 0.0, np.minimum(np.abs(off), np.abs(off - lidar.width)))
+        c = np.cos(np.minimum(best, math.pi))
+        inv.append(np.where(c > 1e-12, 1.0 / np.where(c > 1e-12, c, 1.0), 1e12))
+    inv = np.array(inv)
+    px, py, bounds = np.asarray(px, float), np.asarray(py, float), np.asarray(bounds, float)
+    d = np.stack((bounds[:, 2] - px, px - bounds[:, 0], bounds[:, 3] - py, py - bounds[:, 1]), axis=1)
+    np.maximum(d, 0.0, out=d)
+    return np.minimum((inv * d[:, :, None]).min(axis=1), lidar.max_range)
+
+
+@pytest.mark.parametrize("n_beams, max_range", [(90, 4.0), (4, 10.0), (7, 0.5), (360, 2.0)])
+def test_wall_ranges_kernel_is_bitwise_the_numpy_reference(n_beams, max_range):
+    """Random robots inside and outside their arenas, on walls and corners, without walls, with a range
+    shorter than the walls: the compiled walls equal the numpy formulation bit for bit."""
+    rng = np.random.default_rng(n_beams)
+    lidar = Lidar(n_beams, max_range)
+    m = 400
+    lo = rng.uniform(-4, -0.5, (m, 2))
+    hi = rng.uniform(0.5, 4, (m, 2))
+    bounds = np.concatenate((lo, hi), axis=1)
+    p = rng.uniform(-5, 5, (m, 2))
+    p[:40, 0] = bounds[:40, 2]  # on the east wall
+    p[40:80, 1] = bounds[40:80, 1]  # on the south wall
+    p[80:100] = bounds[80:100, :2]  # in a corner
+    p[100:120] = 0.0  # the centre of a symmetric arena (below)
+    bounds[100:120] = [-1.0, -1.0, 1.0, 1.0]
+    bounds[120:140] = [-math.inf, -math.inf, math.inf, math.inf]  # no walls
+    got = lidar.wall_ranges_batch(p[:, 0], p[:, 1], bounds)
+    want = _reference_wall_ranges(lidar, p[:, 0], p[:, 1], bounds)
+    assert got.tobytes() == want.tobytes()
+    assert np.all(got[120:140] == max_range) and np.all((got >= 0) & (got <= max_range))
+    assert np.all(got[:40].min(axis=1) == 0.0)  # on a wall: the beams facing it read 0
+    for q in (0, 45, 90, 130):  # the one-robot form
+        lidar.set_walls(None if q >= 120 else tuple(bounds[q]))
+        assert lidar.wall_ranges(float(p[q, 0]), float(p[q, 1])) == got[q].tolist()
+
+
+def _pieces(lidar, px, py, sc_cx, sc_cy, radii, bounds):
+    """The reading from the separate pieces: exact_geometry, wall_ranges, sense."""
+    lidar.set_walls(bounds)
+    g = exact_geometry(px, py, sc_cx, sc_cy, radii)
+    walls = lidar.wall_ranges(px, py) if bounds is not None else None
+    return g, lidar.sense(*g, radii, walls)
+
+
+def _assert_sense_robot_is_the_pieces(lidar, px, py, cx, cy, radii, bounds):
+    g, (reading, srho, ux, uy) = _pieces(lidar, px, py, cx, cy, radii, bounds)
+    obs = np.full(lidar.n_beams + 4, 7.0, dtype=np.float32)
+    got, rho, grho, gux, guy = lidar.sense_robot(
+        px, py, np.array([cx, cy], dtype=np.float64).reshape(2, -1), np.array(radii, dtype=np.float64), obs
+    )
+    assert got.ranges.tobytes() == reading.ranges.tobytes()
+    assert got.obstacle_range == reading.obstacle_range and got.obstacle_beam == reading.obstacle_beam
+    assert (rho, grho, gux, guy) == (g[3], srho, ux, uy)
+    assert lidar.geometry.tolist() == [list(v) for v in g]
+    want_obs = np.empty(lidar.n_beams, dtype=np.float32)
+    np.divide(reading.ranges, lidar.max_range, out=want_obs, casting="unsafe")
+    assert obs[: lidar.n_beams].tobytes() == want_obs.tobytes() and np.all(obs[lidar.n_beams :] == 7.0)
+    return got, grho
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sense_robot_is_bitwise_the_separate_pieces_on_random_scenarios(seed):
+    rng = np.random.default_rng(seed)
+    for n_beams, max_range in ((90, 4.0), (37, 1.5), (4, 10.0)):
+        lidar = Lidar(n_beams, max_range)
+        for k in range(6):
+            sc = random_scenario(rng, (1, 2, 5, 10, 10, 30)[k])
+            cx, cy, r = _lists(sc)
+            bounds = None if k == 4 else sc.bounds
+            for px, py in _free_points(sc, rng, 4, clearance=0.01):
+                _assert_sense_robot_is_the_pieces(lidar, px, py, cx, cy, r, bounds)
+
+
+def test_sense_robot_edge_cases_equal_the_pieces():
+    """No obstacles, the robot on a wall, inside an obstacle, on a centre, a sector edge exactly tangent,
+    point obstacles on sector boundaries, obstacles beyond range, a range shorter than the walls."""
+    lidar = Lidar(8, 10.0)
+    half = 0.5 * lidar.width
+    box = (-3.0, -3.0, 3.0, 3.0)
+    cases = [
+        ([], [], [], box, (0.0, 0.0)),  # no obstacles: the walls
+        ([], [], [], None, (0.0, 0.0)),  # nothing at all
+        ([1.0], [0.0], [0.2], box, (3.0, 0.0)),  # on the east wall
+        ([1.0], [1.0], [0.2], box, (-3.0, -3.0)),  # in a corner
+        ([0.1, 2.0], [0.0, 0.0], [0.3, 0.2], box, (0.0, 0.0)),  # inside obstacle 0
+        ([0.0], [0.0], [0.3], box, (0.0, 0.0)),  # on its centre
+        ([2.0], [0.0], [2.0 * math.sin(half)], box, (0.0, 0.0)),  # the neighbours' edges exactly tangent
+        ([2.0 * math.cos(half)], [2.0 * math.sin(half)], [0.0], box, (0.0, 0.0)),  # a point on a sector edge
+        ([2.0, -2.0, 0.0], [0.0, 0.0, 2.0], [0.0, 0.0, 0.0], box, (0.0, 0.0)),  # points on the axes
+        ([9.0, 1.0], [0.0, 0.0], [0.5, 0.2], None, (-3.0, 0.0)),  # one beyond the range
+    ]
+    for cx, cy, r, bounds, (px, py) in cases:
+        _assert_sense_robot_is_the_pieces(lidar, px, py, cx, cy, r, bounds)
+    short = Lidar(90, 0.5)  # the walls beyond the range
+    for cx, cy, r, bounds, (px, py) in cases:
+        _assert_sense_robot_is_the_pieces(short, px, py, cx, cy, r, bounds)
+    reading, srho = _assert_sense_robot_is_the_pieces(lidar, 0.0, 0.0, [0.1, 2.0], [0.0, 0.0], [0.3, 0.2], box)
+    assert np.all(reading.ranges == 0.0) and srho == [0.0]  # inside: every beam reads 0
+    reading, _ = _assert_sense_robot_is_the_pieces(lidar, 3.0, 0.0, [], [], [], box)
+    assert reading.ranges.tolist() == [0.0] * 8  # a sensor on a wall: every beam starts on it
+    reading, _ = _assert_sense_robot_is_the_pieces(lidar, 2.0, 0.0, [], [], [], box)
+    assert reading.ranges[0] == 1.0 and reading.ranges[4] == 5.0
+
+
+def test_sense_robot_matches_pymunk_segment_queries():
+    rng = np.random.default_rng(9)
+    lidar = Lidar(90, 4.0)
+    sc = random_scenario(rng, 10)
+    lidar.set_walls(sc.bounds)
+    space = _space(sc)
+    cxy = np.ascontiguousarray(sc.centers.T)
+    for px, py in _free_points(sc, rng, 3):
+        reading = lidar.sense_robot(px, py, cxy, sc.radii)[0]
+        ref = pymunk_scan(space, px, py, lidar, rays_per_beam=33)
+        assert np.all(reading.ranges <= ref + 1e-9)
+        np.testing.assert_allclose(reading.ranges, ref, atol=2e-4)
+
+
+def test_sense_batch_is_bitwise_scan_batch_of_wall_ranges_batch_and_directions():
+    """With padding, a robot inside an obstacle, one without walls and one on a wall."""
+    rng = np.random.default_rng(12)
+    lidar = Lidar(90, 4.0)
+    M, n = 40, 12
+    cx, cy, radii = np.full((M, n), 1e6), np.full((M, n), 1e6), np.zeros((M, n))
+    pad = np.full((M, n), math.inf)
+    bounds = np.zeros((M, 4))
+    px, py = np.zeros(M), np.zeros(M)
+    for m in range(M):
+        sc = random_scenario(rng, 1 + m % n)
+        k = sc.n_obstacles
+        cx[m, :k], cy[m, :k], radii[m, :k], pad[m, :k] = sc.centers[:, 0], sc.centers[:, 1], sc.radii, 0.0
+        bounds[m] = sc.bounds
+        px[m], py[m] = _free_points(sc, rng, 1, clearance=0.01)[0]
+    px[0], py[0] = cx[0, 0] + 0.01, cy[0, 0]  # inside
+    bounds[1] = [-math.inf, -math.inf, math.inf, math.inf]  # no walls
+    px[2] = bounds[2, 0]  # on the west wall
+    ex, ey, dist, rho = exact_geometry_batch(px, py, cx, cy, radii)
+    rho += pad
+    want = lidar.scan_batch(ex, ey, dist, rho, radii, lidar.wall_ranges_batch(px, py, bounds))
+    want = (*want, *lidar.directions(want[2]))
+    got = lidar.sense_batch(px, py, bounds, ex, ey, dist, rho, radii)
+    assert all(g.tobytes() == w.tobytes() and g.dtype == w.dtype for g, w in zip(got, want))
+    assert np.all(got[0][0] == 0.0) and np.all(got[0][1] <= 4.0) and got[0][2].min() == 0.0
+
+
+def test_sensing_batches_refuse_bad_shapes():
+    lidar = Lidar(8, 2.0)
+    z = np.zeros((3, 2))
+    with pytest.raises(ValueError, match="bounds"):
+        lidar.wall_ranges_batch(np.zeros(3), np.zeros(3), np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="py"):
+        lidar.wall_ranges_batch(np.zeros(3), np.zeros(2), np.zeros((3, 4)))
+    with pytest.raises(ValueError, match="px"):
+        lidar.sense_batch(np.zeros(2), np.zeros(3), np.zeros((3, 4)), z, z, z, z, z)
+    with pytest.raises(ValueError, match="cy"):
+        exact_geometry_batch(np.zeros(3), np.zeros(3), z, np.zeros((3, 3)), z)
+    with pytest.raises(ValueError, match="cx"):
+        exact_geometry_batch(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+
+
+def test_exact_geometry_is_bitwise_the_python_formula_on_many_points():
+    """The compiled geometry against ``sqrt(ex * ex + ey * ey)`` on Python floats (no fused multiply-add)."""
+    rng = np.random.default_rng(13)
+    cx, cy, r = rng.uniform(-5, 5, 2000), rng.uniform(-5, 5, 2000), rng.uniform(0, 0.5, 2000)
+    for px, py in rng.uniform(-5, 5, (20, 2)).tolist():
+        ex, ey, dist, rho = exact_geometry(px, py, cx, cy, r)
+        wx = [px - x for x in cx.tolist()]
+        wy = [py - y for y in cy.tolist()]
+        wd = [math.sqrt(a * a + b * b) for a, b in zip(wx, wy)]
+        assert (ex, ey, dist) == (wx, wy, wd)
+        assert rho == [d - v for d, v in zip(wd, r.tolist())]
