@@ -21,8 +21,9 @@ one-key mapping ``{name: {kwarg: value}}`` (:data:`WRAPPERS`; the classes are in
 - ``discrete_lambda``: :class:`~vo_gym.sim.wrappers.DiscreteLambda` (``values``), λ from a list.
 
 ``vec_env`` is ``dummy`` (SB3's ``DummyVecEnv``), ``subproc`` (``SubprocVecEnv``) or ``native`` (the
-native vector env of ``VirtualObstacle-v0``, :func:`vo_gym.sim.sb3.native_vec_env`, whose wrappers are
-vector versions of the same ones, see :mod:`vo_gym.sim.wrappers`).
+native vector env of ``VirtualObstacle-v0`` or ``LambdaTuning-v0``, :func:`vo_gym.sim.sb3.native_vec_env`,
+whose wrappers are vector versions of the same ones, see :mod:`vo_gym.sim.wrappers`; an env without
+a ``vector_entry_point`` is refused).
 
 Needs pyyaml (the ``rl`` extra); a missing one is reported in one line by
 :func:`vo_gym.core.extras.require`.
@@ -79,7 +80,7 @@ DEFAULTS: dict[str, Any] = {
     "env_kwargs": {},  # keyword arguments of gym.make
     "wrappers": [],  # names (or {name: kwargs}) from WRAPPERS, applied in order
     "n_envs": 1,  # vectorised training envs
-    "vec_env": "dummy",  # dummy (one process), subproc (SubprocVecEnv, spawn) or native (VirtualObstacle-v0's vector env)
+    "vec_env": "dummy",  # dummy (one process), subproc (SubprocVecEnv, spawn) or native (the env's own vector env)
     "policy": "MlpPolicy",
     "total_timesteps": 10_000,  # env steps over all vectorised envs
     "hyperparams": {},  # keyword arguments of the SB3 algorithm
@@ -262,6 +263,13 @@ def validate_config(cfg: dict[str, Any], source: str = "config") -> dict[str, An
     _check_seed("eval_seed", cfg["eval_seed"], source)
     if cfg["vec_env"] not in VEC_ENVS:
         raise ValueError(f"{source}: vec_env must be one of {list(VEC_ENVS)}, got {cfg['vec_env']!r}")
+    if cfg["vec_env"] == "native":
+        from vo_gym.sim.sb3 import check_native_env
+
+        try:
+            check_native_env(cfg["env_id"])
+        except ValueError as exc:
+            raise ValueError(f"{source}: {exc}") from None
     for key in ("env_kwargs", "hyperparams"):
         if not isinstance(cfg[key], dict):
             raise ValueError(f"{source}: {key} must be a mapping, got {cfg[key]!r}")

@@ -126,8 +126,10 @@ def make_vec(
 
 
 def native_vec(cfg: Mapping[str, Any], n_envs: int, seed: int):
-    """The native vector env of ``VirtualObstacle-v0`` (:func:`vo_gym.sim.sb3.native_vec_env`) with the
-    configuration's wrappers, as an SB3 ``VecEnv`` with a ``VecMonitor``.
+    """The native vector env of the configuration's env (:func:`vo_gym.sim.sb3.native_vec_env`: the
+    ``vector_entry_point`` of ``VirtualObstacle-v0`` or ``LambdaTuning-v0``) with the configuration's
+    wrappers, as an SB3 ``VecEnv`` with a ``VecMonitor``. An env without a native vector env is refused
+    in one line naming ``vec_env``.
 
     ``fitness_reward`` and ``rescale_action`` are the native env's vector wrappers; ``collision_penalty``,
     ``residual_lambda``, ``discrete_lambda`` and ``frame_stack`` are applied to the SB3 ``VecEnv``
@@ -142,8 +144,6 @@ def native_vec(cfg: Mapping[str, Any], n_envs: int, seed: int):
     from vo_gym.sim.wrappers import VEC_LEVEL_WRAPPERS, sb3_vec_wrapper
 
     env_id = cfg["env_id"].split(":")[-1]
-    if env_id != "vo_gym/VirtualObstacle-v0":
-        raise ValueError(f"vec_env: native is only for vo_gym/VirtualObstacle-v0, got env_id {cfg['env_id']!r}")
     specs = [wrapper_spec(w) for w in cfg["wrappers"]]
     actions = [name for name, _ in specs if name in ("rescale_action", "residual_lambda", "discrete_lambda")]
     if len(actions) > 1:
@@ -155,7 +155,7 @@ def native_vec(cfg: Mapping[str, Any], n_envs: int, seed: int):
         raise ValueError(
             f"vec_env: native has no vector version of the wrapper(s) {bad}; use vec_env: dummy or subproc"
         )
-    venv = native_vec_env(int(n_envs), dict(cfg["env_kwargs"]), inner, seed=int(seed))
+    venv = native_vec_env(int(n_envs), dict(cfg["env_kwargs"]), inner, seed=int(seed), env_id=env_id)
     for name, kw in outer:
         venv = sb3_vec_wrapper(venv, name, kw)
     return VecMonitor(venv)

@@ -24,6 +24,8 @@ def tiny_ppo(**changes):
     cfg = load_config("vo_gym/LambdaTuning-v0")
     cfg.update(
         algo="ppo",
+        n_envs=1,
+        vec_env="dummy",
         total_timesteps=256,
         eval_freq=128,
         n_eval_episodes=4,
@@ -115,11 +117,17 @@ def test_off_policy_resume_restores_the_replay_buffer(tmp_path):
     cfg = load_config("vo_gym/LambdaTuning-v0")
     cfg.update(total_timesteps=120, eval_freq=0, checkpoint_freq=60, env_kwargs={"scenario": "paper-a3"})
     cfg["hyperparams"] = {**cfg["hyperparams"], "learning_starts": 50, "batch_size": 16}
-    first = train(cfg, tmp_path)
+    first = train({**cfg, "n_envs": 1, "vec_env": "dummy"}, tmp_path / "one")
     assert first.model.replay_buffer.size() == 120
-    assert (tmp_path / "checkpoints" / "model_replay_buffer_120_steps.pkl").is_file()
-    res = train({**cfg, "total_timesteps": 180}, tmp_path, trust_pickle=True)
+    assert (tmp_path / "one" / "checkpoints" / "model_replay_buffer_120_steps.pkl").is_file()
+    res = train({**cfg, "n_envs": 1, "vec_env": "dummy", "total_timesteps": 180}, tmp_path / "one", trust_pickle=True)
     assert res.num_timesteps == 180 and res.model.replay_buffer.size() == 180
+    # the shipped config's 8 native envs: the buffer holds 8 transitions per vector step
+    first = train({**cfg, "total_timesteps": 160}, tmp_path / "native")
+    assert first.model.replay_buffer.size() == 20 and first.model.replay_buffer.n_envs == 8
+    res = train({**cfg, "total_timesteps": 240}, tmp_path / "native", trust_pickle=True)
+    assert res.resumed_from.name == "model_160_steps.zip"
+    assert res.num_timesteps == 240 and res.model.replay_buffer.size() == 30
 
 
 def test_subproc_vec_env_workers_make_the_envs(tmp_path):
@@ -151,6 +159,8 @@ def test_vo_gym_train_cli_and_its_command_line(tmp_path, capsys):
             "ppo",
             "--timesteps",
             "128",
+            "--n-envs",
+            "1",
             "--seed",
             "3",
             "--set",
@@ -529,3 +539,90 @@ def test_rl_zoo3_trains_on_the_vo_gym_env_with_the_shipped_file(tmp_path, monkey
     # the zoo records the hyperparameters it used (as tagged YAML, not read back here)
     saved = (runs[0] / "vo_gym-VirtualObstacle-v0" / "config.yml").read_text()
     assert "vo_gym.sim.wrappers.FitnessReward" in saved and "vo_gym.sim.wrappers.ResidualLambda" in saved
+
+
+# -- the native LambdaTuning-v0 vector env in training -----------------------------------------------
+
+
+def _native_amortised(steps=128, **changes):
+    cfg = load_config("vo_gym/LambdaTuning-v0")
+    cfg.update({"total_timesteps": steps, "eval_freq": 0, "checkpoint_freq": 0, **changes})
+    cfg["hyperparams"] = {**cfg["hyperparams"], "learning_starts": 32}
+    return cfg
+
+
+def test_the_shipped_amortised_config_trains_on_the_native_vector_env_with_one_update_per_env_step(tmp_path):
+    cfg = load_config("vo_gym/LambdaTuning-v0")
+    assert (cfg["vec_env"], cfg["n_envs"], cfg["hyperparams"]["train_freq"]) == ("native", 8, 1)
+    assert cfg["hyperparams"]["gradient_steps"] == -1
+    native = train(_native_amortised(), tmp_path / "native")
+    one = _native_amortised(n_envs=1, vec_env="dummy")
+    one["hyperparams"]["gradient_steps"] = 1
+    single = train(one, tmp_path / "single")
+    # the same number of gradient steps for the same env steps as one env with one update per step
+    assert native.num_timesteps == single.num_timesteps == 128
+    assert native.model._n_updates == single.model._n_updates == 128 - 32
+    assert json.loads((tmp_path / "native" / "summary.json").read_text())[0]["n_envs"] == 8
+
+
+def test_the_native_adapter_steps_lambda_tuning_as_dummy_vec_env_of_single_envs():
+    cfg = load_config("vo_gym/LambdaTuning-v0")
+    a = make_vec(cfg, n_envs=4, seed=3, vec_env="native")
+    b = make_vec(cfg, n_envs=4, seed=3, vec_env="dummy")
+    try:
+        np.testing.assert_array_equal(a.reset(), b.reset())
+        rng = np.random.default_rng(0)
+        for _ in range(6):
+            actions = rng.uniform(-1, 1, size=(4, 1)).astype(np.float32)
+            a.step_async(actions)
+            b.step_async(actions)
+            oa, ra, da, ia = a.step_wait()
+            ob, rb, db, ib = b.step_wait()
+            np.testing.assert_array_equal(oa, ob)  # the next episodes' configurations
+            np.testing.assert_array_equal(ra, rb)
+            assert da.all() and db.all()  # one-step episodes
+            for x, y in zip(ia, ib):
+                np.testing.assert_array_equal(x["terminal_observation"], y["terminal_observation"])
+                for k in ("fitness", "lam", "reached", "collided", "is_success", "diameter", "steps"):
+                    assert x[k] == y[k], k
+                assert x["episode"]["r"] == pytest.approx(y["episode"]["r"], abs=1e-5)
+                assert x["TimeLimit.truncated"] is False
+    finally:
+        a.close()
+        b.close()
+
+
+def test_a_native_lambda_tuning_run_loads_in_evaluate_and_the_amortised_tuner(tmp_path, capsys):
+    run = tmp_path / "run"
+    res = train(_native_amortised(eval_freq=64, n_eval_episodes=4, checkpoint_freq=64), run)
+    ev = np.load(run / "eval" / "evaluations.npz")
+    assert ev["timesteps"].tolist() == [64, 128] and ev["results"].shape == (2, 4)
+    assert latest_checkpoint(run).name == "model_128_steps.zip"
+    tuner = AmortisedTuner.from_run(run)
+    robots = [RobotConfig(0.3, 0.1, 0.113), RobotConfig(0.6, 0.2, 0.1)]
+    obs = tuner.observations(robots)
+    actions, _ = res.model.predict(obs, deterministic=True)
+    np.testing.assert_allclose(tuner.predict(robots), (actions[:, 0].astype(np.float64) + 1) / 2, atol=1e-6)
+    rc = main(["evaluate", "--run", str(run), "--configs", "3", "--static-configs", "3", "--resolution", "0.01",
+               "--out", str(tmp_path / "ev")])  # fmt: skip
+    assert rc == 0 and "amortised" in capsys.readouterr().out
+    assert json.loads((tmp_path / "ev" / "amortised.json").read_text())["n_configs"] == 3
+
+
+def test_vec_env_native_for_an_env_without_a_native_vector_env_is_one_line(tmp_path, capsys):
+    cfg = {**load_config("vo_gym/LambdaTuning-v0"), "env_id": "Pendulum-v1", "env_kwargs": {}, "wrappers": []}
+    with pytest.raises(ValueError, match="vec_env: native needs an env with a native vector env") as info:
+        validate_config(cfg)
+    assert "'Pendulum-v1'" in str(info.value) and "\n" not in str(info.value)
+    from vo_gym.sim.sb3 import native_vec_env
+
+    with pytest.raises(ValueError, match="vec_env: native needs an env with a native vector env"):
+        native_vec_env(2, env_id="Pendulum-v1")
+    with pytest.raises(ValueError, match="vec_env: native needs a vector env in same-step autoreset mode"):
+        native_vec_env(2, env_id="CartPole-v1")  # a vector env, but in next-step mode only
+    path = tmp_path / "pendulum.yml"
+    path.write_text(yaml.safe_dump({**cfg, "algo": "sac"}))
+    rc = main(["train", "--config", str(path), "--out", str(tmp_path / "r"), "--timesteps", "64"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "vec_env: native needs an env with a native vector env" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "r").exists()

@@ -7,8 +7,11 @@ env_kwargs:
   scenario: paper-a3
   randomize: true
 wrappers: [rescale_action]
-n_envs: 1
-vec_env: dummy
+# The native vector env (LambdaTuningVectorEnv through the SB3 adapter): the 8 envs' episodes are rolled
+# out in one batched planner call per step. train_freq 1 with gradient_steps -1 keeps one gradient
+# step per env step, as with one env (SB3 counts train_freq in vector steps of n_envs transitions).
+n_envs: 8
+vec_env: native
 total_timesteps: 20000
 eval_freq: 2000
 n_eval_episodes: 50
@@ -22,7 +25,7 @@ hyperparams:
   batch_size: 256
   gamma: 0.0            # one-step episodes: nothing to discount
   train_freq: 1
-  gradient_steps: 1
+  gradient_steps: -1    # as many gradient steps as transitions collected: 8 per vector step
   ent_coef: auto
   policy_kwargs:
     net_arch: [64, 64]

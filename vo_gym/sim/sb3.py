@@ -1,6 +1,8 @@
-"""A stable-baselines3 ``VecEnv`` over a gymnasium vector env (the native ``vo_gym/VirtualObstacle-v0`` one).
+"""A stable-baselines3 ``VecEnv`` over a gymnasium vector env (the native vo-gym ones).
 
-:func:`native_vec_env` makes the native vector env (:mod:`vo_gym.sim.envs.vector`) in Gymnasium's
+:func:`native_vec_env` makes the native vector env of ``vo_gym/VirtualObstacle-v0``
+(:class:`vo_gym.sim.envs.vector.VirtualObstacleVectorEnv`) or of ``vo_gym/LambdaTuning-v0``
+(:class:`vo_gym.sim.envs.lambda_tuning.LambdaTuningVectorEnv`, one batched rollout per step) in Gymnasium's
 same-step autoreset mode, applies the vector wrappers named as in a training configuration
 (``fitness_reward``, ``rescale_action``: :class:`vo_gym.sim.wrappers.FitnessRewardVector` and
 :class:`~vo_gym.sim.wrappers.RescaleLambdaVector`; the training code applies the others to the SB3
@@ -28,7 +30,7 @@ import numpy as np
 
 from vo_gym.core.extras import require
 
-__all__ = ["native_vec_env", "GymVectorToSB3", "VECTOR_WRAPPERS"]
+__all__ = ["native_vec_env", "check_native_env", "GymVectorToSB3", "VECTOR_WRAPPERS"]
 
 #: the training configurations' wrapper names that have a vector version
 VECTOR_WRAPPERS = ("fitness_reward", "rescale_action")
@@ -152,6 +154,27 @@ def _info_list(info: Mapping[str, Any], n: int) -> list[dict[str, Any]]:
     return out
 
 
+def check_native_env(env_id: str) -> str:
+    """``env_id`` (a ``module:`` prefix dropped) if it is registered with a ``vector_entry_point``.
+
+    Otherwise a one-line ``ValueError`` naming the ``vec_env: native`` option. An id that is not
+    registered is left to ``gym.make``'s own error (returned as it is).
+    """
+    import vo_gym  # noqa: F401  (registers the envs)
+
+    name = str(env_id).split(":")[-1]
+    try:
+        spec = gym.spec(name)
+    except gym.error.Error:
+        return name
+    if spec.vector_entry_point is None:
+        raise ValueError(
+            f"vec_env: native needs an env with a native vector env (a vector_entry_point, as "
+            f"vo_gym/VirtualObstacle-v0 and vo_gym/LambdaTuning-v0 have); {name!r} has none: use vec_env: dummy or subproc"
+        )
+    return name
+
+
 def native_vec_env(
     n_envs: int,
     env_kwargs: Mapping[str, Any] | None = None,
@@ -166,7 +189,9 @@ def native_vec_env(
         env_kwargs: the env's keyword arguments (as for ``gym.make``).
         wrappers: names or one-key ``{name: kwargs}`` mappings among :data:`VECTOR_WRAPPERS`, applied in order.
         seed: env ``k`` is seeded ``seed + k`` at the first reset (None: random).
-        env_id: a registered id with a ``vector_entry_point`` (the default's is the native env).
+        env_id: a registered id with a ``vector_entry_point`` in same-step autoreset mode
+            (``vo_gym/VirtualObstacle-v0``, the default, or ``vo_gym/LambdaTuning-v0``); any other is
+            refused in one line naming ``vec_env: native``.
     """
     from vo_gym.sim.wrappers import FitnessRewardVector, RescaleLambdaVector
 
@@ -185,15 +210,22 @@ def native_vec_env(
                 f"wrappers: {name!r} has no vector version for vec_env: native; expected one of {list(VECTOR_WRAPPERS)}"
             )
         specs.append((classes[name], kwargs))
-    import vo_gym  # noqa: F401  (registers the envs)
-
-    venv = gym.make_vec(
-        env_id,
-        num_envs=int(n_envs),
-        vectorization_mode="vector_entry_point",
-        autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
-        **dict(env_kwargs or {}),
-    )
+    env_id = check_native_env(env_id)
+    try:
+        venv = gym.make_vec(
+            env_id,
+            num_envs=int(n_envs),
+            vectorization_mode="vector_entry_point",
+            autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
+            **dict(env_kwargs or {}),
+        )
+    except TypeError as exc:
+        if "autoreset_mode" in str(exc):
+            raise ValueError(
+                f"vec_env: native needs a vector env in same-step autoreset mode; the vector env of {env_id!r} "
+                "does not take autoreset_mode='SameStep': use vec_env: dummy or subproc"
+            ) from None
+        raise ValueError(f"env_kwargs {dict(env_kwargs or {})!r} do not fit {env_id!r}: {exc}") from exc
     for cls, kwargs in specs:
         venv = cls(venv, **kwargs)
     out = GymVectorToSB3(venv)
