@@ -14,8 +14,15 @@ For each case (the paper's test case with its first robot, ``fixed``; random rob
 at N = 64, 256 and 1024 envs. An episode is one reset and one step (the step rolls out the whole path).
 Each figure is the best of ``--repeats`` timed runs of about ``--episodes`` episodes.
 
+With ``--train STEPS`` it also times SAC training with the shipped configuration
+(``agents/hyperparams/LambdaTuning-v0.yml``: 8 native envs, ``vec_env: native``, ``gradient_steps: -1``)
+against the same configuration on one env in a ``DummyVecEnv`` (``n_envs: 1``, ``vec_env: dummy``,
+``gradient_steps: 1``: one gradient step per env step either way), ``STEPS`` env steps each with the
+evaluations and checkpoints off, in ``--train-rounds`` alternating rounds (median of env steps per
+second of ``learn``); ``--train-only`` skips the env tables.
+
     python scripts/benchmark_lambda_tuning.py [--sizes 64,256,1024] [--cases fixed,random-robots,random]
-        [--episodes 4096] [--repeats 3] [--cores 0]
+        [--episodes 4096] [--repeats 3] [--cores 0] [--train 4000] [--train-rounds 3] [--train-only]
 
 By default the process is pinned to one core (``--cores 0``), as the figures are per core.
 """
@@ -102,6 +109,29 @@ def evaluate_rate(kwargs: dict, n: int, k: int, rows: int, repeats: int) -> floa
     return rate
 
 
+def train_rates(steps: int, rounds: int) -> dict[str, list[float]]:
+    """Env steps per second of SAC's ``learn`` with the shipped configuration (native) and on one dummy env."""
+    import tempfile
+
+    from vo_gym.agents.run_config import load_config
+    from vo_gym.agents.training import train
+
+    shipped = load_config(ENV_ID)
+    one = {**shipped, "n_envs": 1, "vec_env": "dummy", "hyperparams": {**shipped["hyperparams"], "gradient_steps": 1}}
+    setups = {
+        f"native ({shipped['n_envs']} envs, gradient_steps {shipped['hyperparams']['gradient_steps']})": shipped,
+        "dummy (1 env, gradient_steps 1)": one,
+    }
+    rates: dict[str, list[float]] = {name: [] for name in setups}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(rounds):
+            for k, (name, cfg) in enumerate(setups.items()):
+                run = {**cfg, "total_timesteps": int(steps), "eval_freq": 0, "checkpoint_freq": 0}
+                res = train(run, f"{tmp}/{r}-{k}", resume=False)
+                rates[name].append(res.session_steps / res.wall_time)
+    return rates
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="64,256,1024", help="numbers of envs, comma separated")
@@ -110,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per figure (best kept)")
     ap.add_argument("--k", type=int, default=16, help="lam per configuration for evaluate")
     ap.add_argument("--cores", default="0", help="pin to these cores ('' to not pin)")
+    ap.add_argument("--train", type=int, default=0, metavar="STEPS", help="also time SAC training, STEPS env steps")
+    ap.add_argument("--train-rounds", type=int, default=3, help="alternating training rounds (median kept)")
+    ap.add_argument("--train-only", action="store_true", help="time the training only")
     args = ap.parse_args(argv)
     if args.repeats < 1 or args.episodes < 1 or args.k < 1:
         raise SystemExit("--repeats, --episodes and --k must be >= 1")
@@ -123,10 +156,13 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("ignore", StepSizeWarning)  # random steps may exceed the radius
     print("vo-gym LambdaTuning-v0 benchmark: episodes/s (one reset + one whole-path step)")
     print(f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, "
-          f"cores {sorted(os.sched_getaffinity(0))}")  # fmt: skip
+          f"cores {sorted(os.sched_getaffinity(0))}, load {os.getloadavg()[0]:.2f}")  # fmt: skip
+    if args.train_only:
+        cases = []
     header = f"{'case':<14} {'N':>5} {'single (make)':>14} {'sync':>10} {'native':>10} {'native same':>12} {'native/single':>13} {'native/sync':>11} {'evaluate rows/s':>16}"
-    print(header)
-    print("-" * len(header))
+    if cases:
+        print(header)
+        print("-" * len(header))
     for case in cases:
         kw = CASES[case]
         single_episodes = max(64, args.episodes // 8)  # the single env is the slow side
@@ -145,8 +181,23 @@ def main(argv: list[str] | None = None) -> int:
                 f"{case:<14} {n:>5} {single:>14,.0f} {sync:>10,.0f} {nat:>10,.0f} {same:>12,.0f} "
                 f"{nat / single:>12.1f}x {nat / sync:>10.1f}x {ev:>16,.0f}"
             )
-    print("native: next-step autoreset (Gymnasium's default); native same: autoreset_mode='SameStep'")
-    print(f"evaluate: LambdaTuningVectorEnv.evaluate(record_paths=False), {args.k} lam per configuration, paths/s")
+    if cases:
+        print("native: next-step autoreset (Gymnasium's default); native same: autoreset_mode='SameStep'")
+        print(f"evaluate: LambdaTuningVectorEnv.evaluate(record_paths=False), {args.k} lam per configuration, paths/s")
+    if args.train > 0:
+        import statistics
+
+        if args.train_rounds < 1:
+            raise SystemExit("--train-rounds must be >= 1")
+        print(f"SAC training, the shipped configuration, {args.train:,} env steps per run, evaluations off "
+              f"({args.train_rounds} alternating rounds, median):")  # fmt: skip
+        rates = train_rates(args.train, args.train_rounds)
+        base = statistics.median(next(reversed(rates.values())))
+        for name, values in rates.items():
+            med = statistics.median(values)
+            print(f"  {name:<40} {med:>8,.0f} env steps/s  ({med / base:.2f}x; rounds "
+                  f"{', '.join(f'{v:,.0f}' for v in values)})")  # fmt: skip
+        print(f"load at the end {os.getloadavg()[0]:.2f}")
     return 0
 
 
