@@ -260,8 +260,7 @@ def main(argv: list[str] | None = None) -> int:
             _run_single,
             {
                 "world step (pymunk, World.move_to)": ("world.py:move_to",),
-                "lidar (walls + scan)": ("sensing.py:wall_ranges", "sensing.py:sense"),
-                "geometry (exact_geometry)": ("sensing.py:exact_geometry",),
+                "sensing (geometry, walls, scan: _sense)": ("virtual_obstacle.py:_sense",),
                 "controller (Controller.direction)": ("world.py:direction",),
                 "fitness (FitnessTracker.add)": ("fitness.py:add",),
                 "observation": ("virtual_obstacle.py:_observation",),
