@@ -406,3 +406,34 @@ def test_reset_budgets_fields_and_obstacle_slots_equal_the_single_envs():
     # one scenario, with fewer obstacles than the slots: the empty slots are padded
     venv.reset(seed=0, options={"scenario": "paper-a3"})
     assert np.all(venv.pad[:, 1:] == math.inf) and np.all(venv.pad[:, 0] == 0.0)
+
+
+def test_the_contact_screen_flags_exactly_the_moves_the_swept_test_flags(monkeypatch):
+    """The screen skips robots farther from every obstacle than their move and their obstacles' moves
+    allow; it flags the same robots as the swept test run on every robot and obstacle."""
+    from vo_gym.core.geometry import outside_box, segment_hits_circle
+
+    original = VirtualObstacleVectorEnv._maybe_contact
+    seen = {"flagged": 0, "checked": 0}
+
+    def checked(self, px, py, tx, ty, ncx, ncy, moving):
+        out = original(self, px, py, tx, ty, ncx, ncy, moving)
+        grow = self.single_env.robot.radius + self.CONTACT_TOLERANCE
+        b = self.bounds
+        full = outside_box(tx, ty, (b[:, 0] + grow, b[:, 1] + grow, b[:, 2] - grow, b[:, 3] - grow))
+        reach = np.where(self.pad == 0.0, self.radii + grow, 0.0)
+        bx, by = tx[:, None] - (ncx - self.cx), ty[:, None] - (ncy - self.cy)
+        full |= segment_hits_circle(px[:, None], py[:, None], bx, by, self.cx, self.cy, reach).any(axis=1)
+        np.testing.assert_array_equal(out, full & moving)
+        seen["flagged"] += int(out.sum())
+        seen["checked"] += 1
+        return out
+
+    monkeypatch.setattr(VirtualObstacleVectorEnv, "_maybe_contact", checked)
+    rng = np.random.default_rng(0)
+    for scenario in ("random", "moving"):
+        env = _native(64, scenario=scenario, scenario_options={"max_speed": 0.8} if scenario == "moving" else None)
+        env.reset(seed=1)
+        for _ in range(120):
+            env.step(rng.uniform(0.0, 0.2, (64, 1)).astype(np.float32))
+    assert seen["checked"] == 240 and seen["flagged"] > 20

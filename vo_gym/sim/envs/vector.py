@@ -125,6 +125,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
             self._pbuf = np.zeros((N, 64, 2))  # each robot's path so far: _plen points
             self._plen = np.zeros(N, dtype=np.intp)
             self._n_moving = np.zeros(N, dtype=np.int64)
+            self.vmax = z()  # each robot's fastest obstacle, m/s
         old = self._slots
         if n <= old:
             return
@@ -193,7 +194,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
             nx_c, ny_c = self._centers(t1)
         else:
             nx_c, ny_c = self.cx, self.cy
-        maybe = self._maybe_contact(px, py, tx, ty, nx_c, ny_c) & moving
+        maybe = self._maybe_contact(px, py, tx, ty, nx_c, ny_c, moving)
         contact = np.zeros(N, dtype=bool)
         nx, ny = tx.copy(), ty.copy()
         for i in np.flatnonzero(maybe).tolist():
@@ -334,7 +335,9 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self._field_of[ids] = fields
         for i, sc in zip(ids.tolist(), scs):
             self._scenarios[i] = sc
-        line = np.hypot(V[..., 0], V[..., 1]) > 0  # moving in a straight line
+        speeds = np.hypot(V[..., 0], V[..., 1])
+        line = speeds > 0  # moving in a straight line
+        self.vmax[ids] = speeds.max(axis=1) if n else 0.0
         self.c0x[ids], self.c0y[ids] = C[..., 0], C[..., 1]
         self.cx[ids], self.cy[ids] = C[..., 0], C[..., 1]
         self.vx[ids], self.vy[ids] = V[..., 0], V[..., 1]
@@ -433,21 +436,31 @@ class VirtualObstacleVectorEnv(VectorEnv):
             out.append(np.where(self.fold, folded, np.where(self.line, p, c0)))
         return out[0], out[1]
 
-    def _maybe_contact(self, px, py, tx, ty, ncx, ncy) -> np.ndarray:
-        """Robots whose move may touch an obstacle or a wall: the world's closed-form tests
+    def _maybe_contact(self, px, py, tx, ty, ncx, ncy, moving) -> np.ndarray:
+        """The ``moving`` robots whose move may touch an obstacle or a wall: the world's closed-form tests
         (:mod:`vo_gym.core.geometry`) with the obstacles and walls grown by ``CONTACT_TOLERANCE``."""
-        R = self.single_env.robot.radius
+        env = self.single_env
+        R = env.robot.radius
         tol = self.CONTACT_TOLERANCE
         b = self.bounds
         grow = R + tol
         out = outside_box(tx, ty, (b[:, 0] + grow, b[:, 1] + grow, b[:, 2] - grow, b[:, 3] - grow))
+        out &= moving
         if self._slots:
             # relative to each obstacle (moving from its centre now to the next) the robot moves from
-            # p to p + m - v: the swept test of World._swept_contact, on every robot and obstacle at once
-            bx = tx[:, None] - (ncx - self.cx)
-            by = ty[:, None] - (ncy - self.cy)
-            reach = np.where(self.pad == 0.0, self.radii + grow, 0.0)  # empty slots: never closer than 0
-            out |= segment_hits_circle(px[:, None], py[:, None], bx, by, self.cx, self.cy, reach).any(axis=1)
+            # p to p + m - v: the swept test of World._swept_contact. A robot farther from every obstacle
+            # (rho, from safe) than its move plus its fastest obstacle's cannot come within reach (the
+            # triangle inequality; 1e-6 m covers the rounding): the test runs on the others only.
+            off = R + env.robot.margin
+            near = moving & (self.safe + off <= grow + env.robot.step + self.vmax * env.dt + 1e-6)
+            idx = np.flatnonzero(near)
+            if idx.size:
+                cx, cy = self.cx[idx], self.cy[idx]
+                bx = tx[idx, None] - (ncx[idx] - cx)
+                by = ty[idx, None] - (ncy[idx] - cy)
+                reach = np.where(self.pad[idx] == 0.0, self.radii[idx] + grow, 0.0)  # empty slots: never closer than 0
+                hit = segment_hits_circle(px[idx, None], py[idx, None], bx, by, cx, cy, reach).any(axis=1)
+                out[idx] |= hit
         return out
 
     def _pymunk_move(self, i: int, tx: float, ty: float) -> tuple[bool, float, float, int]:
@@ -463,29 +476,36 @@ class VirtualObstacleVectorEnv(VectorEnv):
         return bool(contact), world.px, world.py, int(world.contacts)
 
     def _sense(self, ids: np.ndarray) -> None:
-        """Geometry, ``safe`` and the sensors' readings (the controller's input) at the robots' positions."""
+        """Geometry, ``safe`` and the sensors' readings (the controller's input) at the robots' positions.
+
+        Past half of the robots it senses them all (the others' readings, of unchanged positions, come out
+        the same) to spare the gathers and scatters of a subset."""
         if ids.size == 0:
             return
         env = self.single_env
-        all_ = ids.size == self.num_envs
-        sl = slice(None) if all_ else ids
+        sl = slice(None) if 2 * ids.size > self.num_envs else ids
         px, py = self.px[sl], self.py[sl]
         radii = self.radii[sl]
         ex, ey, dist, rho = exact_geometry_batch(px, py, self.cx[sl], self.cy[sl], radii)
         rho += self.pad[sl]
         self.rho[sl] = rho
         off = env.robot.radius + env.robot.margin
-        self.safe[sl] = (rho.min(axis=1) if self._slots else np.full(ids.size, math.inf)) - off
+        if self._slots:
+            safe = rho.min(axis=1)
+            safe -= off
+            self.safe[sl] = safe
+        else:
+            self.safe[sl] = math.inf
         lidar = self.lidar
-        if lidar is not None:
-            walls = lidar.wall_ranges_batch(px, py, self.bounds[sl])
-            ranges, ob_range, ob_beam = lidar.scan_batch(ex, ey, dist, rho, radii, walls)
-            self.ranges[sl] = ranges
         if env.sensing == "exact":
+            if lidar is not None:
+                walls = lidar.wall_ranges_batch(px, py, self.bounds[sl])
+                self.ranges[sl] = lidar.scan_batch(ex, ey, dist, rho, radii, walls)[0]
             ux, uy = exact_directions_batch(ex, ey, dist)
             self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = rho, ux, uy
         else:
-            ux, uy = lidar.directions(ob_beam)
+            ranges, ob_range, _, ux, uy = lidar.sense_batch(px, py, self.bounds[sl], ex, ey, dist, rho, radii)
+            self.ranges[sl] = ranges
             self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = ob_range, ux, uy
 
     def _append_points(self, ids: np.ndarray) -> None:
