@@ -22,8 +22,9 @@ Batches. With the grid method on one scenario with lam alone (the default table)
 computed by :func:`tune_rows` in batches instead: the grids of as many rows as fit the planner's chunk
 (``WorkLimits().chunk`` paths; 162 rows of 101 points) in one
 :func:`vo_gym.core.algorithm2.algorithm2_batch` rollout, whose rows equal the per-row rollouts bit for bit,
-so the table is the same cell for cell. A batch's rows are journalled together when it ends (a run
-killed mid-batch loses that batch only, and resumes as above).
+so the table is the same cell for cell. A batch's rows are journalled together when it ends, as
+complete lines in one ``write`` and one ``fsync`` (a run killed mid-batch loses that batch only, a
+torn last line is cut as above, and the run resumes as above).
 
 Step larger than the radius. The paper assumes ``step <= radius`` (its assumption 4;
 :class:`vo_gym.core.config.StepSizeWarning`). Such combinations are kept by default, with
@@ -456,6 +457,11 @@ class _Journal:
     def append(self, row: dict[str, Any]) -> None:
         self._write(_line(self.columns, row))
 
+    def append_many(self, rows: Sequence[dict[str, Any]]) -> None:
+        """Several complete lines in one ``write`` and one ``fsync`` (a batch's rows, computed together)."""
+        if rows:
+            self._write("".join(_line(self.columns, r) for r in rows))
+
     def close(self) -> None:
         if self.fd >= 0:
             os.close(self.fd)
@@ -596,8 +602,9 @@ def make_table(
                 bar.update(1)
 
         def write_all(rows_: list[dict[str, Any]]) -> None:
-            for row in rows_:
-                write(row)
+            journal.append_many(rows_)
+            if bar is not None:
+                bar.update(len(rows_))
 
         try:
             if tasks and batch and batched_grid(spec):

@@ -21,8 +21,15 @@ against the same configuration on one env in a ``DummyVecEnv`` (``n_envs: 1``, `
 evaluations and checkpoints off, in ``--train-rounds`` alternating rounds (median of env steps per
 second of ``learn``); ``--train-only`` skips the env tables.
 
+With ``--table`` it times ``vo-gym table --method grid`` end to end (a new process per run, the
+heatmap included, default workers) on the 27-row table ``--diameters 0.3,0.4,0.7 --steps 0.1,0.2,0.35
+--margins 0.113,0.245,0.4`` and a 1,144-row one (``0.2:0.8:0.05 x 0.05:0.4:0.05 x 0:0.4:0.04``), with the
+rows in batches (``make_table``'s default) and one tuner per row (``batch=False``, as before batching),
+in alternating rounds (median of rows per second).
+
     python scripts/benchmark_lambda_tuning.py [--sizes 64,256,1024] [--cases fixed,random-robots,random]
         [--episodes 4096] [--repeats 3] [--cores 0] [--train 4000] [--train-rounds 3] [--train-only]
+        [--table] [--table-rounds 3]
 
 By default the process is pinned to one core (``--cores 0``), as the figures are per core.
 """
@@ -132,6 +139,40 @@ def train_rates(steps: int, rounds: int) -> dict[str, list[float]]:
     return rates
 
 
+TABLES = {
+    "27 rows": ("0.3,0.4,0.7", "0.1,0.2,0.35", "0.113,0.245,0.4"),
+    "1,144 rows": ("0.2:0.8:0.05", "0.05:0.4:0.05", "0:0.4:0.04"),
+}
+
+
+def table_rates(rounds: int) -> dict[tuple[str, str], list[float]]:
+    """Rows per second of ``vo-gym table --method grid`` (new processes), batched and per row."""
+    import subprocess
+    import sys
+    import tempfile
+
+    code = ("import sys, vo_gym.agents.table as t; t.make_table.__kwdefaults__['batch'] = sys.argv[1] == 'batched'; "
+            "from vo_gym.app.cli import main; raise SystemExit(main(sys.argv[2:]))")  # fmt: skip
+    rates: dict[tuple[str, str], list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(rounds):
+            for name, (d, s, m) in TABLES.items():
+                n = None
+                for mode in ("per row", "batched"):
+                    out = f"{tmp}/{r}-{len(rates)}-{mode.replace(' ', '')}"
+                    argv = ["table", "--diameters", d, "--steps", s, "--margins", m, "--method", "grid",
+                            "--no-progress", "--out", out]  # fmt: skip
+                    t0 = time.perf_counter()
+                    done = subprocess.run([sys.executable, "-c", code, mode.replace(" ", ""), *argv],
+                                          capture_output=True, text=True)  # fmt: skip
+                    wall = time.perf_counter() - t0
+                    if done.returncode != 0:
+                        raise SystemExit(f"vo-gym {' '.join(argv)} failed: {done.stderr.strip()}")
+                    n = sum(1 for _ in open(out + ".csv")) - 1
+                    rates.setdefault((name, mode), []).append(n / wall)
+    return rates
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="64,256,1024", help="numbers of envs, comma separated")
@@ -142,7 +183,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cores", default="0", help="pin to these cores ('' to not pin)")
     ap.add_argument("--train", type=int, default=0, metavar="STEPS", help="also time SAC training, STEPS env steps")
     ap.add_argument("--train-rounds", type=int, default=3, help="alternating training rounds (median kept)")
-    ap.add_argument("--train-only", action="store_true", help="time the training only")
+    ap.add_argument("--train-only", action="store_true", help="time the training (and --table) only")
+    ap.add_argument("--table", action="store_true", help="also time vo-gym table --method grid, batched and per row")
+    ap.add_argument("--table-rounds", type=int, default=3, help="alternating table rounds (median kept)")
     args = ap.parse_args(argv)
     if args.repeats < 1 or args.episodes < 1 or args.k < 1:
         raise SystemExit("--repeats, --episodes and --k must be >= 1")
@@ -197,6 +240,17 @@ def main(argv: list[str] | None = None) -> int:
             med = statistics.median(values)
             print(f"  {name:<40} {med:>8,.0f} env steps/s  ({med / base:.2f}x; rounds "
                   f"{', '.join(f'{v:,.0f}' for v in values)})")  # fmt: skip
+        print(f"load at the end {os.getloadavg()[0]:.2f}")
+    if args.table:
+        import statistics
+
+        if args.table_rounds < 1:
+            raise SystemExit("--table-rounds must be >= 1")
+        print(f"vo-gym table --method grid end to end (heatmap included), {args.table_rounds} alternating rounds, median:")
+        rates = table_rates(args.table_rounds)
+        for name in TABLES:
+            per, bat = (statistics.median(rates[(name, mode)]) for mode in ("per row", "batched"))
+            print(f"  {name:<11} per row {per:>9,.1f} rows/s   batched {bat:>9,.1f} rows/s   ({bat / per:.1f}x)")
         print(f"load at the end {os.getloadavg()[0]:.2f}")
     return 0
 
