@@ -399,3 +399,29 @@ def test_an_interrupted_batched_table_resumes_without_recomputing_its_batches(tm
         assert r in res["rows"]  # kept as written, timings too
     fresh = make_table(spec, tmp_path / "fresh", workers=1, plot=False, log=lambda m: None, batch=False)
     assert _strip(res["rows"]) == _strip(fresh["rows"])
+
+
+def test_batches_in_worker_processes_give_the_same_table(tmp_path, monkeypatch):
+    import vo_gym.agents.table as table
+
+    spec = _spec(**_AXES)
+    serial = make_table(spec, tmp_path / "serial", workers=1, plot=False, log=lambda m: None)["rows"]
+    monkeypatch.setattr(table, "PARALLEL_MIN_PATHS", 0)  # small as it is, the table goes to the workers
+    monkeypatch.setattr(table, "_rows_per_batch", lambda g: 5)
+    real, sent = table._run_processes, []
+    monkeypatch.setattr(table, "_run_processes", lambda tasks, *a, **k: sent.append(len(tasks)) or real(tasks, *a, **k))
+    procs = make_table(spec, tmp_path / "procs", workers=2, plot=False, log=lambda m: None)["rows"]
+    assert sent == [6]  # six batches (of 5, 5, 5, 5, 5 and 2 rows) went to the workers
+    assert _strip(procs) == _strip(serial)
+
+
+@pytest.mark.slow
+def test_batches_as_ray_tasks_give_the_same_table(tmp_path, monkeypatch):
+    import vo_gym.agents.table as table
+
+    pytest.importorskip("ray")
+    spec = _spec(**_AXES)
+    serial = make_table(spec, tmp_path / "serial", workers=1, plot=False, log=lambda m: None)["rows"]
+    monkeypatch.setattr(table, "_rows_per_batch", lambda g: 5)
+    ray_rows = make_table(spec, tmp_path / "ray", workers=2, ray="local", plot=False, log=lambda m: None)["rows"]
+    assert _strip(ray_rows) == _strip(serial)
