@@ -530,10 +530,11 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
     def _rewards(self, rho_g_before: float, contact: bool) -> dict[str, float]:
         """The reward's terms (they sum to the reward): progress towards the goal in steps, the bonus
         for reaching it, the penalty for a contact."""
+        # (floats: the weights are checked floats, the distances Python floats)
         return {
-            "progress": float(self.progress_weight * (rho_g_before - self._rho_g) / self.robot.step),
-            "reach": float(self.reach_bonus) if self.reached else 0.0,
-            "collision": -float(self.collision_penalty) if contact else 0.0,
+            "progress": self.progress_weight * (rho_g_before - self._rho_g) / self.robot.step,
+            "reach": self.reach_bonus if self.reached else 0.0,
+            "collision": -self.collision_penalty if contact else 0.0,
         }
 
     def _is_terminated(self, contact: bool) -> bool:
@@ -616,24 +617,27 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         ft = self.fitness_tracker
         alphapath = ft.alphapath
         d = ft.d
-        partial = self.fitness_config.w1 * alphapath + self.fitness_config.w2 * d
+        cfg = self.fitness_config
+        partial = cfg.w1 * alphapath + cfg.w2 * d
+        world = self.world
         # one type per entry at every step (Gymnasium's vector envs stack infos into arrays typed by
-        # the first value they see)
+        # the first value they see): every value below is already a bool, an int or a Python float
+        # (the tests check it), so nothing is converted
         return {
-            "reached": bool(self.reached),
-            "collided": bool(contact),
-            "stuck": bool(self.stuck),
-            "contacts": int(self.world.contacts),
-            "safe": float(self._safe),
-            "min_safe": float(ft.min_safe),
-            "alphapath": float(alphapath),
-            "d": float(d),
-            "partial_fitness": float(partial),
-            "fitness": float(partial) if self.reached else math.inf,
-            "lam": float(self.last_lam),
-            "steps": int(self.steps),
-            "distance_to_goal": float(self._rho_g),
-            "time": float(self.world.time),
+            "reached": self.reached,
+            "collided": contact,
+            "stuck": self.stuck,
+            "contacts": world.contacts,
+            "safe": self._safe,
+            "min_safe": ft.min_safe,
+            "alphapath": alphapath,
+            "d": d,
+            "partial_fitness": partial,
+            "fitness": partial if self.reached else math.inf,
+            "lam": self.last_lam,
+            "steps": self.steps,
+            "distance_to_goal": self._rho_g,
+            "time": world.time,
             "reward_terms": terms,
         }
 
