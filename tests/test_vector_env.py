@@ -437,3 +437,23 @@ def test_the_contact_screen_flags_exactly_the_moves_the_swept_test_flags(monkeyp
         for _ in range(120):
             env.step(rng.uniform(0.0, 0.2, (64, 1)).astype(np.float32))
     assert seen["checked"] == 240 and seen["flagged"] > 20
+
+
+@pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
+def test_paths_equal_the_single_envs_at_every_step_as_the_history_grows(mode):
+    """env.paths() (a shared history of rows, grown past 64 steps) against each single env's path."""
+    n = 4
+    native = _native(n, scenario="random", autoreset_mode=mode)
+    sync = _sync(n, autoreset_mode=mode, scenario="random")
+    native.reset(seed=5)
+    sync.reset(seed=5)
+    rng = np.random.default_rng(0)
+    longest = 0
+    for t in range(260):
+        a = rng.uniform(0.3, 1.0, (n, 1)).astype(np.float32)
+        native.step(a)
+        sync.step(a)
+        for i, (mine, env) in enumerate(zip(native.unwrapped.paths(), sync.envs)):
+            np.testing.assert_array_equal(mine, np.array(env.unwrapped._path).reshape(-1, 2), err_msg=f"step {t} env {i}")
+            longest = max(longest, len(mine))
+    assert longest > 64 and native.unwrapped._hist.shape[0] >= 128

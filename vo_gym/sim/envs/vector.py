@@ -122,8 +122,12 @@ class VirtualObstacleVectorEnv(VectorEnv):
             self.done = np.zeros(N, dtype=bool)
             self.bounds = np.tile(np.array([-math.inf, -math.inf, math.inf, math.inf]), (N, 1))
             self.ranges = np.full((N, self._n_beams), self.lidar.max_range if self.lidar else 0.0)
-            self._pbuf = np.zeros((N, 64, 2))  # each robot's path so far: _plen points
-            self._plen = np.zeros(N, dtype=np.intp)
+            # the paths: row r % T of _hist holds every robot's position after step r (x, then y); robot i's
+            # path is rows _t0[i] .. _t0[i] + _plen[i] - 1 (it moves at every step of an episode but the last)
+            self._hist = np.zeros((64, 2, N))
+            self._row = -1
+            self._t0 = np.zeros(N, dtype=np.int64)
+            self._plen = np.zeros(N, dtype=np.int64)
             self._n_moving = np.zeros(N, dtype=np.int64)
             self.vmax = z()  # each robot's fastest obstacle, m/s
         old = self._slots
@@ -156,6 +160,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         spec = self._spec(options)
         if seeds[0] is not None and isinstance(seed, (int, np.integer)):
             super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's envs seed it
+        self._open_row()
         self._reset_ids(np.arange(N), seeds, spec)
         self._started = True
         no = np.zeros(N, dtype=bool)
@@ -209,8 +214,10 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self.steps += moving & (~final | contact)
         ids = np.flatnonzero(moving)
         self._sense(ids)
-        self._add_points(ids)
-        self._append_points(ids)
+        self._add_points(ids, moving)
+        r = self._open_row()
+        self._hist[r, 0], self._hist[r, 1] = self.px, self.py
+        self._plen += moving
         mx, my = self.px - px, self.py - py
         turned = moving & ((mx != 0.0) | (my != 0.0))
         self.heading = np.where(turned, np.arctan2(my, mx), self.heading)
@@ -353,8 +360,10 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self.budget[ids] = budget
         self.px[ids], self.py[ids] = start[:, 0], start[:, 1]
         self.gx[ids], self.gy[ids] = goal[:, 0], goal[:, 1]
-        self._plen[ids] = 0
-        self._append_points(ids)
+        r = self._row % self._hist.shape[0]  # the row of this step (or reset): its first point
+        self._hist[r, 0, ids], self._hist[r, 1, ids] = start[:, 0], start[:, 1]
+        self._t0[ids] = self._row
+        self._plen[ids] = 1
         self.time[ids] = 0.0
         self.steps[ids] = 0
         self.env_steps[ids] = 0
@@ -401,7 +410,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
             c_field, c_vo = np.ones(self.num_envs), np.zeros(self.num_envs)
         safe_rho_g = np.where(rho_g > 0, rho_g, 1.0)
         rho_floor = env.planner.rho_floor
-        groups = np.unique(self._field_of)
+        groups = np.unique(self._field_of) if len(self._fields) > 1 else np.zeros(1, dtype=np.intp)
         if groups.size == 1:
             return direction_xy(
                 dgx, dgy, safe_rho_g, self.c_rho.T.copy(), self.c_ux.T.copy(), self.c_uy.T.copy(),
@@ -491,7 +500,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self.rho[sl] = rho
         off = env.robot.radius + env.robot.margin
         if self._slots:
-            safe = rho.min(axis=1)
+            safe = np.ascontiguousarray(rho.T).min(axis=0)  # (much faster than rho.min(axis=1), the same)
             safe -= off
             self.safe[sl] = safe
         else:
@@ -508,42 +517,68 @@ class VirtualObstacleVectorEnv(VectorEnv):
             self.ranges[sl] = ranges
             self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = ob_range, ux, uy
 
-    def _append_points(self, ids: np.ndarray) -> None:
-        """Append the robots' positions to their paths."""
-        if ids.size == 0:
-            return
-        at = self._plen[ids]
-        cap = self._pbuf.shape[1]
-        if int(at.max()) >= cap:
-            grown = np.zeros((self.num_envs, 2 * cap, 2))
-            grown[:, :cap] = self._pbuf
-            self._pbuf = grown
-        self._pbuf[ids, at, 0] = self.px[ids]
-        self._pbuf[ids, at, 1] = self.py[ids]
-        self._plen[ids] = at + 1
+    def _open_row(self) -> int:
+        """The next row of the path history (its index in ``_hist``), which grows to hold every robot's path."""
+        self._row += 1
+        row = self._row
+        T = self._hist.shape[0]
+        lo = int(self._t0.min())  # the oldest row still in a path
+        if row - lo >= T:
+            T2 = 2 * T
+            while row - lo >= T2:
+                T2 *= 2
+            grown = np.zeros((T2, 2, self.num_envs))
+            rs = np.arange(lo, row)
+            grown[rs % T2] = self._hist[rs % T]
+            self._hist = grown
+            T = T2
+        return row % T
 
-    def _window(self, ids: np.ndarray) -> None:
-        """The new points' share of the fitness term ``d`` and the closest approach so far."""
+    def _path(self, i: int) -> np.ndarray:
+        """Robot ``i``'s positions so far in its episode, shape ``(n, 2)``; a new array."""
+        t0 = int(self._t0[i])
+        rows = np.arange(t0, t0 + int(self._plen[i])) % self._hist.shape[0]
+        return self._hist[rows, :, i]
+
+    def _window(self, ids: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """The new points' share of the fitness term ``d`` and the closest approach so far, for the robots
+        ``ids`` (or, given their ``mask``, on all the arrays: the others add 0 and keep their minimum)."""
         cfg = self.single_env.fitness_config
-        safe = self.safe[ids]
-        finite = np.isfinite(safe)
         band = cfg.band_for(self.single_env.robot)
-        self.d_band[ids] += np.where(finite, window_term(np.where(finite, safe, 0.0), band, cfg.w, cfg.S), 0.0)
-        self.min_safe[ids] = np.minimum(self.min_safe[ids], safe)
+        safe = self.safe if mask is not None else self.safe[ids]
+        finite = np.isfinite(safe)
+        share = window_term(np.where(finite, safe, 0.0), band, cfg.w, cfg.S)
+        if mask is None:
+            self.d_band[ids] += np.where(finite, share, 0.0)
+            self.min_safe[ids] = np.minimum(self.min_safe[ids], safe)
+        else:
+            self.d_band += np.where(finite & mask, share, 0.0)
+            self.min_safe = np.where(mask, np.minimum(self.min_safe, safe), self.min_safe)
 
-    def _add_points(self, ids: np.ndarray) -> None:
-        """The fitness of the paths grown by the robots' new positions (as :class:`FitnessTracker.add`)."""
+    def _add_points(self, ids: np.ndarray, mask: np.ndarray) -> None:
+        """The fitness of the paths grown by the new positions of the robots ``ids`` (``mask``), as
+        :class:`FitnessTracker.add`; past half of the robots on all the arrays (the others unchanged)."""
         if ids.size == 0:
             return
-        x, y = self.px[ids], self.py[ids]
-        sx, sy = x - self.lastx[ids], y - self.lasty[ids]
-        hd = self.has_dir[ids]
-        turn = turn_term(self.dirx[ids], self.diry[ids], sx, sy)
-        self.alphapath[ids] += np.where(hd, turn, 0.0)
-        self.dirx[ids], self.diry[ids] = sx, sy
-        self.has_dir[ids] = True
-        self.lastx[ids], self.lasty[ids] = x, y
-        self._window(ids)
+        if 2 * ids.size <= self.num_envs:
+            x, y = self.px[ids], self.py[ids]
+            sx, sy = x - self.lastx[ids], y - self.lasty[ids]
+            hd = self.has_dir[ids]
+            turn = turn_term(self.dirx[ids], self.diry[ids], sx, sy)
+            self.alphapath[ids] += np.where(hd, turn, 0.0)
+            self.dirx[ids], self.diry[ids] = sx, sy
+            self.has_dir[ids] = True
+            self.lastx[ids], self.lasty[ids] = x, y
+            self._window(ids)
+            return
+        x, y = self.px, self.py
+        sx, sy = x - self.lastx, y - self.lasty
+        turn = turn_term(self.dirx, self.diry, sx, sy)
+        self.alphapath += np.where(mask & self.has_dir, turn, 0.0)
+        self.dirx, self.diry = np.where(mask, sx, self.dirx), np.where(mask, sy, self.diry)
+        self.has_dir |= mask
+        self.lastx, self.lasty = np.where(mask, x, self.lastx), np.where(mask, y, self.lasty)
+        self._window(ids, mask)
 
     def _observations(self) -> np.ndarray:
         env = self.single_env
@@ -597,7 +632,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         if ended.any():
             path = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(ended).tolist():
-                path[i] = tuple(map(tuple, self._pbuf[i, : self._plen[i]].tolist()))
+                path[i] = tuple(map(tuple, self._path(i).tolist()))
             infos["path"], infos["_path"] = path, ended.copy()
         return infos
 
@@ -608,5 +643,5 @@ class VirtualObstacleVectorEnv(VectorEnv):
 
     def paths(self) -> list[np.ndarray]:
         """Each robot's positions so far in its episode, arrays of shape ``(n, 2)`` (metres)."""
-        return [self._pbuf[i, : self._plen[i]].copy() for i in range(self.num_envs)]
+        return [self._path(i) for i in range(self.num_envs)]
 
