@@ -587,7 +587,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
                 ux, uy = exact_directions(ex, ey, dist)
                 srho = rho
         else:
-            ex, ey, dist, rho = exact_geometry(px, py, world.cx, world.cy, self._radii)
+            ex, ey, dist, rho = exact_geometry(px, py, world.cxy[0], world.cxy[1], world.radii)
             ux, uy = exact_directions(ex, ey, dist)
             srho = rho
             self._reading = None
