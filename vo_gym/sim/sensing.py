@@ -211,8 +211,8 @@ class Lidar:
             [self.max_range, math.cos(self._half), math.sin(self._half), self._per_rad, self._half]
         )
         self._bounds: tuple[float, float, float, float] | None = None
-        self._bounds_row = _NO_WALLS
-        self._geo = np.empty((8, 0))
+        self._bounds_row = _NO_WALLS.copy()  # the kernels' form of the walls (infinite: none)
+        self._geo = np.empty((8, 0))  # sense_robot's output: ex, ey, dist, rho, ranges, the seen ones' rho, ux, uy
         self._beam = np.empty(0, dtype=np.intp)
         self._scratch = np.empty(self.n_beams, dtype=np.float32)
 
@@ -223,7 +223,7 @@ class Lidar:
     def set_walls(self, bounds: tuple[float, float, float, float] | None) -> None:
         """The arena's walls ``(xmin, ymin, xmax, ymax)`` (or None): set once per episode."""
         self._bounds = None if bounds is None else tuple(float(b) for b in bounds)  # type: ignore[assignment]
-        self._bounds_row = _NO_WALLS if bounds is None else np.array(self._bounds, dtype=np.float64)
+        self._bounds_row = np.array(_NO_WALLS if bounds is None else self._bounds, dtype=np.float64)
 
     def wall_ranges(self, px: float, py: float) -> list[float]:
         """Each beam's nearest wall point in metres, clipped to ``[0, max_range]`` (from :meth:`set_walls`)."""
