@@ -440,8 +440,8 @@ def test_the_contact_screen_flags_exactly_the_moves_the_swept_test_flags(monkeyp
 
 
 @pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
-def test_paths_equal_the_single_envs_at_every_step_as_the_history_grows(mode):
-    """env.paths() (a shared history of rows, grown past 64 steps) against each single env's path."""
+def test_paths_equal_the_single_envs_at_every_step_as_the_buffer_grows(mode):
+    """env.paths() (the path buffer grown past 64 points) against each single env's path, at every step."""
     n = 4
     native = _native(n, scenario="random", autoreset_mode=mode)
     sync = _sync(n, autoreset_mode=mode, scenario="random")
@@ -451,9 +451,14 @@ def test_paths_equal_the_single_envs_at_every_step_as_the_history_grows(mode):
     longest = 0
     for t in range(260):
         a = rng.uniform(0.3, 1.0, (n, 1)).astype(np.float32)
-        native.step(a)
-        sync.step(a)
+        info1, info2 = native.step(a)[4], sync.step(a)[4]
+        if mode == "SameStep":
+            info1, info2 = info1.get("final_info", {}), info2.get("final_info", {})
+        if "path" in info2:  # the ended episodes' paths: the single env's tuples of (x, y), exactly
+            for i in np.flatnonzero(info2["_path"]).tolist():
+                assert type(info1["path"][i]) is tuple and info1["path"][i] == info2["path"][i]
+                assert all(type(p) is tuple and len(p) == 2 for p in info1["path"][i])
         for i, (mine, env) in enumerate(zip(native.unwrapped.paths(), sync.envs)):
             np.testing.assert_array_equal(mine, np.array(env.unwrapped._path).reshape(-1, 2), err_msg=f"step {t} env {i}")
             longest = max(longest, len(mine))
-    assert longest > 64 and native.unwrapped._hist.shape[0] >= 128
+    assert longest > 64 and native.unwrapped._pbuf.shape[1] >= 128

@@ -122,12 +122,8 @@ class VirtualObstacleVectorEnv(VectorEnv):
             self.done = np.zeros(N, dtype=bool)
             self.bounds = np.tile(np.array([-math.inf, -math.inf, math.inf, math.inf]), (N, 1))
             self.ranges = np.full((N, self._n_beams), self.lidar.max_range if self.lidar else 0.0)
-            # the paths: row r % T of _hist holds every robot's position after step r (x, then y); robot i's
-            # path is rows _t0[i] .. _t0[i] + _plen[i] - 1 (it moves at every step of an episode but the last)
-            self._hist = np.zeros((64, 2, N))
-            self._row = -1
-            self._t0 = np.zeros(N, dtype=np.int64)
-            self._plen = np.zeros(N, dtype=np.int64)
+            self._pbuf = np.zeros((N, 64, 2))  # each robot's path so far: _plen points
+            self._plen = np.zeros(N, dtype=np.intp)
             self._n_moving = np.zeros(N, dtype=np.int64)
             self.vmax = z()  # each robot's fastest obstacle, m/s
         old = self._slots
@@ -160,7 +156,6 @@ class VirtualObstacleVectorEnv(VectorEnv):
         spec = self._spec(options)
         if seeds[0] is not None and isinstance(seed, (int, np.integer)):
             super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's envs seed it
-        self._open_row()
         self._reset_ids(np.arange(N), seeds, spec)
         self._started = True
         no = np.zeros(N, dtype=bool)
@@ -215,9 +210,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
         ids = np.flatnonzero(moving)
         self._sense(ids)
         self._add_points(ids, moving)
-        r = self._open_row()
-        self._hist[r, 0], self._hist[r, 1] = self.px, self.py
-        self._plen += moving
+        self._append_points(ids)
         mx, my = self.px - px, self.py - py
         turned = moving & ((mx != 0.0) | (my != 0.0))
         self.heading = np.where(turned, np.arctan2(my, mx), self.heading)
@@ -360,10 +353,8 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self.budget[ids] = budget
         self.px[ids], self.py[ids] = start[:, 0], start[:, 1]
         self.gx[ids], self.gy[ids] = goal[:, 0], goal[:, 1]
-        r = self._row % self._hist.shape[0]  # the row of this step (or reset): its first point
-        self._hist[r, 0, ids], self._hist[r, 1, ids] = start[:, 0], start[:, 1]
-        self._t0[ids] = self._row
-        self._plen[ids] = 1
+        self._plen[ids] = 0
+        self._append_points(ids)
         self.time[ids] = 0.0
         self.steps[ids] = 0
         self.env_steps[ids] = 0
@@ -517,28 +508,19 @@ class VirtualObstacleVectorEnv(VectorEnv):
             self.ranges[sl] = ranges
             self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = ob_range, ux, uy
 
-    def _open_row(self) -> int:
-        """The next row of the path history (its index in ``_hist``), which grows to hold every robot's path."""
-        self._row += 1
-        row = self._row
-        T = self._hist.shape[0]
-        lo = int(self._t0.min())  # the oldest row still in a path
-        if row - lo >= T:
-            T2 = 2 * T
-            while row - lo >= T2:
-                T2 *= 2
-            grown = np.zeros((T2, 2, self.num_envs))
-            rs = np.arange(lo, row)
-            grown[rs % T2] = self._hist[rs % T]
-            self._hist = grown
-            T = T2
-        return row % T
-
-    def _path(self, i: int) -> np.ndarray:
-        """Robot ``i``'s positions so far in its episode, shape ``(n, 2)``; a new array."""
-        t0 = int(self._t0[i])
-        rows = np.arange(t0, t0 + int(self._plen[i])) % self._hist.shape[0]
-        return self._hist[rows, :, i]
+    def _append_points(self, ids: np.ndarray) -> None:
+        """Append the robots' positions to their paths."""
+        if ids.size == 0:
+            return
+        at = self._plen[ids]
+        cap = self._pbuf.shape[1]
+        if int(at.max()) >= cap:
+            grown = np.zeros((self.num_envs, 2 * cap, 2))
+            grown[:, :cap] = self._pbuf
+            self._pbuf = grown
+        self._pbuf[ids, at, 0] = self.px[ids]
+        self._pbuf[ids, at, 1] = self.py[ids]
+        self._plen[ids] = at + 1
 
     def _window(self, ids: np.ndarray, mask: np.ndarray | None = None) -> None:
         """The new points' share of the fitness term ``d`` and the closest approach so far, for the robots
@@ -632,7 +614,8 @@ class VirtualObstacleVectorEnv(VectorEnv):
         if ended.any():
             path = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(ended).tolist():
-                path[i] = tuple(map(tuple, self._path(i).tolist()))
+                seg = self._pbuf[i, : self._plen[i]]
+                path[i] = tuple(zip(seg[:, 0].tolist(), seg[:, 1].tolist()))  # the single env's tuple of (x, y)
             infos["path"], infos["_path"] = path, ended.copy()
         return infos
 
@@ -643,5 +626,5 @@ class VirtualObstacleVectorEnv(VectorEnv):
 
     def paths(self) -> list[np.ndarray]:
         """Each robot's positions so far in its episode, arrays of shape ``(n, 2)`` (metres)."""
-        return [self._path(i) for i in range(self.num_envs)]
+        return [self._pbuf[i, : self._plen[i]].copy() for i in range(self.num_envs)]
 
