@@ -76,13 +76,24 @@ def rate_vec(env: gym.vector.VectorEnv, seconds: float, seed: int) -> float:
 
 
 def _groups(stats: pstats.Stats, groups: dict[str, tuple[str, ...]], total: str) -> dict[str, float]:
-    """Cumulative time of the functions (``"file.py:name"``) in each group, as shares of ``total``'s."""
+    """Cumulative time of the functions in each group, as shares of ``total``'s.
+
+    A function is ``"file.py:name"`` (every call), ``"file.py:name<file.py:caller"`` (the calls from
+    ``caller``); a leading ``-`` subtracts it (to keep the groups apart).
+    """
     cum: dict[str, float] = {}
     for (path, _, name), row in stats.stats.items():  # type: ignore[attr-defined]
         key = f"{os.path.basename(path)}:{name}"
         cum[key] = cum.get(key, 0.0) + row[3]
+        for (cpath, _, cname), crow in row[4].items():
+            by = f"{key}<{os.path.basename(cpath)}:{cname}"
+            cum[by] = cum.get(by, 0.0) + crow[3]
     whole = cum.get(total, 0.0) or 1.0
-    return {g: sum(cum.get(f, 0.0) for f in fns) / whole for g, fns in groups.items()}
+
+    def value(f: str) -> float:
+        return -cum.get(f[1:], 0.0) if f.startswith("-") else cum.get(f, 0.0)
+
+    return {g: sum(value(f) for f in fns) / whole for g, fns in groups.items()}
 
 
 def split(make, loop, groups, measured: float, per_call: int, label: str) -> None:
@@ -275,17 +286,22 @@ def main(argv: list[str] | None = None) -> int:
             lambda: gym.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point", **kw),
             _run_vec,
             {
-                "lidar (walls + scan)": (
-                    "sensing.py:wall_ranges_batch", "sensing.py:scan_batch", "sensing.py:directions"
+                "lidar (walls, scan, directions: sense_batch)": (
+                    "sensing.py:sense_batch", "sensing.py:wall_ranges_batch", "sensing.py:scan_batch",
+                    "sensing.py:directions",
                 ),
                 "geometry (exact_geometry_batch)": ("sensing.py:exact_geometry_batch",),
                 "controller (direction_xy)": ("vector.py:_direction",),
                 "contacts (swept check + pymunk)": ("vector.py:_maybe_contact", "vector.py:_pymunk_move"),
                 "obstacle motion": ("vector.py:_centers",),
                 "fitness (turn, window terms)": ("vector.py:_add_points",),
+                "paths (_append_points)": ("vector.py:_append_points<vector.py:step",),
                 "observation": ("vector.py:_observations",),
-                "info dicts": ("vector.py:_infos",),
+                "info dicts (and the ended paths)": ("vector.py:_infos",),
                 "autoreset: new scenarios (core generator)": ("virtual_obstacle.py:_make_scenario",),
+                "autoreset: the rest (checks, arrays; not its sensing)": (
+                    "vector.py:_reset_ids", "-virtual_obstacle.py:_make_scenario", "-vector.py:_sense<vector.py:_reset_ids",
+                ),
             },
             native,
             n,
