@@ -96,6 +96,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{'met' if rate >= AIM else 'NOT met'}")  # fmt: skip
     print(f"planner (scripts/benchmark_planner.py, batch 16,384, same run): {statistics.median(planner):,.0f} "
           f"paths/s with the paths, {statistics.median(scores):,.0f} paths/s scores only (medians of the rounds)")
+    print(f"end to end over the planner's scores-only rate: {rate / statistics.median(scores):.2f} (1.00: tune runs at "
+          "the planner's rate; the ratio, unlike the rates, holds on a busy machine)")  # fmt: skip
     print(f"load at the end {os.getloadavg()[0]:.2f}")
     return 0
 
