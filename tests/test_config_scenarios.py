@@ -380,3 +380,22 @@ def test_obstacle_just_touching_the_start_is_refused_and_just_clear_accepted():
         Scenario(name="t", start=[0.0, 0.0], goal=[10.0, 0.0], centers=[[3.0, 4.0]], radii=[5.0])
     sc = Scenario(name="t", start=[0.0, 0.0], goal=[10.0, 0.0], centers=[[3.0, 4.0]], radii=[np.nextafter(5.0, 0.0)])
     assert sc.n_obstacles == 1
+
+
+def test_the_generators_distance_tests_decide_as_numpys_hypot_where_math_hypot_differs():
+    """math.hypot and numpy.hypot differ in the last bit on some pairs; at such a limit numpy's decides."""
+    import math
+
+    from vo_gym.core.generators import _HI, _below
+
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-6, 6, 20000), rng.uniform(-6, 6, 20000)
+    pairs = [(a, b) for a, b in zip(x.tolist(), y.tolist()) if math.hypot(a, b) != float(np.hypot(a, b))]
+    assert len(pairs) > 20
+    for dx, dy in pairs[:200]:
+        h, ref = math.hypot(dx, dy), float(np.hypot(dx, dy))
+        for limit in (ref, h, np.nextafter(ref, 0.0), np.nextafter(ref, 10.0), 0.5 * ref, 2.0 * ref):
+            if h <= limit * _HI:
+                assert _below(h, float(limit), dx, dy) == (ref < limit)
+            else:  # the generator does not ask: numpy's hypot is above the limit too
+                assert ref > limit

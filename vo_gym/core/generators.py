@@ -57,9 +57,9 @@ def random_scenario(
         raise ValueError(f"wall_clearance must be below the arena's half width {a}, got {wall_clearance!r}")
     inner = a - wall  # start and goal in [-inner, inner]^2
     dmin = a if min_distance is None else check_real("min_distance", min_distance, positive=True)
-    if dmin >= 2 * np.sqrt(2) * inner:
+    if dmin >= 2 * math.sqrt(2) * inner:
         raise ValueError(
-            f"min_distance must be below the diagonal {2 * np.sqrt(2) * inner} of the square that start "
+            f"min_distance must be below the diagonal {2 * math.sqrt(2) * inner} of the square that start "
             f"and goal are drawn from (the arena less wall_clearance), got {dmin}"
         )
     nm = int(check_real("n_moving", n_moving, nonnegative=True, integer=True))
@@ -127,27 +127,35 @@ class _Stream:
 
 
 # ``math.hypot`` and numpy's ``hypot`` (what the generator used before, and what decides) may differ in
-# the last bits: where ``math.hypot`` is within ``_NEAR`` (relative, a few ulps) of a limit, numpy's decides.
-_NEAR = 1e-15
+# the last bits: where ``math.hypot`` lies within a relative 1e-15 (a few ulps) of a limit, numpy's decides.
+_LO, _HI = 1.0 - 1e-15, 1.0 + 1e-15
+
+
+def _below(h: float, limit: float, dx: float, dy: float) -> bool:
+    """Whether ``numpy.hypot(dx, dy) < limit``, given ``h = math.hypot(dx, dy) <= limit * _HI``."""
+    if h < limit * _LO:
+        return True
+    return float(np.hypot(dx, dy)) < limit
 
 
 def _draw(st: _Stream, n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries, radius_range):
     """The draws of :func:`random_scenario`: the order and the arithmetic of ``rng.uniform``, one by one."""
     hypot = math.hypot
     lo, span = -inner, inner - -inner
+    far = dmin * _HI
     buf, i = st.buf, st.at
+    nb = len(buf)
     for _ in range(max_tries):
-        if i + 4 > len(buf):
+        if i + 4 > nb:
             st.at = i
             buf, i = st.more(4), st.at
+            nb = len(buf)
         sx, sy = lo + span * buf[i], lo + span * buf[i + 1]
         gx, gy = lo + span * buf[i + 2], lo + span * buf[i + 3]
         i += 4
         dx, dy = gx - sx, gy - sy
         h = hypot(dx, dy)
-        if abs(h - dmin) <= _NEAR * (h + dmin):
-            h = float(np.hypot(dx, dy))
-        if h >= dmin:
+        if h > far or not _below(h, dmin, dx, dy):
             break
     else:
         st.at = i
@@ -169,26 +177,24 @@ def _draw(st: _Stream, n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_trie
                 f"could not place {n} obstacles of radius {radius_range} in an arena of half width "
                 f"{a} with clearance {clear}: fewer or smaller obstacles, or a larger arena"
             )
-        if i + 3 > len(buf):
+        if i + 3 > nb:
             st.at = i
             buf, i = st.more(3), st.at
+            nb = len(buf)
         r = rmin + rspan * buf[i]
         clo = -a + r
         cspan = (a - r) - clo
         cx, cy = clo + cspan * buf[i + 1], clo + cspan * buf[i + 2]
         i += 3
         need = r + clear
-        ax, ay = cx - sx, cy - sy
-        h = hypot(ax, ay)
-        if abs(h - need) <= _NEAR * (h + need):
-            h = float(np.hypot(ax, ay))
-        if h < need:
+        near = need * _HI
+        dx, dy = cx - sx, cy - sy
+        h = hypot(dx, dy)
+        if h <= near and _below(h, need, dx, dy):
             continue
-        ax, ay = cx - gx, cy - gy
-        h = hypot(ax, ay)
-        if abs(h - need) <= _NEAR * (h + need):
-            h = float(np.hypot(ax, ay))
-        if h < need:
+        dx, dy = cx - gx, cy - gy
+        h = hypot(dx, dy)
+        if h <= near and _below(h, need, dx, dy):
             continue
         cs += (cx, cy)
         rs.append(r)

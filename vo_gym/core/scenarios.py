@@ -57,7 +57,7 @@ def _check_size(name: str, arr: np.ndarray) -> None:
 
 def _check_size_values(name: str, values: tuple[float, ...]) -> None:
     """:func:`_check_size` of a few finite Python floats, without numpy."""
-    if max(abs(v) for v in values) > MAX_COORDINATE:
+    if max(map(abs, values)) > MAX_COORDINATE:
         _check_size(name, np.array(values, dtype=np.float64))
 
 
@@ -165,10 +165,12 @@ class Scenario:
             raise ValueError(f"gains must be a FieldConfig or None, got {self.gains!r}")
         bounds = self.bounds
         if bounds is not None:
-            try:
-                bounds = tuple(check_real(f"bounds[{k}]", b) for k, b in enumerate(bounds))
-            except TypeError as exc:
-                raise ValueError(f"bounds must be (xmin, ymin, xmax, ymax), got {self.bounds!r}") from exc
+            # four finite floats (what check_real gives) need no conversion
+            if not (type(bounds) is tuple and len(bounds) == 4 and all([type(b) is float and math.isfinite(b) for b in bounds])):
+                try:
+                    bounds = tuple(check_real(f"bounds[{k}]", b) for k, b in enumerate(bounds))
+                except TypeError as exc:
+                    raise ValueError(f"bounds must be (xmin, ymin, xmax, ymax), got {self.bounds!r}") from exc
             if len(bounds) == 4:
                 _check_size_values("bounds", bounds)
             if len(bounds) != 4 or not (bounds[0] < bounds[2] and bounds[1] < bounds[3]):
