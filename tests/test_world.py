@@ -384,3 +384,46 @@ def test_direction_xy_reference_still_has_the_expected_signature():
         FieldConfig(),
     )
     assert out[0][0] == pytest.approx(1.0)
+
+
+def _reference_positions(m, t):
+    """The closed-form motion with every quantity recomputed at each call (the formulation that
+    ObstacleMotion.positions precomputes): the reference."""
+    out = m.centers.copy()
+    line = np.array([i for i in m.moving if i not in m._loops], dtype=np.intp)
+    if line.size:
+        p = m.centers[line] + m.velocities[line] * t
+        if m.bounds is not None:
+            xmin, ymin, xmax, ymax = m.bounds
+            r = m.radii[line]
+            lo = np.stack((xmin + r, ymin + r), axis=1)
+            hi = np.stack((xmax - r, ymax - r), axis=1)
+            span = hi - lo
+            with np.errstate(invalid="ignore", divide="ignore"):
+                u = np.mod(p - lo, 2.0 * span)
+                folded = lo + np.where(u <= span, u, 2.0 * span - u)
+            p = np.where(span > 0, folded, lo)
+        out[line] = p
+    for i, (ring, cum, speed) in m._loops.items():
+        s = (speed * t) % cum[-1]
+        k = min(int(np.searchsorted(cum, s, side="right")) - 1, len(cum) - 2)
+        seg = cum[k + 1] - cum[k]
+        f = 0.0 if seg == 0 else (s - cum[k]) / seg
+        out[i] = ring[k] + f * (ring[k + 1] - ring[k])
+    return out
+
+
+def test_positions_are_bitwise_the_reference_formulation():
+    """Bouncing lines (one with a zero span: it fills the arena's height), free lines, loops, static ones."""
+    rng = np.random.default_rng(21)
+    bounds = (-3.0, -2.0, 3.0, 2.0)
+    centers = [[0.0, 0.0], [1.0, -1.0], [-2.0, 1.5], [0.5, 0.0], [2.0, 1.0], [-1.0, -1.0]]
+    radii = [0.3, 0.2, 0.4, 2.0, 0.1, 0.25]  # obstacle 3: 4 m across in a 4 m tall arena
+    vel = [[0.7, -0.4], [0.0, 0.0], [-1.3, 0.2], [0.3, 0.5], [0.0, 0.0], [0.1, 0.9]]
+    loops = {4: [[2.5, -1.5], [0.0, -1.0]]}
+    for kw in ({"bounds": bounds, "loops": loops}, {"bounds": None}, {"bounds": bounds}):
+        m = ObstacleMotion(centers, radii, vel, **kw)
+        for t in [0.0, 0.1, 1.0, 7.3, 123.456, *rng.uniform(0, 500, 200).tolist()]:
+            assert m.positions(t).tobytes() == _reference_positions(m, t).tobytes()
+    m = ObstacleMotion(centers, radii, vel, bounds=bounds)
+    assert m.positions(3.7)[3, 1] == -2.0 + 2.0  # a zero span stays at lo

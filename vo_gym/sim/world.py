@@ -132,6 +132,21 @@ class ObstacleMotion:
         self.speeds = np.hypot(self.velocities[:, 0], self.velocities[:, 1])
         for i, (_, _, sp) in self._loops.items():
             self.speeds[i] = sp
+        # positions_xy()'s constants, on Python floats: per straight-line obstacle (i, centre, velocity,
+        # and with bounds lo and span = hi - lo of its centre, per axis), per loop its ring and lengths
+        self._cx0 = self.centers[:, 0].tolist()
+        self._cy0 = self.centers[:, 1].tolist()
+        lines = []
+        for j, i in enumerate(self._line.tolist()):
+            row = [i, *self.centers[i].tolist(), *self.velocities[i].tolist()]
+            if bounds is not None:
+                lo = self._lo[j].tolist()
+                row += [lo[0], lo[1], *(self._hi[j] - self._lo[j]).tolist()]
+            lines.append(tuple(row))
+        self._lines = lines
+        self._loop_lists = {
+            i: (ring.tolist(), cum.tolist(), speed) for i, (ring, cum, speed) in self._loops.items()
+        }
 
     @property
     def is_static(self) -> bool:
@@ -139,26 +154,52 @@ class ObstacleMotion:
 
     def positions(self, t: float) -> np.ndarray:
         """Centres at time ``t`` (seconds), shape ``(n, 2)``; a new array."""
-        out = self.centers.copy()
+        xs, ys = self.positions_xy(t)
+        out = np.empty((len(xs), 2))
+        out[:, 0] = xs
+        out[:, 1] = ys
+        return out
+
+    def positions_xy(self, t: float) -> tuple[list[float], list[float]]:
+        """:meth:`positions` as two new lists, of the x and the y of the centres.
+
+        On Python floats (a few obstacles: numpy's per-call overhead would be most of the time): a
+        line ``c + v t``, folded into ``[lo, lo + span]`` with bounds (the elastic bounces: with ``u =
+        (c + v t - lo) mod 2 span``, ``lo + u`` while ``u <= span``, else ``lo + 2 span - u``; a zero
+        span stays at ``lo``); a loop at arc length ``speed t`` modulo its length, interpolated on its
+        segment.
+        """
+        xs = self._cx0.copy()
+        ys = self._cy0.copy()
         if self.moving.size == 0:
-            return out
-        if self._line.size:
-            p = self.centers[self._line] + self.velocities[self._line] * t
-            if self.bounds is not None:
-                lo, hi = self._lo, self._hi
-                span = hi - lo
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    u = np.mod(p - lo, 2.0 * span)
-                    folded = lo + np.where(u <= span, u, 2.0 * span - u)
-                p = np.where(span > 0, folded, lo)
-            out[self._line] = p
-        for i, (ring, cum, speed) in self._loops.items():
+            return xs, ys
+        for row in self._lines:
+            i, cx, cy, vx, vy = row[:5]
+            x = cx + vx * t
+            y = cy + vy * t
+            if len(row) > 5:
+                lox, loy, sx, sy = row[5:]
+                if sx > 0:
+                    u = (x - lox) % (2.0 * sx)
+                    x = lox + (u if u <= sx else 2.0 * sx - u)
+                else:
+                    x = lox
+                if sy > 0:
+                    u = (y - loy) % (2.0 * sy)
+                    y = loy + (u if u <= sy else 2.0 * sy - u)
+                else:
+                    y = loy
+            xs[i] = x
+            ys[i] = y
+        for i, (ring, cum, speed) in self._loop_lists.items():
             s = (speed * t) % cum[-1]
-            k = min(bisect_right(cum.tolist(), s) - 1, len(cum) - 2)
+            k = min(bisect_right(cum, s) - 1, len(cum) - 2)
             seg = cum[k + 1] - cum[k]
             f = 0.0 if seg == 0 else (s - cum[k]) / seg
-            out[i] = ring[k] + f * (ring[k + 1] - ring[k])
-        return out
+            a, b = ring[k], ring[k + 1]
+            xs[i] = a[0] + f * (b[0] - a[0])
+            ys[i] = a[1] + f * (b[1] - a[1])
+        return xs, ys
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -225,8 +266,7 @@ class World:
         space.add(body, shape)
         self.body = body
         self.shape = shape
-        centers = self.motion.positions(self.time)
-        self._set_centers(centers)
+        self._set_xy(*self.motion.positions_xy(self.time))
         self._kinematic: list[tuple[int, pymunk.Body]] = []
         self.obstacle_shapes: list[pymunk.Circle] = []
         moving = set(self.motion.moving.tolist())
@@ -271,10 +311,16 @@ class World:
             self._box = None
 
     def _set_centers(self, centers: np.ndarray) -> None:
-        self.centers = centers
-        self.cx = centers[:, 0].tolist()  #: current obstacle centres (lists, metres)
-        self.cy = centers[:, 1].tolist()
-        self.cxy = np.ascontiguousarray(centers.T, dtype=np.float64)  #: the same, rows x and y (for the lidar)
+        """The obstacles' centres, shape ``(n, 2)``."""
+        self._set_xy(centers[:, 0].tolist(), centers[:, 1].tolist())
+
+    def _set_xy(self, cx: list[float], cy: list[float]) -> None:
+        """The obstacles' centres, as lists of their x and y: ``cx``, ``cy``, ``cxy`` (rows x and y, for the
+        lidar) and ``centers`` (``(n, 2)``, a view of ``cxy``)."""
+        self.cx = cx  #: current obstacle centres (lists, metres)
+        self.cy = cy
+        self.cxy = np.array((cx, cy), dtype=np.float64).reshape(2, len(cx))
+        self.centers = self.cxy.T
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -323,24 +369,21 @@ class World:
         inv_dt = self._inv_dt
         self.body.velocity = ((tx - px) * inv_dt, (ty - py) * inv_dt)
         t1 = self.time + self.dt
-        new_centers = None
+        new_xy = None
         if self._kinematic:
-            new_centers = self.motion.positions(t1)
+            new_xy = ncx, ncy = self.motion.positions_xy(t1)
             cx, cy = self.cx, self.cy
             for i, ob in self._kinematic:
                 ox, oy = cx[i], cy[i]
                 ob.position = (ox, oy)
-                ob.velocity = (
-                    (float(new_centers[i, 0]) - ox) * inv_dt,
-                    (float(new_centers[i, 1]) - oy) * inv_dt,
-                )
+                ob.velocity = ((ncx[i] - ox) * inv_dt, (ncy[i] - oy) * inv_dt)
         space = self.space
         h = self._sub_dt
         for _ in range(self.substeps):
             space.step(h)
-        contact = self._touch or self._swept_contact(px, py, tx, ty, rho, new_centers)
-        if new_centers is not None:
-            self._set_centers(new_centers)
+        contact = self._touch or self._swept_contact(px, py, tx, ty, rho, new_xy)
+        if new_xy is not None:
+            self._set_xy(*new_xy)
         if contact:
             p = self.body.position
             x, y = self._resolve(float(p.x), float(p.y), tx - px, ty - py)
@@ -359,9 +402,11 @@ class World:
         tx: float,
         ty: float,
         rho: Sequence[float] | None,
-        new_centers: np.ndarray | None,
+        new_xy: tuple[list[float], list[float]] | None,
     ) -> bool:
-        """Closed-form check: does the robot's move overlap an obstacle (or leave the arena) on the way?"""
+        """Closed-form check: does the robot's move overlap an obstacle (or leave the arena) on the way?
+
+        ``new_xy``: the obstacles' centres at the end of the step (lists of x and y), None if static."""
         box = self._box
         if box is not None and outside_box(tx, ty, box):
             return True  # the arena is convex: a move between two points inside it stays inside
@@ -379,8 +424,8 @@ class World:
             if v >= prune[i] + move:
                 continue
             ox, oy = cx[i], cy[i]
-            if new_centers is not None:
-                vx, vy = float(new_centers[i, 0]) - ox, float(new_centers[i, 1]) - oy
+            if new_xy is not None:
+                vx, vy = new_xy[0][i] - ox, new_xy[1][i] - oy
             else:
                 vx = vy = 0.0
             # relative to the obstacle the robot moves from p to p + m - v: the core's swept test (for
