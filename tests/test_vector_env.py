@@ -462,3 +462,23 @@ def test_paths_equal_the_single_envs_at_every_step_as_the_buffer_grows(mode):
             np.testing.assert_array_equal(mine, np.array(env.unwrapped._path).reshape(-1, 2), err_msg=f"step {t} env {i}")
             longest = max(longest, len(mine))
     assert longest > 64 and native.unwrapped._pbuf.shape[1] >= 128
+
+
+def test_a_refused_action_changes_nothing_even_with_autoresets_due():
+    """A bad action raises before the due autoresets happen: the trajectories go on as the single envs'."""
+    n = 3
+    native, sync = _native(n, scenario="random"), _sync(n, scenario="random")
+    native.reset(seed=2)
+    sync.reset(seed=2)
+    rng = np.random.default_rng(1)
+    refused = 0
+    for t in range(150):
+        if native.unwrapped.done.any() and refused < 3:
+            with pytest.raises(ValueError, match="finite"):
+                native.step(np.full((n, 1), np.nan, dtype=np.float32))
+            refused += 1
+        a = rng.uniform(0.0, 1.0, (n, 1)).astype(np.float32)
+        r1, r2 = native.step(a), sync.step(a)
+        for k, name in enumerate(("obs", "reward", "terminated", "truncated", "info")):
+            _same(r1[k], r2[k], f"step {t} {name}")
+    assert refused == 3

@@ -173,7 +173,11 @@ class VirtualObstacleVectorEnv(VectorEnv):
         else:
             resetting = np.zeros(N, dtype=bool)
         active = ~resetting
-        lam = self._lam(actions, active)
+        lam = self._lam(actions, active)  # (checked before anything changes)
+        reset_ids = np.flatnonzero(resetting)
+        if reset_ids.size:  # next-step autoreset: these robots start a new episode, their action ignored;
+            # reset first, they are sensed with the others (a masked step leaves them as reset)
+            self._reset_ids(reset_ids, None, env.scenario_spec, sense=False)
         px, py = self.px.copy(), self.py.copy()
         dgx, dgy = self.gx - px, self.gy - py
         rho_g0 = np.sqrt(dgx * dgx + dgy * dgy)
@@ -208,9 +212,11 @@ class VirtualObstacleVectorEnv(VectorEnv):
             self.cy = np.where(mv, ny_c, self.cy)
         self.steps += moving & (~final | contact)
         ids = np.flatnonzero(moving)
-        self._sense(ids)
+        self._sense(np.flatnonzero(moving | resetting) if reset_ids.size else ids)
         self._add_points(ids, moving)
         self._append_points(ids)
+        if reset_ids.size:
+            self._window(reset_ids)  # the first point's share of d
         mx, my = self.px - px, self.py - py
         turned = moving & ((mx != 0.0) | (my != 0.0))
         self.heading = np.where(turned, np.arctan2(my, mx), self.heading)
@@ -249,8 +255,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
                 infos["final_obs"], infos["_final_obs"] = final_obs, ended.copy()
                 infos["final_info"], infos["_final_info"] = final_info, ended.copy()
         else:
-            if resetting.any():  # next-step autoreset: these robots start a new episode, their action ignored
-                self._reset_ids(np.flatnonzero(resetting), None, env.scenario_spec)
+            if reset_ids.size:  # (reset at the start of the step)
                 progress, reach, collision = (np.where(resetting, 0.0, x) for x in (progress, reach, collision))
             terms = {"progress": progress, "reach": reach, "collision": collision}
             infos = self._infos(contact, terms, everyone, ended)
@@ -263,7 +268,9 @@ class VirtualObstacleVectorEnv(VectorEnv):
     def _spec(self, options: Mapping[str, Any] | None) -> str | Scenario:
         return self.single_env._reset_spec(options)
 
-    def _reset_ids(self, ids: np.ndarray, seeds: list[int | None] | None, spec: str | Scenario) -> None:
+    def _reset_ids(self, ids: np.ndarray, seeds: list[int | None] | None, spec: str | Scenario, sense: bool = True) -> None:
+        """New episodes for the robots ``ids`` (seeded from ``seeds`` if given); ``sense=False`` leaves their
+        sensing and their first point's share of ``d`` (:meth:`_window`) to the caller."""
         env = self.single_env
         robot = env.robot
         R = robot.radius
@@ -367,9 +374,10 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self.d_band[ids] = 0.0
         self.min_safe[ids] = math.inf
         self.has_dir[ids] = False
-        self._sense(ids)
         self.lastx[ids], self.lasty[ids] = self.px[ids], self.py[ids]
-        self._window(ids)
+        if sense:
+            self._sense(ids)
+            self._window(ids)
         dgx, dgy = self.gx[ids] - self.px[ids], self.gy[ids] - self.py[ids]
         self.heading[ids] = np.arctan2(dgy, dgx)
         self.rho_g[ids] = np.sqrt(dgx * dgx + dgy * dgy)
