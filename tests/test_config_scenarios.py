@@ -399,3 +399,37 @@ def test_the_generators_distance_tests_decide_as_numpys_hypot_where_math_hypot_d
                 assert _below(h, float(limit), dx, dy) == (ref < limit)
             else:  # the generator does not ask: numpy's hypot is above the limit too
                 assert ref > limit
+
+
+def test_generated_scenarios_equal_the_checked_construction_of_their_values(monkeypatch):
+    """random_scenario builds its scenarios unchecked only where every check holds by construction; they
+    equal Scenario(...) of the same values, with owned read-only float64 arrays, and the other cases go
+    through Scenario's checks."""
+    from vo_gym.core import generators
+
+    for kind, n, kw in _GENERATOR_CASES.values():
+        fn = generators.random_scenario if kind == "random" else generators.moving_scenario
+        rng = np.random.default_rng(7)
+        for _ in range(20):
+            sc = fn(rng, n, **kw)
+            ref = Scenario(
+                name=sc.name, start=sc.start.tolist(), goal=sc.goal.tolist(), centers=sc.centers.tolist(),
+                radii=sc.radii.tolist(), velocities=sc.velocities.tolist(), bounds=sc.bounds,
+                description=sc.description,
+            )
+            assert sc.to_dict() == ref.to_dict() and sc.gains is None
+            assert type(sc.bounds) is tuple and all(type(b) is float for b in sc.bounds)
+            for key in ("start", "goal", "centers", "radii", "velocities"):
+                a, b = getattr(sc, key), getattr(ref, key)
+                assert a.dtype == np.float64 and a.shape == b.shape and a.flags.c_contiguous
+                assert not a.flags.writeable and a.flags.owndata
+    calls = []
+    original = Scenario._unchecked
+    monkeypatch.setattr(Scenario, "_unchecked", classmethod(lambda cls, *a: calls.append(1) or original(*a)))
+    generators.random_scenario(np.random.default_rng(0), 5)
+    assert len(calls) == 1
+    generators.random_scenario(np.random.default_rng(0), 5, clearance=0.0)  # r + 0 = r: checked
+    generators.random_scenario(np.random.default_rng(0), 5, arena=6e5)  # near the size cap: checked
+    assert len(calls) == 1
+    with pytest.raises(ValueError, match="name must be a non-empty string, got ''"):
+        generators.random_scenario(np.random.default_rng(0), 5, name="")

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from vo_gym.core import scenarios
 from vo_gym.core.config import check_real
 from vo_gym.core.scenarios import Scenario
 
@@ -69,9 +70,20 @@ def random_scenario(
     max_tries = int(check_real("max_tries", max_tries, positive=True, integer=True))
     stream = _Stream(rng)
     try:
-        start, goal, centers, radii, velocities = _draw(stream, n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries, radius_range)
+        start, goal, centers, radii, velocities, tight = _draw(
+            stream, n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries, radius_range
+        )
     finally:
         stream.close()
+    bounds = (-a, -a, a, a)
+    description = f"{n} random circles ({nm} moving) in [-{a}, {a}]^2"
+    if not tight and type(name) is str and name and 2.0 * (a + rmax) <= scenarios.MAX_COORDINATE:
+        # every check of Scenario holds by construction: start, goal and centres finite and within the
+        # arena (|x| <= a + rmax, half the size cap at most), radii in [rmin, rmax] (>= 0), start and goal
+        # apart (numpy's distance >= min_distance > 0), each obstacle's distance to both >= r + clearance
+        # > r (numpy's hypot, as Scenario's; ``tight`` where r + clearance rounds to r), finite velocities,
+        # bounds four floats with -a < a
+        return Scenario._unchecked(name, start, goal, centers, radii, velocities, bounds, description)
     return Scenario(
         name=name,
         start=start,
@@ -79,8 +91,8 @@ def random_scenario(
         centers=centers,
         radii=radii,
         velocities=velocities,
-        bounds=(-a, -a, a, a),
-        description=f"{n} random circles ({nm} moving) in [-{a}, {a}]^2",
+        bounds=bounds,
+        description=description,
     )
 
 
@@ -163,8 +175,9 @@ def _draw(st: _Stream, n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_trie
             f"could not draw a start and a goal {dmin} m apart in [-{inner}, {inner}]^2 in {max_tries} "
             "tries: a smaller min_distance or wall_clearance, or a larger arena"
         )
-    cs: list[float] = []
+    cs: list[tuple[float, float]] = []
     rs: list[float] = []
+    tight = False  # an obstacle whose r + clearance rounds to r (its distance >= r only)
     k = 0
     tries = 0
     rspan = rmax - rmin
@@ -196,8 +209,10 @@ def _draw(st: _Stream, n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_trie
         h = hypot(dx, dy)
         if h <= near and _below(h, need, dx, dy):
             continue
-        cs += (cx, cy)
+        cs.append((cx, cy))
         rs.append(r)
+        if need == r:
+            tight = True
         k += 1
     velocities = np.zeros((n, 2))
     if nm and speed > 0:
@@ -209,8 +224,8 @@ def _draw(st: _Stream, n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_trie
         velocities[:nm] = np.stack((np.cos(ang), np.sin(ang)), axis=1) * sp[:, None]
         i += 2 * nm
     st.at = i
-    centers = np.array(cs, dtype=np.float64).reshape(n, 2)
-    return np.array((sx, sy)), np.array((gx, gy)), centers, np.array(rs, dtype=np.float64), velocities
+    centers = np.array(cs, dtype=np.float64) if n else np.zeros((0, 2))
+    return np.array((sx, sy)), np.array((gx, gy)), centers, np.array(rs, dtype=np.float64), velocities, tight
 
 
 def moving_scenario(rng: np.random.Generator, n_obstacles: int = 8, **kwargs) -> Scenario:

@@ -185,6 +185,33 @@ class Scenario:
         object.__setattr__(self, "velocities", _readonly(velocities))
         object.__setattr__(self, "bounds", bounds)
 
+    @classmethod
+    def _unchecked(
+        cls,
+        name: str,
+        start: np.ndarray,
+        goal: np.ndarray,
+        centers: np.ndarray,
+        radii: np.ndarray,
+        velocities: np.ndarray,
+        bounds: tuple[float, float, float, float] | None,
+        description: str,
+    ) -> Scenario:
+        """A scenario whose maker guarantees every check of ``__post_init__`` on what it passes: new float64
+        arrays of the right shapes, held by no one else (made read-only here), ``bounds`` a tuple of floats,
+        no gains. Not checked again: for :func:`vo_gym.core.generators.random_scenario`, which proves the
+        checks on what it draws (and builds the scenario the usual way when it cannot)."""
+        self = object.__new__(cls)
+        put = object.__setattr__
+        for key, arr in (("start", start), ("goal", goal), ("centers", centers), ("radii", radii), ("velocities", velocities)):
+            arr.setflags(write=False)
+            put(self, key, arr)
+        put(self, "name", name)
+        put(self, "gains", None)
+        put(self, "bounds", bounds)
+        put(self, "description", description)
+        return self
+
     # -- derived ------------------------------------------------------------------------------
     @property
     def n_obstacles(self) -> int:
