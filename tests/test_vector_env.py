@@ -482,3 +482,21 @@ def test_a_refused_action_changes_nothing_even_with_autoresets_due():
         for k, name in enumerate(("obs", "reward", "terminated", "truncated", "info")):
             _same(r1[k], r2[k], f"step {t} {name}")
     assert refused == 3
+
+
+@pytest.mark.parametrize("lidar_range", [3.0, 4.0, 0.5, 2.5])
+def test_lidar_ranges_of_any_max_range_equal_the_single_env(lidar_range):
+    """The scaled ranges (a product where the range is a power of two, else a quotient) are the single env's."""
+    native = _native(4, scenario="random", lidar_range=lidar_range)
+    sync = _sync(4, scenario="random", lidar_range=lidar_range)
+    assert (native.unwrapped._inv_range is None) == (lidar_range in (3.0, 2.5))
+    beams = native.unwrapped._n_beams
+    o1, _ = native.reset(seed=4)
+    o2, _ = sync.reset(seed=4)
+    np.testing.assert_array_equal(o1[:, :beams], o2[:, :beams])
+    rng = np.random.default_rng(0)
+    for t in range(40):
+        a = rng.uniform(0.0, 1.0, (4, 1)).astype(np.float32)
+        o1, o2 = native.step(a)[0], sync.step(a)[0]
+        np.testing.assert_array_equal(o1[:, :beams], o2[:, :beams])  # the ranges: exactly
+        _same(o1, o2, f"step {t} obs")

@@ -93,6 +93,10 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self.action_space = batch_space(env.action_space, self.num_envs)
         self.lidar = env.lidar
         self._n_beams = env.lidar.n_beams if env.lidar is not None else 0
+        # ranges / max_range as ranges * (1 / max_range), the same numbers where max_range is a power of two
+        # (the default 4 m): a multiplication is twice as fast as a division
+        mr = env.lidar.max_range if env.lidar is not None else 1.0
+        self._inv_range = 1.0 / mr if math.frexp(mr)[0] == 0.5 else None
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._scenarios: list[Scenario | None] = [None] * self.num_envs
         self._fields: list[FieldConfig] = []  # the distinct field configurations in use
@@ -575,7 +579,10 @@ class VirtualObstacleVectorEnv(VectorEnv):
         n = self._n_beams
         obs = np.empty((self.num_envs, n + 4), dtype=np.float32)
         if n:
-            np.divide(self.ranges, self.lidar.max_range, out=obs[:, :n], casting="unsafe")
+            if self._inv_range is not None:
+                np.multiply(self.ranges, self._inv_range, out=obs[:, :n], casting="unsafe")
+            else:
+                np.divide(self.ranges, self.lidar.max_range, out=obs[:, :n], casting="unsafe")
         rho_g = self.rho_g
         obs[:, n] = np.minimum(rho_g, env.max_goal_distance)
         x = np.arctan2(self.gy - self.py, self.gx - self.px) - self.heading
