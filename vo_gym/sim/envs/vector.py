@@ -14,15 +14,22 @@ nothing touches, its robot moves exactly onto the controller's target and its ob
 closed-form motion of :class:`vo_gym.sim.world.ObstacleMotion`. This env computes the same with
 arrays: the obstacles' bounces, the controller (:func:`vo_gym.core.forces.direction_xy`, the core's
 array kernel), the sensing (:func:`vo_gym.sim.sensing.exact_geometry_batch` and
-:meth:`vo_gym.sim.sensing.Lidar.scan_batch`, the kernel the single env runs with a batch of one) and
+:meth:`vo_gym.sim.sensing.Lidar.sense_batch`, the kernels the single env runs with a batch of one) and
 the fitness terms (:func:`vo_gym.core.fitness.turn_term`, :func:`~vo_gym.core.fitness.window_term`,
 :func:`~vo_gym.core.fitness.closest_term`). A move that may touch (the world's swept tests of
 :mod:`vo_gym.core.geometry`, the robot's move against each obstacle's and the target against the
-arena's walls, within ``CONTACT_TOLERANCE`` of contact) is handed to a pymunk :class:`vo_gym.sim.world.World` rebuilt in the same state, which
-resolves it exactly as the single env does. Contacts end episodes here, so this happens at most once
+arena's walls, within ``CONTACT_TOLERANCE`` of contact; the swept test runs only on the robots whose
+nearest obstacle is within their move plus their fastest obstacle's, the others cannot touch) is handed
+to a pymunk :class:`vo_gym.sim.world.World` rebuilt in the same state, which resolves it exactly as the
+single env does. Contacts end episodes here, so this happens at most once
 per episode; ``terminate_on_collision=False`` (pymunk resolving contact after contact over an
 episode) is refused, as are waypoint ``loops`` and rendering: use
 ``gym.make_vec(..., vectorization_mode="sync")`` for those.
+
+Speed. Next-step autoresets run at the start of the step (their robots' actions are ignored; the new
+robots are sensed in the step's one batch); past half of the robots, sensing and the fitness terms run
+on whole arrays (the others' values come out unchanged) rather than on gathered subsets. The new
+scenarios come from :func:`vo_gym.core.generators.random_scenario`, one per robot from its own generator.
 """
 
 from __future__ import annotations
