@@ -18,6 +18,9 @@ Python calls, pymunk's in particular). Everything runs in one process on one thr
     python scripts/benchmark_env.py --rounds 3 --seconds 1 --split
     git show c8bbdfc:vo_gym/sim/sensing.py > /tmp/sensing_before.py   # the lidar before the numpy kernel
     python scripts/benchmark_env.py --compare-sensing /tmp/sensing_before.py
+    mkdir -p /tmp/gen_before && for f in generators scenarios; do
+        git show 10c884c:vo_gym/core/$f.py > /tmp/gen_before/$f.py; done    # before the block draws
+    python scripts/benchmark_env.py --compare-generator /tmp/gen_before
 """
 
 from __future__ import annotations
@@ -197,6 +200,49 @@ def compare_sensing(path: str, kw: dict, seconds: float, rounds: int, n_obstacle
         print(f"  {name:60s} {statistics.median(v):10.0f} steps/s  {statistics.median(v) / cart:6.3f} x CartPole-v1")
 
 
+def _load(path: str, name: str):
+    """The module in the file ``path``, imported as ``name``."""
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"cannot load {path!r}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def compare_generator(folder: str, rounds: int, n_obstacles: int) -> None:
+    """``random_scenario(rng, n_obstacles)`` and ``Scenario(...)`` of this tree against the ``generators.py``
+    and ``scenarios.py`` in ``folder`` (e.g. older versions), alternating, the best of ``rounds`` rounds."""
+    import timeit
+
+    from vo_gym.core import generators, scenarios
+
+    old_sc = _load(os.path.join(folder, "scenarios.py"), "_other_scenarios")
+    old_gen = _load(os.path.join(folder, "generators.py"), "_other_generators")
+    old_gen.Scenario = old_sc.Scenario  # the other generator with the other Scenario
+    sc = generators.random_scenario(np.random.default_rng(1), n_obstacles)
+    fields = dict(
+        name="random", start=sc.start.copy(), goal=sc.goal.copy(), centers=sc.centers.copy(), radii=sc.radii.copy(),
+        velocities=sc.velocities.copy(), bounds=sc.bounds, description=sc.description,
+    )
+    sides = {"this tree": (generators, scenarios), folder: (old_gen, old_sc)}
+    best: dict[str, list[float]] = {f"{what}, {side}": [] for what in ("Scenario(...)", "random_scenario") for side in sides}
+    for _ in range(rounds):
+        for side, (gen, mod) in sides.items():
+            rng = np.random.default_rng(0)
+            best[f"Scenario(...), {side}"].append(min(timeit.repeat(lambda: mod.Scenario(**fields), number=2000, repeat=3)) / 2000)
+            best[f"random_scenario, {side}"].append(
+                min(timeit.repeat(lambda: gen.random_scenario(rng, n_obstacles), number=1000, repeat=3)) / 1000
+            )
+    print(f"\nscenarios ({n_obstacles} obstacles), microseconds per call (best of {rounds} alternating rounds):")
+    for name, v in best.items():
+        print(f"  {name:60s} {1e6 * min(v):8.1f} us")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seconds", type=float, default=2.0, help="seconds per env per round (default 2)")
@@ -211,6 +257,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FILE",
         help="also compare the lidar and the single env with the sensing module in FILE (e.g. an older "
         "vo_gym/sim/sensing.py from git show)",
+    )
+    p.add_argument(
+        "--compare-generator",
+        metavar="DIR",
+        help="also time random_scenario and Scenario against the generators.py and scenarios.py in DIR "
+        "(e.g. older versions from git show)",
     )
     p.add_argument("--pin", action="store_true", help="pin the process to one core (numpy runs on one anyway)")
     args = p.parse_args(argv)
@@ -265,6 +317,8 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.compare_sensing:
         compare_sensing(args.compare_sensing, kw, args.seconds, args.rounds, args.n_obstacles)
+    if args.compare_generator:
+        compare_generator(args.compare_generator, args.rounds, args.n_obstacles)
     if args.split:
         split(
             lambda: gym.make(ID, **kw),
