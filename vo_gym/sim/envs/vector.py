@@ -524,8 +524,11 @@ class VirtualObstacleVectorEnv(VectorEnv):
             self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = rho, ux, uy
         else:
             ranges, ob_range, _, ux, uy = lidar.sense_batch(px, py, self.bounds[sl], ex, ey, dist, rho, radii)
-            self.ranges[sl] = ranges
-            self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = ob_range, ux, uy
+            if isinstance(sl, slice):  # every robot: keep the new arrays (no one else holds them)
+                self.ranges, self.c_rho, self.c_ux, self.c_uy = ranges, ob_range, ux, uy
+            else:
+                self.ranges[sl] = ranges
+                self.c_rho[sl], self.c_ux[sl], self.c_uy[sl] = ob_range, ux, uy
 
     def _append_points(self, ids: np.ndarray) -> None:
         """Append the robots' positions to their paths."""
