@@ -363,10 +363,10 @@ class VirtualObstacleVectorEnv(VectorEnv):
         self.line[ids] = line
         self.fold[ids] = line & np.isfinite(bounds[:, :1])  # ... bouncing off the walls
         self._n_moving[ids] = line.sum(axis=1)
-        with np.errstate(invalid="ignore"):  # (infinite bounds: never folded)
-            lox, loy = bounds[:, :1] + radii, bounds[:, 1:2] + radii
-            self.lox[ids], self.loy[ids] = lox, loy
-            self.spx[ids], self.spy[ids] = (bounds[:, 2:3] - radii) - lox, (bounds[:, 3:4] - radii) - loy
+        # (infinite bounds give lo = -inf and span = inf - -inf = inf, no NaN: never folded)
+        lox, loy = bounds[:, :1] + radii, bounds[:, 1:2] + radii
+        self.lox[ids], self.loy[ids] = lox, loy
+        self.spx[ids], self.spy[ids] = (bounds[:, 2:3] - radii) - lox, (bounds[:, 3:4] - radii) - loy
         self.bounds[ids] = bounds
         self.budget[ids] = budget
         self.px[ids], self.py[ids] = start[:, 0], start[:, 1]
