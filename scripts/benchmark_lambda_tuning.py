@@ -21,8 +21,8 @@ against the same configuration on one env in a ``DummyVecEnv`` (``n_envs: 1``, `
 evaluations and checkpoints off, in ``--train-rounds`` alternating rounds (median of env steps per
 second of ``learn``); ``--train-only`` skips the env tables.
 
-With ``--table`` it times ``vo-gym table --method grid`` end to end (a new process per run, the
-heatmap included, default workers) on the 27-row table ``--diameters 0.3,0.4,0.7 --steps 0.1,0.2,0.35
+With ``--table`` it times ``vo-gym table --method grid`` end to end (a new process per run, with the
+heatmap and with ``--no-plot``, default workers) on the 27-row table ``--diameters 0.3,0.4,0.7 --steps 0.1,0.2,0.35
 --margins 0.113,0.245,0.4`` and a 1,144-row one (``0.2:0.8:0.05 x 0.05:0.4:0.05 x 0:0.4:0.04``), with the
 rows in batches (``make_table``'s default) and one tuner per row (``batch=False``, as before batching),
 in alternating rounds (median of rows per second).
@@ -145,7 +145,7 @@ TABLES = {
 }
 
 
-def table_rates(rounds: int) -> dict[tuple[str, str], list[float]]:
+def table_rates(rounds: int) -> dict[tuple[str, bool, str], list[float]]:
     """Rows per second of ``vo-gym table --method grid`` (new processes), batched and per row."""
     import subprocess
     import sys
@@ -153,15 +153,14 @@ def table_rates(rounds: int) -> dict[tuple[str, str], list[float]]:
 
     code = ("import sys, vo_gym.agents.table as t; t.make_table.__kwdefaults__['batch'] = sys.argv[1] == 'batched'; "
             "from vo_gym.app.cli import main; raise SystemExit(main(sys.argv[2:]))")  # fmt: skip
-    rates: dict[tuple[str, str], list[float]] = {}
+    rates: dict[tuple[str, bool, str], list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(rounds):
-            for name, (d, s, m) in TABLES.items():
-                n = None
+            for t, (name, (d, s, m), plot) in enumerate((n, a, p) for n, a in TABLES.items() for p in (True, False)):
                 for mode in ("per row", "batched"):
-                    out = f"{tmp}/{r}-{len(rates)}-{mode.replace(' ', '')}"
+                    out = f"{tmp}/{r}-{t}-{mode.replace(' ', '')}"
                     argv = ["table", "--diameters", d, "--steps", s, "--margins", m, "--method", "grid",
-                            "--no-progress", "--out", out]  # fmt: skip
+                            "--no-progress", "--out", out] + ([] if plot else ["--no-plot"])  # fmt: skip
                     t0 = time.perf_counter()
                     done = subprocess.run([sys.executable, "-c", code, mode.replace(" ", ""), *argv],
                                           capture_output=True, text=True)  # fmt: skip
@@ -169,7 +168,7 @@ def table_rates(rounds: int) -> dict[tuple[str, str], list[float]]:
                     if done.returncode != 0:
                         raise SystemExit(f"vo-gym {' '.join(argv)} failed: {done.stderr.strip()}")
                     n = sum(1 for _ in open(out + ".csv")) - 1
-                    rates.setdefault((name, mode), []).append(n / wall)
+                    rates.setdefault((name, plot, mode), []).append(n / wall)
     return rates
 
 
@@ -246,11 +245,14 @@ def main(argv: list[str] | None = None) -> int:
 
         if args.table_rounds < 1:
             raise SystemExit("--table-rounds must be >= 1")
-        print(f"vo-gym table --method grid end to end (heatmap included), {args.table_rounds} alternating rounds, median:")
+        print(f"vo-gym table --method grid end to end, {args.table_rounds} alternating rounds, median:")
         rates = table_rates(args.table_rounds)
         for name in TABLES:
-            per, bat = (statistics.median(rates[(name, mode)]) for mode in ("per row", "batched"))
-            print(f"  {name:<11} per row {per:>9,.1f} rows/s   batched {bat:>9,.1f} rows/s   ({bat / per:.1f}x)")
+            for plot in (True, False):
+                per, bat = (statistics.median(rates[(name, plot, mode)]) for mode in ("per row", "batched"))
+                what = "with the heatmap" if plot else "--no-plot"
+                print(f"  {name:<11} {what:<17} per row {per:>9,.1f} rows/s   batched {bat:>9,.1f} rows/s   "
+                      f"({bat / per:.1f}x)")  # fmt: skip
         print(f"load at the end {os.getloadavg()[0]:.2f}")
     return 0
 
