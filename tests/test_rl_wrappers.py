@@ -125,6 +125,6 @@ def test_vec_env_native_is_checked():
     flat = apply_overrides(cfg, ["wrappers=[fitness_reward, flatten]"])
     with pytest.raises(ValueError, match=r"no vector version of the wrapper\(s\) \['flatten'\]"):
         make_vec(flat)
-    amort = apply_overrides(load_config("LambdaTuning-v0"), ["vec_env=native"])
-    with pytest.raises(ValueError, match="only for vo_gym/VirtualObstacle-v0"):
-        make_vec(amort)
+    pend = {**load_config("LambdaTuning-v0"), "env_id": "Pendulum-v1", "env_kwargs": {}, "wrappers": []}
+    with pytest.raises(ValueError, match="vec_env: native needs an env with a native vector env"):
+        validate_config(pend)
