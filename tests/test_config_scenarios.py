@@ -433,3 +433,33 @@ def test_generated_scenarios_equal_the_checked_construction_of_their_values(monk
     assert len(calls) == 1
     with pytest.raises(ValueError, match="name must be a non-empty string, got ''"):
         generators.random_scenario(np.random.default_rng(0), 5, name="")
+
+
+def test_random_scenario_checks_new_arguments_and_reuses_the_checks_of_the_same_objects(monkeypatch):
+    from vo_gym.core import generators
+
+    calls = []
+    original = generators._check_arguments
+    monkeypatch.setattr(generators, "_check_arguments", lambda *a: calls.append(a) or original(*a))
+    monkeypatch.setattr(generators, "_LAST_ARGUMENTS", [None])
+    rng = np.random.default_rng(0)
+    radius_range = (0.1, 0.3)
+    for _ in range(3):
+        generators.random_scenario(rng, 4, radius_range=radius_range)
+    assert len(calls) == 1  # the same objects: checked once
+    for bad, match in (
+        ({"radius_range": [0.3, 0.1]}, "radius_range must be"),
+        ({"radius_range": (True, 0.3)}, r"radius_range\[0\] must be a real number"),
+        ({"arena": -1.0}, "arena must be > 0"),
+        ({"clearance": float("nan")}, "clearance must be finite"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            generators.random_scenario(rng, 4, **{"radius_range": radius_range, **bad})
+    generators.random_scenario(rng, 4, radius_range=tuple([0.1, 0.3]))  # equal values, another object: checked
+    assert len(calls) == 6
+    # a list's values may change under the same identity: never reused
+    values = [0.1, 0.3]
+    generators.random_scenario(rng, 4, radius_range=values)
+    values[0] = 0.5
+    with pytest.raises(ValueError, match="radius_range must be"):
+        generators.random_scenario(rng, 4, radius_range=values)

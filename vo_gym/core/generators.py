@@ -7,6 +7,7 @@ from a seed (``np.random.default_rng(seed)`` or an env's ``self.np_random``).
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -21,6 +22,38 @@ def _check_generator(rng) -> np.random.Generator:
     if not isinstance(rng, np.random.Generator):
         raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
     return rng
+
+
+#: the arguments of the last successful call of random_scenario (the objects, compared by identity) and
+#: their checked values: an env drawing scenario after scenario with the same options checks them once
+_LAST_ARGUMENTS: list = [None]
+
+
+def _check_arguments(n_obstacles, radius_range, arena, clearance, wall_clearance, min_distance, max_speed, n_moving, max_tries):
+    """:func:`random_scenario`'s arguments checked: ``(n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries)``."""
+    n = int(check_real("n_obstacles", n_obstacles, nonnegative=True, integer=True))
+    rmin = check_real("radius_range[0]", radius_range[0], nonnegative=True)
+    rmax = check_real("radius_range[1]", radius_range[1], nonnegative=True)
+    if rmin > rmax:
+        raise ValueError(f"radius_range must be (low, high) with low <= high, got {radius_range!r}")
+    a = check_real("arena", arena, positive=True)
+    clear = check_real("clearance", clearance, nonnegative=True)
+    wall = check_real("wall_clearance", wall_clearance, nonnegative=True)
+    if wall >= a:
+        raise ValueError(f"wall_clearance must be below the arena's half width {a}, got {wall_clearance!r}")
+    inner = a - wall  # start and goal in [-inner, inner]^2
+    dmin = a if min_distance is None else check_real("min_distance", min_distance, positive=True)
+    if dmin >= 2 * math.sqrt(2) * inner:
+        raise ValueError(
+            f"min_distance must be below the diagonal {2 * math.sqrt(2) * inner} of the square that start "
+            f"and goal are drawn from (the arena less wall_clearance), got {dmin}"
+        )
+    nm = int(check_real("n_moving", n_moving, nonnegative=True, integer=True))
+    if nm > n:
+        raise ValueError(f"n_moving must be <= n_obstacles ({n}), got {nm}")
+    speed = check_real("max_speed", max_speed, nonnegative=True)
+    max_tries = int(check_real("max_tries", max_tries, positive=True, integer=True))
+    return n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries
 
 
 def random_scenario(
@@ -46,28 +79,15 @@ def random_scenario(
     is stored as the scenario's ``bounds`` so that the pymunk world can bounce them off its walls.
     """
     rng = _check_generator(rng)
-    n = int(check_real("n_obstacles", n_obstacles, nonnegative=True, integer=True))
-    rmin = check_real("radius_range[0]", radius_range[0], nonnegative=True)
-    rmax = check_real("radius_range[1]", radius_range[1], nonnegative=True)
-    if rmin > rmax:
-        raise ValueError(f"radius_range must be (low, high) with low <= high, got {radius_range!r}")
-    a = check_real("arena", arena, positive=True)
-    clear = check_real("clearance", clearance, nonnegative=True)
-    wall = check_real("wall_clearance", wall_clearance, nonnegative=True)
-    if wall >= a:
-        raise ValueError(f"wall_clearance must be below the arena's half width {a}, got {wall_clearance!r}")
-    inner = a - wall  # start and goal in [-inner, inner]^2
-    dmin = a if min_distance is None else check_real("min_distance", min_distance, positive=True)
-    if dmin >= 2 * math.sqrt(2) * inner:
-        raise ValueError(
-            f"min_distance must be below the diagonal {2 * math.sqrt(2) * inner} of the square that start "
-            f"and goal are drawn from (the arena less wall_clearance), got {dmin}"
-        )
-    nm = int(check_real("n_moving", n_moving, nonnegative=True, integer=True))
-    if nm > n:
-        raise ValueError(f"n_moving must be <= n_obstacles ({n}), got {nm}")
-    speed = check_real("max_speed", max_speed, nonnegative=True)
-    max_tries = int(check_real("max_tries", max_tries, positive=True, integer=True))
+    args = (n_obstacles, radius_range, arena, clearance, wall_clearance, min_distance, max_speed, n_moving, max_tries)
+    memo = _LAST_ARGUMENTS[0]
+    if memo is not None and all(map(operator.is_, args, memo[0])):
+        checked = memo[1]  # the very objects of the last call: the same values, checked then
+    else:
+        checked = _check_arguments(*args)
+        if type(radius_range) is tuple:  # (immutable: its identity stands for its values)
+            _LAST_ARGUMENTS[0] = (args, checked)
+    n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries = checked
     stream = _Stream(rng)
     try:
         start, goal, centers, radii, velocities, tight = _draw(
