@@ -56,6 +56,11 @@ __all__ = ["ObstacleMotion", "World", "Controller", "ROBOT", "OBSTACLE", "WALL"]
 #: pymunk collision types
 ROBOT, OBSTACLE, WALL = 1, 2, 3
 
+# the setters of pymunk's Body.velocity and Body.position properties, called directly on the per-step
+# path: the same as ``body.velocity = v`` without pymunk's generic ``__setattr__`` (half the cost)
+_set_velocity = pymunk.Body.velocity.fset
+_set_position = pymunk.Body.position.fset
+
 
 # ---------------------------------------------------------------------------------------------------
 # obstacle motion
@@ -367,7 +372,8 @@ class World:
         px, py = self.px, self.py
         self._touch = False
         inv_dt = self._inv_dt
-        self.body.velocity = ((tx - px) * inv_dt, (ty - py) * inv_dt)
+        body = self.body
+        _set_velocity(body, ((tx - px) * inv_dt, (ty - py) * inv_dt))
         t1 = self.time + self.dt
         new_xy = None
         if self._kinematic:
@@ -375,8 +381,8 @@ class World:
             cx, cy = self.cx, self.cy
             for i, ob in self._kinematic:
                 ox, oy = cx[i], cy[i]
-                ob.position = (ox, oy)
-                ob.velocity = ((ncx[i] - ox) * inv_dt, (ncy[i] - oy) * inv_dt)
+                _set_position(ob, (ox, oy))
+                _set_velocity(ob, ((ncx[i] - ox) * inv_dt, (ncy[i] - oy) * inv_dt))
         space = self.space
         h = self._sub_dt
         for _ in range(self.substeps):
@@ -387,10 +393,10 @@ class World:
         if contact:
             p = self.body.position
             x, y = self._resolve(float(p.x), float(p.y), tx - px, ty - py)
-            self.body.position = (x, y)
+            _set_position(body, (x, y))
             self.px, self.py = x, y
         else:
-            self.body.position = (tx, ty)
+            _set_position(body, (tx, ty))
             self.px, self.py = tx, ty
         self.time = t1
         return bool(contact)
