@@ -16,7 +16,7 @@ Python calls, pymunk's in particular). Everything runs in one process on one thr
 
     python scripts/benchmark_env.py                      # about a minute
     python scripts/benchmark_env.py --rounds 3 --seconds 1 --split
-    git show c8bbdfc:vo_gym/sim/sensing.py > /tmp/sensing_before.py   # the lidar before the numpy kernel
+    git show 10c884c:vo_gym/sim/sensing.py > /tmp/sensing_before.py   # the lidar before the per-robot kernels
     python scripts/benchmark_env.py --compare-sensing /tmp/sensing_before.py
     mkdir -p /tmp/gen_before && for f in generators scenarios; do
         git show 10c884c:vo_gym/core/$f.py > /tmp/gen_before/$f.py; done    # before the block draws
@@ -152,7 +152,7 @@ def _lidar_states(count: int, n_obstacles: int, seed: int = 0) -> list[tuple]:
 
 
 def lidar_per_call(module, states, repeats: int = 5) -> float:
-    """Microseconds of ``wall_ranges`` + ``sense`` (one robot) of ``module``'s Lidar, the best of ``repeats``."""
+    """Microseconds of ``exact_geometry`` + ``wall_ranges`` + ``sense`` (one robot) of ``module``'s Lidar, the best of ``repeats``."""
     lidar = module.Lidar(90, 4.0)
     best = float("inf")
     for _ in range(repeats):
@@ -165,39 +165,68 @@ def lidar_per_call(module, states, repeats: int = 5) -> float:
     return 1e6 * best
 
 
-def compare_sensing(path: str, kw: dict, seconds: float, rounds: int, n_obstacles: int) -> None:
-    """The lidar of this tree against the sensing module in ``path`` (e.g. an older version), and the
-    single env's steps/s with each (the other module's ``Lidar`` put into the env)."""
-    import importlib.util
+def sense_robot_per_call(module, states, repeats: int = 5) -> float:
+    """Microseconds of ``Lidar.sense_robot`` (one robot: geometry, walls and scan), the best of ``repeats``."""
+    lidar = module.Lidar(90, 4.0)
+    cases = [(px, py, np.ascontiguousarray([cx, cy], dtype=np.float64), np.array(r), b) for px, py, cx, cy, r, b in states]
+    obs = np.empty(94, dtype=np.float32)
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for px, py, cxy, r, b in cases:
+            lidar.set_walls(b)
+            lidar.sense_robot(px, py, cxy, r, obs)
+        best = min(best, (time.perf_counter() - t) / len(cases))
+    return 1e6 * best
 
-    import vo_gym.sim.envs.virtual_obstacle as vo
+
+def lidar_batch_per_call(module, states, repeats: int = 20) -> float:
+    """Microseconds of ``wall_ranges_batch`` + ``scan_batch`` of ``module``'s Lidar on all ``states`` at
+    once (padded to the most obstacles), the best of ``repeats``."""
+    lidar = module.Lidar(90, 4.0)
+    n = max(len(st[4]) for st in states)
+    px = np.array([st[0] for st in states])
+    py = np.array([st[1] for st in states])
+    cx, cy, radii = np.zeros((len(states), n)), np.zeros((len(states), n)), np.zeros((len(states), n))
+    pad = np.full((len(states), n), np.inf)
+    for i, st in enumerate(states):
+        k = len(st[4])
+        cx[i, :k], cy[i, :k], radii[i, :k], pad[i, :k] = st[2], st[3], st[4], 0.0
+    bounds = np.array([st[5] for st in states], dtype=np.float64)
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        ex, ey, dist, rho = module.exact_geometry_batch(px, py, cx, cy, radii)
+        rho = rho + pad
+        lidar.scan_batch(ex, ey, dist, rho, radii, lidar.wall_ranges_batch(px, py, bounds))
+        best = min(best, time.perf_counter() - t)
+    return 1e6 * best
+
+
+def compare_sensing(path: str, n_obstacles: int) -> None:
+    """The lidar of this tree against the sensing module in ``path`` (e.g. an older version): one robot
+    at a time, and a batch of 1,024 robots (if that module has the batch calls)."""
     from vo_gym.sim import sensing
 
-    spec = importlib.util.spec_from_file_location("_other_sensing", path)
-    if spec is None or spec.loader is None:
-        raise SystemExit(f"--compare-sensing: cannot load {path!r}")
-    other = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(other)
+    other = _load(path, "_other_sensing")
     states = _lidar_states(200, n_obstacles)
+    lidar_per_call(sensing, states, repeats=1), lidar_per_call(other, states, repeats=1)  # compile, warm up
     here, there = lidar_per_call(sensing, states), lidar_per_call(other, states)
-    print(f"\nlidar, one robot (wall_ranges + sense, 90 beams, {n_obstacles} obstacles, 200 states, best of 5):")
+    print(f"\nlidar, one robot (exact_geometry + wall_ranges + sense, 90 beams, {n_obstacles} obstacles, 200 states, best of 5):")
     print(f"  this tree  {here:8.1f} us per call")
-    print(f"  {path}  {there:8.1f} us per call")
-    mine = vo.Lidar
-    envs = {"single env, this tree's lidar": gym.make(ID, **kw)}
-    vo.Lidar = other.Lidar
-    try:
-        envs[f"single env, the lidar of {path}"] = gym.make(ID, **kw)
-    finally:
-        vo.Lidar = mine
-    envs["CartPole-v1 gym.make"] = gym.make("CartPole-v1")
-    rates: dict[str, list[float]] = {name: [] for name in envs}
-    for k in range(rounds):
-        for name, env in envs.items():
-            rates[name].append(rate(env, seconds, seed=k))
-    cart = statistics.median(rates["CartPole-v1 gym.make"])
-    for name, v in rates.items():
-        print(f"  {name:60s} {statistics.median(v):10.0f} steps/s  {statistics.median(v) / cart:6.3f} x CartPole-v1")
+    print(f"  {path}  {there:8.1f} us per call   ({there / here:.1f} x this tree's time)")
+    if hasattr(sensing.Lidar, "sense_robot"):
+        sense_robot_per_call(sensing, states, repeats=1)  # warm up
+        robot = sense_robot_per_call(sensing, states)
+        print(f"  this tree's Lidar.sense_robot (geometry, walls and scan in one call, as the env runs it) "
+              f"{robot:8.1f} us per call   ({there / robot:.1f} x faster than {path}'s three calls)")
+    if all(hasattr(other, f) for f in ("exact_geometry_batch",)) and hasattr(other.Lidar, "scan_batch"):
+        batch = _lidar_states(1024, n_obstacles, seed=1)
+        lidar_batch_per_call(sensing, batch, 1), lidar_batch_per_call(other, batch, 1)
+        here, there = lidar_batch_per_call(sensing, batch), lidar_batch_per_call(other, batch)
+        print("lidar, 1,024 robots at once (exact_geometry_batch + wall_ranges_batch + scan_batch, best of 20):")
+        print(f"  this tree  {here:8.1f} us per call")
+        print(f"  {path}  {there:8.1f} us per call   ({there / here:.1f} x this tree's time)")
 
 
 def _load(path: str, name: str):
@@ -255,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--compare-sensing",
         metavar="FILE",
-        help="also compare the lidar and the single env with the sensing module in FILE (e.g. an older "
+        help="also compare the lidar, one robot and 1,024 at once, with the sensing module in FILE (e.g. an older "
         "vo_gym/sim/sensing.py from git show)",
     )
     p.add_argument(
@@ -316,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
         env.close()
 
     if args.compare_sensing:
-        compare_sensing(args.compare_sensing, kw, args.seconds, args.rounds, args.n_obstacles)
+        compare_sensing(args.compare_sensing, args.n_obstacles)
     if args.compare_generator:
         compare_generator(args.compare_generator, args.rounds, args.n_obstacles)
     if args.split:
