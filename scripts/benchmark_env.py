@@ -4,7 +4,8 @@ Printed side by side (each measured in alternating rounds, the median reported, 
 episodes reset as they end, resets included as in training):
 
 - the native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) at
-  ``--num-envs`` (1,024) robots on random scenarios (10 obstacles, the 90-beam lidar), against
+  ``--num-envs`` (1,024) robots on random scenarios (10 obstacles, the 90-beam lidar; ``--scenario moving``: half
+  of them moving), against
   Gymnasium's ``CartPoleVectorEnv`` at the same size, ``SyncVectorEnv`` of the single env
   (``--sync-envs`` envs, 64 by default: its rate hardly depends on the count) and
   ``AsyncVectorEnv`` (``--async-envs`` worker processes, 2 by default);
@@ -16,6 +17,7 @@ Python calls, pymunk's in particular). Everything runs in one process on one thr
 
     python scripts/benchmark_env.py                      # about a minute
     python scripts/benchmark_env.py --rounds 3 --seconds 1 --split
+    python scripts/benchmark_env.py --rounds 3 --seconds 1 --split --scenario moving
     git show 10c884c:vo_gym/sim/sensing.py > /tmp/sensing_before.py   # the lidar before the per-robot kernels
     python scripts/benchmark_env.py --compare-sensing /tmp/sensing_before.py
     mkdir -p /tmp/gen_before && for f in generators scenarios; do
@@ -280,6 +282,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sync-envs", type=int, default=64, help="envs of the SyncVectorEnv (default 64)")
     p.add_argument("--async-envs", type=int, default=2, help="worker processes of the AsyncVectorEnv (default 2; 0: skip)")
     p.add_argument("--n-obstacles", type=int, default=10, help="obstacles of the random scenarios (default 10)")
+    p.add_argument(
+        "--scenario",
+        choices=("random", "moving"),
+        default="random",
+        help="the generated scenarios of every VirtualObstacle-v0 env: random (static obstacles, the default) or moving "
+        "(half of them moving)",
+    )
     p.add_argument("--split", action="store_true", help="also profile where the time of a step goes")
     p.add_argument(
         "--compare-sensing",
@@ -305,7 +314,8 @@ def main(argv: list[str] | None = None) -> int:
         os.sched_setaffinity(0, {cpu})
         print(f"pinned to core {cpu}")
 
-    kw = dict(scenario="random", n_obstacles=args.n_obstacles)  # the default 90-beam lidar
+    kw = dict(scenario=args.scenario, n_obstacles=args.n_obstacles)  # the default 90-beam lidar
+    print(f"scenario: {args.scenario} ({args.n_obstacles} obstacles)")
     n = args.num_envs
     vec = {
         f"VirtualObstacle-v0 native vector env ({n})": gym.make_vec(

@@ -427,3 +427,82 @@ def test_positions_are_bitwise_the_reference_formulation():
             assert m.positions(t).tobytes() == _reference_positions(m, t).tobytes()
     m = ObstacleMotion(centers, radii, vel, bounds=bounds)
     assert m.positions(3.7)[3, 1] == -2.0 + 2.0  # a zero span stays at lo
+
+
+def test_positions_at_rows_are_the_positions_at_each_time():
+    rng = np.random.default_rng(5)
+    centers = [[0.0, 0.0], [1.0, -1.0], [-2.0, 1.5], [2.0, 1.0]]
+    radii = [0.3, 0.2, 0.4, 0.1]
+    vel = [[0.7, -0.4], [0.0, 0.0], [-1.3, 0.2], [0.0, 0.0]]
+    m = ObstacleMotion(centers, radii, vel, bounds=(-3.0, -2.0, 3.0, 2.0), loops={3: [[2.5, -1.5]]})
+    times = np.concatenate(([0.0], np.cumsum(np.full(40, 0.1)), rng.uniform(0, 300, 50)))
+    p = m.positions_at(times)
+    assert p.shape == (times.size, 4, 2)
+    for t, row in zip(times.tolist(), p):
+        assert row.tobytes() == _reference_positions(m, t).tobytes()
+        xs, ys = m.positions_xy(t)
+        assert xs == row[:, 0].tolist() and ys == row[:, 1].tolist()
+
+
+def _moving_world(chunk):
+    sc = _scenario(
+        [[1.0, 0.4], [-0.5, 1.0], [0.8, -0.9], [2.0, 0.0]],
+        [0.25, 0.3, 0.2, 0.3],
+        velocities=[[-0.6, 0.1], [0.3, -0.5], [0.0, 0.8], [0.0, 0.0]],
+        goal=(2.5, 1.5),
+        bounds=(-2.0, -2.0, 3.0, 2.0),
+    )
+    world_cls = type("ChunkWorld", (World,), {"CHUNK": chunk})
+    return world_cls(sc, ROBOT_CFG, dt=0.1, substeps=2)
+
+
+def test_moving_obstacles_each_step_as_the_per_step_formulation():
+    """The batched motion (chunks of steps, pymunk's batch setter) gives every kinematic body, at every
+    step, the velocity (next centre - centre) / dt and the world the centres of ObstacleMotion, bit for bit."""
+    w = _moving_world(World.CHUNK)
+    kinematic = [(i, sh.body) for i, sh in enumerate(w.obstacle_shapes) if sh.body.body_type == pymunk.Body.KINEMATIC]
+    assert [i for i, _ in kinematic] == [0, 1, 2]
+    rng = np.random.default_rng(3)
+    t = 0.0
+    for _ in range(3 * World.CHUNK + 5):  # across chunk boundaries
+        cx, cy = list(w.cx), list(w.cy)
+        tx, ty = w.px + rng.uniform(-0.1, 0.1), w.py + rng.uniform(-0.1, 0.1)
+        w.move_to(tx, ty)
+        t = t + 0.1
+        assert w.time == t
+        xs, ys = w.motion.positions_xy(t)
+        assert w.cx == xs and w.cy == ys
+        assert w.cxy.tolist() == [xs, ys] and w.centers.tolist() == [[x, y] for x, y in zip(xs, ys)]
+        for i, body in kinematic:
+            assert tuple(body.velocity) == ((xs[i] - cx[i]) * 10.0, (ys[i] - cy[i]) * 10.0)
+
+
+def test_chunk_length_does_not_change_the_world():
+    """Paths, contacts and centres agree bit for bit whatever the length of the motion's chunks."""
+    runs = []
+    for chunk in (1, 7, 32):
+        w = _moving_world(chunk)
+        rng = np.random.default_rng(11)
+        out = []
+        for _ in range(120):
+            a = rng.uniform(-math.pi, math.pi)
+            out.append((w.move_to(w.px + 0.1 * math.cos(a), w.py + 0.1 * math.sin(a)), w.px, w.py, w.contacts))
+        runs.append((out, w.cx, w.cy, w.time))
+    assert any(hit for hit, *_ in runs[0][0])  # contacts happened
+    assert runs[0] == runs[1] == runs[2]
+
+
+def test_a_world_put_in_another_state_moves_from_it():
+    """Time and centres set from outside (as the native vector env does for its pymunk moves) are where the
+    next step starts: the obstacles move from the centres given to their positions at time + dt."""
+    w = _moving_world(World.CHUNK)
+    w.move_to(w.px, w.py)
+    w.time = 2.5
+    given = w.motion.positions(2.5) + 0.01
+    w._set_centers(given)
+    w.move_to(w.px, w.py)
+    assert w.time == 2.5 + 0.1
+    xs, ys = w.motion.positions_xy(2.6)
+    assert w.cx == xs and w.cy == ys
+    body = w.obstacle_shapes[0].body
+    assert tuple(body.velocity) == ((xs[0] - given[0, 0]) * 10.0, (ys[0] - given[0, 1]) * 10.0)
