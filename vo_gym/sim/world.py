@@ -11,6 +11,14 @@
   (``space.on_collision``).
 - :class:`Controller`: docs/model.md's step direction ``F / |F|`` from sensed distances and directions.
 
+Moving obstacles. At the start of every control step each kinematic body is put on its obstacle's centre
+with the velocity ``(next centre - centre) / dt``. The centres are computed ``World.CHUNK`` steps at a
+time (:meth:`ObstacleMotion.positions_at` on arrays, at the times ``time + dt + dt + ...`` that the
+steps reach one by one), and every body's position and velocity goes to pymunk in one call per step
+(``pymunk.batch.set_space_bodies``, the robot's record filled in per step): the same values as the
+bodies' ``position`` and ``velocity`` setters, for a fraction of their per-call cost. A world whose time
+or centres are set from outside starts a new chunk from them.
+
 Exactness. pymunk integrates ``p += v dt`` in floating point, which would drift from the
 controller's target ``q + s F/|F|`` by about 1e-17 m per sub-step. When no contact happened during a
 control step the robot is put exactly on the target, so that with exact sensing the world traces the
@@ -121,18 +129,22 @@ class ObstacleMotion:
                 raise ValueError(f"loops[{i}]: the waypoints all coincide with the obstacle's centre")
             speed = float(np.hypot(*self.velocities[i])) or loop_speed
             self._loops[i] = (ring, np.concatenate(([0.0], np.cumsum(seg))), speed)
-        moving = np.hypot(self.velocities[:, 0], self.velocities[:, 1]) > 0
+        # speeds bound how far an obstacle moves in a step (for the no-tunnelling check)
+        self.speeds = np.hypot(self.velocities[:, 0], self.velocities[:, 1])
+        moving = self.speeds > 0
         for i in self._loops:
             moving[i] = True
         self.moving = np.flatnonzero(moving)
-        self._line = np.array([i for i in self.moving if i not in self._loops], dtype=np.intp)
+        self._line = self.moving  # the straight-line obstacles: the moving ones but the loops
+        if self._loops:
+            self._line = np.array([i for i in self.moving.tolist() if i not in self._loops], dtype=np.intp)
         if bounds is not None and self._line.size:
             xmin, ymin, xmax, ymax = bounds
-            r = self.radii[self._line]
-            self._lo = np.stack((xmin + r, ymin + r), axis=1)
-            self._hi = np.stack((xmax - r, ymax - r), axis=1)
+            r = self.radii[self._line][:, None]
+            self._lo = np.array((xmin, ymin), dtype=np.float64) + r
+            self._hi = np.array((xmax, ymax), dtype=np.float64) - r
             c = self.centers[self._line]
-            if np.any(self._hi < self._lo) or np.any(c < self._lo - 1e-9) or np.any(c > self._hi + 1e-9):
+            if (self._hi < self._lo).any() or (c < self._lo - 1e-9).any() or (c > self._hi + 1e-9).any():
                 bad = int(
                     self._line[np.argmax(np.any((c < self._lo - 1e-9) | (c > self._hi + 1e-9), axis=1))]
                 )
@@ -140,8 +152,6 @@ class ObstacleMotion:
                     f"moving obstacle {bad} (center {self.centers[bad].tolist()}, radius "
                     f"{self.radii[bad]}) does not fit inside the bounds {tuple(bounds)}"
                 )
-        # speeds bound how far an obstacle moves in a step (for the no-tunnelling check)
-        self.speeds = np.hypot(self.velocities[:, 0], self.velocities[:, 1])
         for i, (_, _, sp) in self._loops.items():
             self.speeds[i] = sp
         # positions_at()'s constants: the straight-line obstacles' centres, velocities and (with bounds) the
@@ -314,7 +324,8 @@ class World:
             self._batch_setup()
 
     def _motion_chunk(self, first: bool = False) -> None:
-        """The next ``CHUNK`` control steps of the moving obstacles, from now (``time``, the centres ``cx, cy``;
+        """The next ``CHUNK`` control steps of the moving obstacles, from now (``time``, the centres
+        ``cx, cy``;
         ``first``: at the world's construction, the centres at ``time`` computed too).
 
         The times ``time + dt + dt + ...`` (the sums move_to makes step by step), the centres at each
