@@ -325,8 +325,7 @@ class World:
 
     def _motion_chunk(self, first: bool = False) -> None:
         """The next ``CHUNK`` control steps of the moving obstacles, from now (``time``, the centres
-        ``cx, cy``;
-        ``first``: at the world's construction, the centres at ``time`` computed too).
+        ``cx, cy``; ``first``: at the world's construction, the centres at ``time`` computed too).
 
         The times ``time + dt + dt + ...`` (the sums move_to makes step by step), the centres at each
         (:meth:`ObstacleMotion.positions_at`; the first row the current ones), and the records of every
