@@ -399,6 +399,9 @@ def step_direction(
 # ---------------------------------------------------------------------------------------------------
 
 
+_X, _Y = (1.0,), (0.0,)  # the unit vector (1, 0) as one-obstacle sequences
+
+
 def _add_repulsion(
     dx: float, dy: float, rho: Sequence[float], ux: Sequence[float], uy: Sequence[float],
     scale: float, inv_rho0: float, rho_floor: float,
@@ -429,17 +432,10 @@ def direction_scalar(
     eta = fc.eta
     inv_rho0 = 1.0 / fc.rho0
     # the virtual obstacle, before its 1/lam^3: k = eta (1/rho_vo - 1/rho0) / rho_vo^2 / rho_g, the
-    # repulsion's size at rho_vo (3.3, 3.4): _add_repulsion's arithmetic for one obstacle, inline
+    # repulsion's size at rho_vo (3.3, 3.4): one more "obstacle" for the loop, along (1, 0)
     k = 0.0
     if rho:
-        r = (rho_g + min(rho)) * 0.5
-        inv = 1.0 / (r if r > rho_floor else rho_floor)
-        k = inv - inv_rho0
-        if k > 0.0:
-            k *= inv
-            k *= inv
-        else:
-            k = 0.0
+        k = _add_repulsion(0.0, 0.0, ((rho_g + min(rho)) * 0.5,), _X, _Y, 1.0, inv_rho0, rho_floor)[0]
     k *= c_vo
     if eta != 1.0:
         k *= eta

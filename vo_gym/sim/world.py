@@ -11,14 +11,6 @@
   (``space.on_collision``).
 - :class:`Controller`: docs/model.md's step direction ``F / |F|`` from sensed distances and directions.
 
-Moving obstacles. At the start of every control step each kinematic body is put on its obstacle's centre
-with the velocity ``(next centre - centre) / dt``. The centres are computed ``World.CHUNK`` steps at a
-time (:meth:`ObstacleMotion.positions_at` on arrays, at the times ``time + dt + dt + ...`` that the
-steps reach one by one), and every body's position and velocity goes to pymunk in one call per step
-(``pymunk.batch.set_space_bodies``, the robot's record filled in per step): the same values as the
-bodies' ``position`` and ``velocity`` setters, for a fraction of their per-call cost. A world whose time
-or centres are set from outside starts a new chunk from them.
-
 Exactness. pymunk integrates ``p += v dt`` in floating point, which would drift from the
 controller's target ``q + s F/|F|`` by about 1e-17 m per sub-step. When no contact happened during a
 control step the robot is put exactly on the target, so that with exact sensing the world traces the
@@ -47,12 +39,12 @@ Units: metres, seconds, radians.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pymunk
-from pymunk.batch import BodyFields, Buffer, get_body_layout, get_space_bodies, set_space_bodies
 
 from vo_gym.core.config import FieldConfig, RobotConfig, check_real
 from vo_gym.core.forces import direction_scalar, direction_xy, lambda_weights
@@ -68,13 +60,6 @@ ROBOT, OBSTACLE, WALL = 1, 2, 3
 # path: the same as ``body.velocity = v`` without pymunk's generic ``__setattr__`` (half the cost)
 _set_velocity = pymunk.Body.velocity.fset
 _set_position = pymunk.Body.position.fset
-
-# pymunk's batch records of bodies (positions and velocities), for the moving obstacles (World.move_to)
-_BATCH_FIELDS = BodyFields.POSITION | BodyFields.VELOCITY
-_BATCH_LAYOUT = get_body_layout(_BATCH_FIELDS)
-_BATCH_STRIDE = _BATCH_LAYOUT.float_stride
-_BATCH_POS = _BATCH_LAYOUT[BodyFields.POSITION][0]
-_BATCH_VEL = _BATCH_LAYOUT[BodyFields.VELOCITY][0]
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -129,22 +114,18 @@ class ObstacleMotion:
                 raise ValueError(f"loops[{i}]: the waypoints all coincide with the obstacle's centre")
             speed = float(np.hypot(*self.velocities[i])) or loop_speed
             self._loops[i] = (ring, np.concatenate(([0.0], np.cumsum(seg))), speed)
-        # speeds bound how far an obstacle moves in a step (for the no-tunnelling check)
-        self.speeds = np.hypot(self.velocities[:, 0], self.velocities[:, 1])
-        moving = self.speeds > 0
+        moving = np.hypot(self.velocities[:, 0], self.velocities[:, 1]) > 0
         for i in self._loops:
             moving[i] = True
         self.moving = np.flatnonzero(moving)
-        self._line = self.moving  # the straight-line obstacles: the moving ones but the loops
-        if self._loops:
-            self._line = np.array([i for i in self.moving.tolist() if i not in self._loops], dtype=np.intp)
+        self._line = np.array([i for i in self.moving if i not in self._loops], dtype=np.intp)
         if bounds is not None and self._line.size:
             xmin, ymin, xmax, ymax = bounds
-            r = self.radii[self._line][:, None]
-            self._lo = np.array((xmin, ymin), dtype=np.float64) + r
-            self._hi = np.array((xmax, ymax), dtype=np.float64) - r
+            r = self.radii[self._line]
+            self._lo = np.stack((xmin + r, ymin + r), axis=1)
+            self._hi = np.stack((xmax - r, ymax - r), axis=1)
             c = self.centers[self._line]
-            if (self._hi < self._lo).any() or (c < self._lo - 1e-9).any() or (c > self._hi + 1e-9).any():
+            if np.any(self._hi < self._lo) or np.any(c < self._lo - 1e-9) or np.any(c > self._hi + 1e-9):
                 bad = int(
                     self._line[np.argmax(np.any((c < self._lo - 1e-9) | (c > self._hi + 1e-9), axis=1))]
                 )
@@ -152,17 +133,25 @@ class ObstacleMotion:
                     f"moving obstacle {bad} (center {self.centers[bad].tolist()}, radius "
                     f"{self.radii[bad]}) does not fit inside the bounds {tuple(bounds)}"
                 )
+        # speeds bound how far an obstacle moves in a step (for the no-tunnelling check)
+        self.speeds = np.hypot(self.velocities[:, 0], self.velocities[:, 1])
         for i, (_, _, sp) in self._loops.items():
             self.speeds[i] = sp
-        # positions_at()'s constants: the straight-line obstacles' centres, velocities and (with bounds) the
-        # lower ends lo and spans hi - lo of their centres' ranges, per axis
-        line = self._line
-        self._c_line = self.centers[line]
-        self._v_line = self.velocities[line]
-        if bounds is not None and line.size:
-            self._span = self._hi - self._lo
-            self._flat = self._span <= 0  # a zero span stays at lo
-            self._period = np.where(self._flat, 1.0, 2.0 * self._span)  # 2 span (1 where flat: unused)
+        # positions_xy()'s constants, on Python floats: per straight-line obstacle (i, centre, velocity,
+        # and with bounds lo and span = hi - lo of its centre, per axis), per loop its ring and lengths
+        self._cx0 = self.centers[:, 0].tolist()
+        self._cy0 = self.centers[:, 1].tolist()
+        lines = []
+        for j, i in enumerate(self._line.tolist()):
+            row = [i, *self.centers[i].tolist(), *self.velocities[i].tolist()]
+            if bounds is not None:
+                lo = self._lo[j].tolist()
+                row += [lo[0], lo[1], *(self._hi[j] - self._lo[j]).tolist()]
+            lines.append(tuple(row))
+        self._lines = lines
+        self._loop_lists = {
+            i: (ring.tolist(), cum.tolist(), speed) for i, (ring, cum, speed) in self._loops.items()
+        }
 
     @property
     def is_static(self) -> bool:
@@ -170,41 +159,52 @@ class ObstacleMotion:
 
     def positions(self, t: float) -> np.ndarray:
         """Centres at time ``t`` (seconds), shape ``(n, 2)``; a new array."""
-        return self.positions_at(np.array([t], dtype=np.float64))[0]
+        xs, ys = self.positions_xy(t)
+        out = np.empty((len(xs), 2))
+        out[:, 0] = xs
+        out[:, 1] = ys
+        return out
 
     def positions_xy(self, t: float) -> tuple[list[float], list[float]]:
-        """:meth:`positions` as two new lists, of the x and the y of the centres."""
-        p = self.positions_at(np.array([t], dtype=np.float64))[0]
-        return p[:, 0].tolist(), p[:, 1].tolist()
+        """:meth:`positions` as two new lists, of the x and the y of the centres.
 
-    def positions_at(self, times: np.ndarray) -> np.ndarray:
-        """Centres at each of ``times`` (seconds, shape ``(k,)``): a new ``(k, n, 2)`` array.
-
-        A line ``c + v t``, folded into ``[lo, lo + span]`` with bounds (the elastic bounces: with ``u =
+        On Python floats (a few obstacles: numpy's per-call overhead would be most of the time): a
+        line ``c + v t``, folded into ``[lo, lo + span]`` with bounds (the elastic bounces: with ``u =
         (c + v t - lo) mod 2 span``, ``lo + u`` while ``u <= span``, else ``lo + 2 span - u``; a zero
         span stays at ``lo``); a loop at arc length ``speed t`` modulo its length, interpolated on its
         segment.
         """
-        t = np.asarray(times, dtype=np.float64).reshape(-1)
-        out = np.repeat(self.centers[None, :, :], t.shape[0], axis=0)
+        xs = self._cx0.copy()
+        ys = self._cy0.copy()
         if self.moving.size == 0:
-            return out
-        line = self._line
-        if line.size:
-            c = self._c_line + self._v_line * t[:, None, None]  # (k, lines, 2)
-            if self.bounds is not None:
-                lo, period = self._lo, self._period
-                u = np.remainder(c - lo, period)
-                c = np.where(self._flat, lo, lo + np.where(u <= self._span, u, period - u))
-            out[:, line] = c
-        for i, (ring, cum, speed) in self._loops.items():
-            s = np.remainder(speed * t, cum[-1])
-            j = np.minimum(np.searchsorted(cum, s, side="right") - 1, len(cum) - 2)
-            seg = cum[j + 1] - cum[j]
-            f = np.where(seg == 0, 0.0, (s - cum[j]) / np.where(seg == 0, 1.0, seg))
-            a, b = ring[j], ring[j + 1]
-            out[:, i] = a + f[:, None] * (b - a)
-        return out
+            return xs, ys
+        for row in self._lines:
+            i, cx, cy, vx, vy = row[:5]
+            x = cx + vx * t
+            y = cy + vy * t
+            if len(row) > 5:
+                lox, loy, sx, sy = row[5:]
+                if sx > 0:
+                    u = (x - lox) % (2.0 * sx)
+                    x = lox + (u if u <= sx else 2.0 * sx - u)
+                else:
+                    x = lox
+                if sy > 0:
+                    u = (y - loy) % (2.0 * sy)
+                    y = loy + (u if u <= sy else 2.0 * sy - u)
+                else:
+                    y = loy
+            xs[i] = x
+            ys[i] = y
+        for i, (ring, cum, speed) in self._loop_lists.items():
+            s = (speed * t) % cum[-1]
+            k = min(bisect_right(cum, s) - 1, len(cum) - 2)
+            seg = cum[k + 1] - cum[k]
+            f = 0.0 if seg == 0 else (s - cum[k]) / seg
+            a, b = ring[k], ring[k + 1]
+            xs[i] = a[0] + f * (b[0] - a[0])
+            ys[i] = a[1] + f * (b[1] - a[1])
+        return xs, ys
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -227,8 +227,6 @@ class World:
 
     #: metres between the robot and what it touched after a contact is resolved (see :meth:`_resolve`)
     CLEARANCE = 1e-9
-    #: control steps of the moving obstacles computed at once (see :meth:`_motion_chunk`)
-    CHUNK = 32
 
     def __init__(
         self,
@@ -273,11 +271,7 @@ class World:
         space.add(body, shape)
         self.body = body
         self.shape = shape
-        if self.motion.is_static:
-            self._set_xy(*self.motion.positions_xy(self.time))
-        else:  # the first chunk of the obstacles' motion, from now
-            self._motion_chunk(first=True)
-            self._set_xy(self._chunk_x[0], self._chunk_y[0])
+        self._set_xy(*self.motion.positions_xy(self.time))
         self._kinematic: list[tuple[int, pymunk.Body]] = []
         self.obstacle_shapes: list[pymunk.Circle] = []
         moving = set(self.motion.moving.tolist())
@@ -320,62 +314,6 @@ class World:
             self._box = (b[0] + R, b[1] + R, b[2] - R, b[3] - R)
         else:
             self._box = None
-        if self._kinematic:
-            self._batch_setup()
-
-    def _motion_chunk(self, first: bool = False) -> None:
-        """The next ``CHUNK`` control steps of the moving obstacles, from now (``time``, the centres
-        ``cx, cy``; ``first``: at the world's construction, the centres at ``time`` computed too).
-
-        The times ``time + dt + dt + ...`` (the sums move_to makes step by step), the centres at each
-        (:meth:`ObstacleMotion.positions_at`; the first row the current ones), and the records of every
-        body for pymunk's batch setter (:meth:`_chunk_records`)."""
-        dt = np.full(self.CHUNK + 1, self.dt)
-        dt[0] = self.time
-        times = np.cumsum(dt)  # sequential sums: the same floats as time + dt, step by step
-        p = self.motion.positions_at(times)
-        if not first:
-            p[0] = self.centers
-        cxy = np.ascontiguousarray(p.transpose(0, 2, 1))  # (CHUNK + 1, 2, n): rows x and y, as cxy
-        self._chunk_t = times.tolist()
-        self._chunk_x = cxy[:, 0].tolist()
-        self._chunk_y = cxy[:, 1].tolist()
-        self._chunk_cxy = cxy
-        self._chunk_p = p
-        self._chunk_k = 0
-        if not first:
-            self._chunk_records()
-
-    def _chunk_records(self) -> None:
-        """The chunk's records for pymunk's batch setter: each kinematic obstacle at its centre at the start
-        of the step with the velocity ``(next - now) / dt`` that carries it to the next, the static body as it
-        is (the robot's record is filled in by :meth:`move_to`)."""
-        p = self._chunk_p[:, self._kinematic_index].reshape(self.CHUNK + 1, -1)  # rows x0, y0, x1, y1, ...
-        recs = np.repeat(self._records[None, :], self.CHUNK, axis=0)
-        recs[:, self._kinematic_pos] = p[:-1]
-        recs[:, self._kinematic_vel] = (p[1:] - p[:-1]) * self._inv_dt
-        self._chunk_recs = recs
-
-    def _batch_setup(self) -> None:
-        """pymunk's batch records of the bodies (position and velocity; in pymunk's order, found by id) and
-        the record slots of the robot and of each kinematic obstacle."""
-        ids = Buffer()
-        get_space_bodies(self.space, BodyFields.BODY_ID, ids)
-        order = {body_id: k for k, body_id in enumerate(memoryview(ids.int_buf()).cast("P"))}
-        stride, pos, vel = _BATCH_STRIDE, _BATCH_POS, _BATCH_VEL
-        rec = np.zeros(stride * len(order))  # the static body: at rest at the origin, as pymunk's
-        r = order[self.body.id] * stride
-        rec[r + pos : r + pos + 2] = self.px, self.py
-        self._robot_pos = slice(r + pos, r + pos + 2)
-        self._robot_vel = slice(r + vel, r + vel + 2)
-        base = np.array([order[ob.id] * stride for _, ob in self._kinematic], dtype=np.intp)[:, None]
-        self._kinematic_pos = (base + pos + np.arange(2)).reshape(-1)  # x0, y0, x1, y1, ...
-        self._kinematic_vel = (base + vel + np.arange(2)).reshape(-1)
-        self._kinematic_index = np.array([i for i, _ in self._kinematic], dtype=np.intp)
-        self._records = rec
-        self._batch = Buffer()
-        self._batch.set_float_buf(rec)
-        self._chunk_records()
 
     def _set_centers(self, centers: np.ndarray) -> None:
         """The obstacles' centres, shape ``(n, 2)``."""
@@ -391,8 +329,7 @@ class World:
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        pymunk_objects = ("space", "body", "shape", "obstacle_shapes", "wall_shapes", "_kinematic", "_batch")
-        for key in (*pymunk_objects, "_chunk_recs"):
+        for key in ("space", "body", "shape", "obstacle_shapes", "wall_shapes", "_kinematic"):
             state.pop(key, None)
         return state
 
@@ -436,34 +373,23 @@ class World:
         self._touch = False
         inv_dt = self._inv_dt
         body = self.body
+        _set_velocity(body, ((tx - px) * inv_dt, (ty - py) * inv_dt))
         t1 = self.time + self.dt
         new_xy = None
         if self._kinematic:
-            k = self._chunk_k
-            times = self._chunk_t
-            if k >= len(times) - 1 or self.time != times[k] or self.cx is not self._chunk_x[k]:
-                self._motion_chunk()
-                k, times = 0, self._chunk_t
-            t1 = times[k + 1]
-            new_xy = self._chunk_x[k + 1], self._chunk_y[k + 1]
-            # every body's position and velocity in one call: the obstacles' from the chunk
-            rec = self._records
-            rec[:] = self._chunk_recs[k]
-            rec[self._robot_pos] = px, py
-            rec[self._robot_vel] = (tx - px) * inv_dt, (ty - py) * inv_dt
-            set_space_bodies(self.space, _BATCH_FIELDS, self._batch)
-            self._chunk_k = k + 1
-        else:
-            _set_velocity(body, ((tx - px) * inv_dt, (ty - py) * inv_dt))
+            new_xy = ncx, ncy = self.motion.positions_xy(t1)
+            cx, cy = self.cx, self.cy
+            for i, ob in self._kinematic:
+                ox, oy = cx[i], cy[i]
+                _set_position(ob, (ox, oy))
+                _set_velocity(ob, ((ncx[i] - ox) * inv_dt, (ncy[i] - oy) * inv_dt))
         space = self.space
         h = self._sub_dt
         for _ in range(self.substeps):
             space.step(h)
         contact = self._touch or self._swept_contact(px, py, tx, ty, rho, new_xy)
-        if new_xy is not None:  # the chunk's centres (its lists, its array)
-            self.cx, self.cy = new_xy
-            self.cxy = self._chunk_cxy[self._chunk_k]
-            self.centers = self.cxy.T
+        if new_xy is not None:
+            self._set_xy(*new_xy)
         if contact:
             p = self.body.position
             x, y = self._resolve(float(p.x), float(p.y), tx - px, ty - py)
