@@ -220,6 +220,13 @@ def tune_row(task: dict[str, Any]) -> dict[str, Any]:
         warnings.simplefilter("ignore", StepSizeWarning)
         res = tuner.tune(objective, task["budget"])
         summ = res.summary()
+    seed = task["seed"] if task["method"] != "grid" else None
+    return _row(task, robot, seed, summ, res.n_evaluations, time.perf_counter() - t0)
+
+
+def _row(task: dict[str, Any], robot, seed: int | None, summ: dict[str, Any], evaluations: int, seconds: float) -> dict[str, Any]:
+    """The table row of ``task``'s combination from its tuned result's summary ``summ``."""
+    d, s, m = task["combo"]
     row: dict[str, Any] = {
         "diameter": d,
         "step": s,
@@ -227,10 +234,10 @@ def tune_row(task: dict[str, Any]) -> dict[str, Any]:
         "radius": robot.radius,
         "step_le_radius": s <= robot.radius,
         "method": task["method"],
-        "seed": task["seed"] if task["method"] != "grid" else None,
+        "seed": seed,
     }
     row["lambda"] = summ["lambda"]
-    for n in objective.names:
+    for n in task["objective"].names:
         if n != "lam":
             row[n] = summ[n]
     for k in ("fitness", "alphapath", "d", "min_safe"):
@@ -241,8 +248,8 @@ def tune_row(task: dict[str, Any]) -> dict[str, Any]:
     row["collided"] = summ.get("collided", summ.get("collision_rate", 0.0) > 0)
     row["steps"] = summ.get("steps")
     row["length"] = summ.get("length")
-    row["evaluations"] = res.n_evaluations
-    row["seconds"] = round(time.perf_counter() - t0, 4)
+    row["evaluations"] = evaluations
+    row["seconds"] = round(seconds, 4)
     return row
 
 
@@ -330,19 +337,11 @@ def tune_rows(tasks: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     share = (time.perf_counter() - t0) / len(tasks)
     rows = []
     for t, robot, j in zip(tasks, robots, best.tolist()):
-        d, s, m = t["combo"]
         summ = res.summary(j)
         ok = bool(res.reached[j]) and (objective.collisions == "allow" or not bool(res.collided[j]))
-        rows.append(
-            {
-                "diameter": d, "step": s, "margin": m, "radius": robot.radius, "step_le_radius": s <= robot.radius,
-                "method": "grid", "seed": None, "lambda": float(grid[j % G]), "fitness": float(score.flat[j]),
-                "alphapath": summ["alphapath"], "d": summ["d"], "min_safe": summ["min_safe"],
-                "min_clearance": summ["min_clearance"], "reached": summ["reached"],
-                "success_rate": 1.0 if ok else 0.0, "collided": summ["collided"], "steps": summ["steps"],
-                "length": summ["length"], "evaluations": G, "seconds": round(share, 4),
-            }
-        )  # fmt: skip
+        # the grid tuner's lam and score (the penalised F), not the rollout's raw fitness
+        summ.update({"lambda": float(grid[j % G]), "fitness": float(score.flat[j]), "success_rate": 1.0 if ok else 0.0})
+        rows.append(_row(t, robot, None, summ, G, share))
     return rows
 
 
