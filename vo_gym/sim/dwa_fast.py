@@ -129,9 +129,9 @@ def _kernel(
     S, goal, local, pts, poff, has_path, p, ints, vals, fpar, ipar, slot, field, cx, cy, cr, bounds, walls,
     v_out, w_out, cost_out, adm_out, fb_out, esc_out, cmin_out,
 ):  # fmt: skip
-    (max_vel_x, min_vel_x, max_vel_theta, min_ip, acc_x, acc_th, period, sim_time, pdist, gdist, occ,
-     hl, speed_scale, R, infl, csf, escape_vel) = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],
-                                                   p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])  # fmt: skip
+    max_vel_x, min_vel_x, max_vel_theta, min_ip, acc_x, acc_th = p[0], p[1], p[2], p[3], p[4], p[5]
+    period, sim_time, pdist, gdist, occ, hl = p[6], p[7], p[8], p[9], p[10], p[11]
+    speed_scale, R, infl, csf, escape_vel = p[12], p[13], p[14], p[15], p[16]
     NV, NW, K, rotations = ints[0], ints[1], ints[2], ints[3] != 0
     C = 1 + NW
     rows = NV + (1 if rotations else 0)
@@ -293,7 +293,9 @@ def _kernel(
                         lb = sd[k] - er
                         if lb > 0.0 and lb * lb > d2:
                             break
-                        d2 = min(d2, _seg_d2(segs[k, 0], segs[k, 1], segs[k, 2], segs[k, 3], ex[r, c], ey[r, c]))
+                        d2 = min(
+                            d2, _seg_d2(segs[k, 0], segs[k, 1], segs[k, 2], segs[k, 3], ex[r, c], ey[r, c])
+                        )
                     cc += pdist * math.sqrt(d2)
                 if occ != 0.0:
                     cv = cm[r, c]
@@ -404,8 +406,8 @@ def dwa_fast(
     p = np.array([
         cfg.max_vel_x, cfg.min_vel_x, cfg.max_vel_theta, cfg.min_in_place_vel_theta, cfg.acc_lim_x,
         cfg.acc_lim_theta, cfg.period, cfg.sim_time, cfg.pdist_scale, cfg.gdist_scale, cfg.occdist_scale,
-        cfg.heading_lookahead, cfg.speed_scale, cfg.robot_radius, cfg.inflation_radius, cfg.cost_scaling_factor,
-        cfg.escape_vel,
+        cfg.heading_lookahead, cfg.speed_scale, cfg.robot_radius, cfg.inflation_radius,
+        cfg.cost_scaling_factor, cfg.escape_vel,
     ], dtype=np.float64)  # fmt: skip
     ints = np.array(
         [cfg.vx_samples, cfg.vtheta_samples, cfg.points, int(cfg.in_place_rotations)], dtype=np.int64

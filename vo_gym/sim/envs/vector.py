@@ -47,11 +47,11 @@ from vo_gym.core.clearance import ScenarioClearance
 from vo_gym.core.config import FieldConfig
 from vo_gym.core.diffdrive import THETA, V, W, X, Y, make_state, track
 from vo_gym.core.diffdrive import step as drive_step
-from vo_gym.core.dwa import dwa_command
 from vo_gym.core.fitness import closest_term, turn_term, window_term
 from vo_gym.core.forces import direction_xy, lambda_weights
 from vo_gym.core.geometry import outside_box, segment_hits_circle
 from vo_gym.core.scenarios import Scenario
+from vo_gym.sim.dwa_fast import dwa_fast
 from vo_gym.sim.envs.config import ScenarioSet, VirtualObstacleConfig, check_start, make_config
 from vo_gym.sim.envs.native import check_time_limit, check_vector_arguments, refuse_render_mode, vector_seeds
 from vo_gym.sim.guide import PathAtlas, lookahead_batch, path_for
@@ -560,8 +560,9 @@ class VirtualObstacleVectorEnv(VectorEnv):
     def _drive(self, px, py, dgx, dgy, rho_g0, lam, active):
         """The differential-drive robots' states after one period (the active ones; the others' unchanged)
         and the APF robots stuck on an exact zero of the field: the APF's direction through the tracking
-        law (:func:`vo_gym.core.diffdrive.track`), or DWA's command (:func:`vo_gym.core.dwa.dwa_command`, one
-        call for every robot, each reading its own scenario's obstacles), then
+        law (:func:`vo_gym.core.diffdrive.track`), or DWA's command (:func:`vo_gym.core.dwa.dwa_command`'s
+        decision, compiled: :func:`vo_gym.sim.dwa_fast.dwa_fast`; one call for every robot, each reading its
+        own scenario's obstacles), then
         :func:`vo_gym.core.diffdrive.step`."""
         cfg = self.config
         S = self.state
@@ -601,9 +602,7 @@ class VirtualObstacleVectorEnv(VectorEnv):
                 ax = np.where(on, goal[:, 0] - x, ax)
                 ay = np.where(on, goal[:, 1] - y, ay)
             local = np.stack((x + ax, y + ay), axis=1)
-        v, w, _ = dwa_command(
-            self.state[ids], cfg.dwa_config, goal, path, self._clearance, indexed=True, local_goal=local
-        )
+        v, w, _ = dwa_fast(self.state[ids], cfg.dwa_config, goal, path, self._clearance, local_goal=local)
         return v, w
 
     def _direction(self, dgx, dgy, rho_g, lam):

@@ -14,10 +14,10 @@ from gymnasium.error import ResetNeeded as _GymResetNeeded
 from vo_gym.core.clearance import ScenarioClearance
 from vo_gym.core.diffdrive import THETA, V, W, X, Y, make_state, track
 from vo_gym.core.diffdrive import step as drive_step
-from vo_gym.core.dwa import dwa_command
 from vo_gym.core.fitness import FitnessTracker
 from vo_gym.core.forces import virtual_obstacle_distance, virtual_obstacle_position
 from vo_gym.core.scenarios import Scenario
+from vo_gym.sim.dwa_fast import dwa_fast
 from vo_gym.sim.envs.config import VirtualObstacleConfig, check_start, make_config, scenario_choices
 from vo_gym.sim.guide import PathAtlas, lookahead_batch, path_for
 from vo_gym.sim.index import IndexAtlas
@@ -461,8 +461,9 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         self._clear_rows = self._clearance.rows_for([sc])
 
     def _dwa_command(self, px: float, py: float) -> tuple[float, float]:
-        """DWA's ``(v, w)`` now (:func:`vo_gym.core.dwa.dwa_command`, a batch of one): along the global path
-        with the point ``local_goal_distance`` ahead as its local goal, or straight to the goal."""
+        """DWA's ``(v, w)`` now (:func:`vo_gym.core.dwa.dwa_command`'s decision, compiled:
+        :func:`vo_gym.sim.dwa_fast.dwa_fast`, a batch of one): along the global path with the point
+        ``local_goal_distance`` ahead as its local goal, or straight to the goal."""
         cfg = self.config
         cl = self._clearance
         slot, field, circles, bounds = self._clear_rows
@@ -477,9 +478,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
             if ax == 0.0 and ay == 0.0:  # on the lookahead point: the goal instead
                 ax, ay = self._gx - px, self._gy - py
             local = np.array(((px + ax, py + ay),))
-        v, w, _ = dwa_command(
-            self.state[None], cfg.dwa_config, goal, path, cl, indexed=True, local_goal=local
-        )
+        v, w, _ = dwa_fast(self.state[None], cfg.dwa_config, goal, path, cl, local_goal=local)
         return v[0], w[0]
 
     def _rewards(self, rho_g_before: float, contact: bool) -> dict[str, float]:
