@@ -15,7 +15,8 @@ reset as they end:
 2. **The controller's cost per decision** in the native vector env during those rounds: the time of the
    controller's part of a step per robot: for the holonomic robot the APF's direction (``_apf``), for the
    differential-drive robot the command and the period's integration (``_drive``: the APF's direction and
-   the tracking law, or DWA's command; the integration is the same small share in both).
+   the tracking law, or DWA's command; the integration is the same small share in both); its share of the
+   native env's time (the resets included).
 3. **The core's batched rollout** (:func:`vo_gym.core.drive.drive_rollout`): ``--rows`` rows on as many BARN
    worlds (one per row) along their planned global paths, ``--periods`` periods at most, with the APF + VO
    at lam = 0.5 and with DWA (BARN's parameters); periods per second (rows x periods driven / wall time)
@@ -206,12 +207,15 @@ def main(argv: list[str] | None = None) -> int:
             rate_single(single[k], 0.01, seed=99)
     for c in clocks.values():
         c.seconds, c.robots = 0.0, 0
+    vec_wall = dict.fromkeys(VARIANTS, 0.0)  # the native env's measured seconds, for the controller's share
     rv: dict[str, list[float]] = {k: [] for k in VARIANTS}
     rs: dict[str, list[float]] = {k: [] for k in VARIANTS}
     for r in range(args.rounds):
         for k in VARIANTS:
             with _core_dwa(k == NUMPY):
+                t0 = time.perf_counter()
                 rv[k].append(rate_vec(vec[k], args.seconds, seed=r))
+                vec_wall[k] += time.perf_counter() - t0
                 rs[k].append(rate_single(single[k], args.seconds, seed=r))
     base_v = statistics.median(rv["holonomic APF+VO"])
     base_s = statistics.median(rs["holonomic APF+VO"])
@@ -232,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'robot, controller':28s} {'us/decision':>12s} {'x APF':>7s} {'share of a step':>16s}")
     for k in VARIANTS:
         c = clocks[k]
-        share = c.per_decision * statistics.median(rv[k])
+        share = c.seconds / vec_wall[k]
         print(f"{k:28s} {1e6 * c.per_decision:12.2f} {c.per_decision / apf:7.2f} {share:16.0%}")
     print("(holonomic: the APF's direction; diff-drive: the command and the period's integration)")
     for env in [*vec.values(), *single.values()]:

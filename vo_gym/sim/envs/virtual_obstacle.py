@@ -89,6 +89,21 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
     rotates, so they keep their world angles. With ``sensing="exact"``, ``lidar_beams=0`` is allowed
     and leaves the four last entries only.
 
+    With ``robot_model="diff-drive"`` the observation has ``N + 6`` entries: ``N + 2`` is the robot's
+    heading θ (the way it faces, not the last move's direction; the beams keep their world angles), and two
+    more follow:
+
+    | Num   | Observation                                  | Min                    | Max                   |
+    |-------|----------------------------------------------|------------------------|-----------------------|
+    | N + 4 | linear velocity v after the last period, m/s | `drive.min_speed`      | `drive.max_speed`     |
+    | N + 5 | angular velocity ω after the period, rad/s   | -`drive.max_turn_rate` | `drive.max_turn_rate` |
+
+    One step is then one control period (``drive.period``): the controller (``controller="apf"``: the
+    APF's direction through the tracking law; ``"dwa"``: the Dynamic Window Approach, which ignores the
+    action) gives ``(v, ω)``, the core's :func:`vo_gym.core.diffdrive.step` integrates the pose and pymunk
+    moves the disc there with contacts as for the holonomic robot; ``info["state"]`` holds
+    ``(x, y, θ, v, ω)``. docs/env.md, "The differential-drive robot", gives the options.
+
     ## Rewards
 
     Per step: ``progress_weight * (d_before - d_after) / step`` (the progress towards the goal, in
