@@ -164,8 +164,8 @@ def _rasterise(sc: Scenario, resolution: float, pad: float) -> tuple[np.ndarray,
     fx, fy = (xmax - xmin) / h, (ymax - ymin) / h
     if fx * fy > MAX_GRID_CELLS:
         raise ValueError(
-            f"the grid of scenario {sc.name!r} at resolution {h:g} m would have {fx:.0f} x {fy:.0f} cells, more "
-            f"than MAX_GRID_CELLS = {MAX_GRID_CELLS}: use a coarser resolution"
+            f"the grid of scenario {sc.name!r} at resolution {h:g} m would have {fx:.0f} x {fy:.0f} cells, "
+            f"more than MAX_GRID_CELLS = {MAX_GRID_CELLS}: use a coarser resolution"
         )
     nx, ny = max(1, math.ceil(fx - 1e-9)), max(1, math.ceil(fy - 1e-9))
     xs = xmin + (np.arange(nx) + 0.5) * h
@@ -234,8 +234,8 @@ def _end_cell(
     if blocked[row, col]:
         c = float(field.values[row, col])
         raise ValueError(
-            f"{label} {q.tolist()} lies inside the obstacles inflated by {inflation:g} m ({why}): its clearance "
-            f"on the grid is {c:.3g} m, {inflation - c:.3g} m short"
+            f"{label} {q.tolist()} lies inside the obstacles inflated by {inflation:g} m ({why}): its "
+            f"clearance on the grid is {c:.3g} m, {inflation - c:.3g} m short"
         )
     return row, col
 
@@ -410,8 +410,8 @@ def plan_global_path(
     cumulative, _ = mcp.find_costs([start], [goal])
     if not np.isfinite(cumulative[goal]):
         raise ValueError(
-            f"no path from the start {sc.start.tolist()} to the goal {sc.goal.tolist()} of scenario {sc.name!r} "
-            f"keeps {inflation:g} m ({why}) from the obstacles, on a grid of {h:g} m"
+            f"no path from the start {sc.start.tolist()} to the goal {sc.goal.tolist()} of scenario "
+            f"{sc.name!r} keeps {inflation:g} m ({why}) from the obstacles, on a grid of {h:g} m"
         )
     cells = np.asarray(mcp.traceback(goal))
     if len(cells) == 1:  # the start and the goal share a cell

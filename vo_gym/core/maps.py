@@ -305,8 +305,8 @@ def _parameters(path: Path, data: dict) -> dict[str, Any]:
     free = _number(where, data, "free_thresh")
     if not 0.0 <= free < occ <= 1.0:
         raise ValueError(
-            f"{where}: expected 0 <= free_thresh < occupied_thresh <= 1, got free_thresh {data['free_thresh']!r} "
-            f"and occupied_thresh {data['occupied_thresh']!r}"
+            f"{where}: expected 0 <= free_thresh < occupied_thresh <= 1, got free_thresh "
+            f"{data['free_thresh']!r} and occupied_thresh {data['occupied_thresh']!r}"
         )
     mode = data.get("mode", "trinary")
     if mode not in MAP_MODES:
@@ -343,7 +343,8 @@ def _read_image(path: Path, where: str) -> tuple[np.ndarray, np.ndarray | None, 
         w, h = im.size
         if w * h > MAX_MAP_CELLS:
             raise ValueError(
-                f"{where}: its image {name!r} is {w} x {h} = {w * h} cells, more than MAX_MAP_CELLS = {MAX_MAP_CELLS}"
+                f"{where}: its image {name!r} is {w} x {h} = {w * h} cells, more than MAX_MAP_CELLS = "
+                f"{MAX_MAP_CELLS}"
             )
         if w == 0 or h == 0:
             raise ValueError(f"{where}: its image {name!r} is empty ({w} x {h})")
@@ -489,7 +490,8 @@ def _check_point(label: str, value: Any, m: OccupancyMap, obs: dict[str, Any]) -
     row, col = (int(v) for v in m.world_to_cell(q[0], q[1]))
     if obs["mask"][row, col]:
         raise ValueError(
-            f"{label} {q.tolist()} is inside an obstacle of the map {m.name!r} (its cell, row {row} col {col}, is one)"
+            f"{label} {q.tolist()} is inside an obstacle of the map {m.name!r} (its cell, row {row} "
+            f"col {col}, is one)"
         )
     if len(obs["radii"]):
         rho = np.hypot(*(obs["centers"] - q).T) - obs["radii"]
@@ -497,8 +499,8 @@ def _check_point(label: str, value: Any, m: OccupancyMap, obs: dict[str, Any]) -
         if rho[k] <= 0:
             r, c = (int(v) for v in m.world_to_cell(*obs["centers"][k]))
             raise ValueError(
-                f"{label} {q.tolist()} is inside an obstacle of the map {m.name!r} ({-rho[k]:.3g} m inside the "
-                f"circle of the obstacle cell row {r} col {c})"
+                f"{label} {q.tolist()} is inside an obstacle of the map {m.name!r} ({-rho[k]:.3g} m inside "
+                f"the circle of the obstacle cell row {r} col {c})"
             )
     return q
 
@@ -589,10 +591,11 @@ def map_scenario(
                     q_goal = other
                 break
         if q_start is None or q_goal is None:
+            missing, known = ("goal", "start") if q_goal is None else ("start", "goal")
             what = (
                 f"a start and a goal ({max_attempts} draws, seed {0 if seed is None else seed})"
                 if fixed is None
-                else f"a {'goal' if q_goal is None else 'start'} for the {'start' if q_goal is None else 'goal'} {fixed.tolist()}"
+                else f"a {missing} for the {known} {fixed.tolist()}"
             )
             raise ValueError(
                 f"map {m.name!r}: found no {what} with a clearance >= {min_clearance:g} m, at least "

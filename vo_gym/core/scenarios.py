@@ -546,7 +546,8 @@ def scenario_set(spec: str | Path | Scenario | Iterable[str | Path | Scenario]) 
             items = list(spec)
         except TypeError:
             raise ValueError(
-                f"scenario set must be one of {list(SCENARIO_SETS)}, a scenario or a list of them, got {spec!r}"
+                f"scenario set must be one of {list(SCENARIO_SETS)}, a scenario or a list of them, "
+                f"got {spec!r}"
             ) from None
         if not items:
             raise ValueError("scenario set must not be empty")
