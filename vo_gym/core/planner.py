@@ -424,10 +424,19 @@ class _WorkingSet:
         has_box: bool = False,
         guide: _GuideState | None = None,
     ) -> None:
+        self._start(start_x, start_y, c_field, c_vo, idx, n_obs, shared, per_row, par, has_box, guide)
+        self.has_radius = has_radius  # else rho is dist: no subtraction
+        self.geo = np.empty((0, idx.size))
+        self.obs_per_row = isinstance(obstacles, np.ndarray)
+        self.obs = obstacles  # (4, n, size) when per row: cx, cy, rad, reach
+        self.cx, self.cy, self.rad, self.reach = obstacles
+
+    def _start(self, x, y, c_field, c_vo, idx, n_obs, shared, per_row, par, has_box, guide) -> None:
+        """The state at the start ``(x, y)`` and the constants, shared and per row (both engines)."""
         self.guide = guide
         self.state = np.empty((len(self.STATE), idx.size))
-        self.state[0] = start_x
-        self.state[1] = start_y
+        self.state[0] = x
+        self.state[1] = y
         self.state[2] = c_field
         self.state[3] = c_vo
         self.state[4:8] = 0.0
@@ -437,13 +446,8 @@ class _WorkingSet:
         self.collided = np.zeros(idx.size, dtype=bool)
         self.near: np.ndarray | None = None  # positions of the rows near an obstacle (None: not known)
         self.n_obs = n_obs
-        self.has_radius = has_radius  # else rho is dist: no subtraction
-        self.geo = np.empty((0, idx.size))
         self.__dict__.update(shared)  # the shared constants (with "box" when no constant is per row)
         self.per_row, self.par, self.has_box = per_row, par, has_box  # par: (len(per_row), size)
-        self.obs_per_row = isinstance(obstacles, np.ndarray)
-        self.obs = obstacles  # (4, n, size) when per row: cx, cy, rad, reach
-        self.cx, self.cy, self.rad, self.reach = obstacles
         if par is not None:
             self._bind_par()
         self._bind_state()
@@ -811,24 +815,7 @@ class _BlockSet(_WorkingSet):
         has_box: bool = False,
         guide: _GuideState | None = None,
     ) -> None:
-        self.guide = guide
-        self.state = np.empty((len(self.STATE), idx.size))
-        self.state[0] = start_x
-        self.state[1] = start_y
-        self.state[2] = c_field
-        self.state[3] = c_vo
-        self.state[4:8] = 0.0
-        self.state[8] = np.inf
-        self.idx = idx
-        self.size = idx.size
-        self.collided = np.zeros(idx.size, dtype=bool)
-        self.near = None
-        self.n_obs = blocks.N
-        self.__dict__.update(shared)
-        self.per_row, self.par, self.has_box = per_row, par, has_box
-        if par is not None:
-            self._bind_par()
-        self._bind_state()
+        self._start(start_x, start_y, c_field, c_vo, idx, blocks.N, shared, per_row, par, has_box, guide)
         self.blocks = blocks
         self.world = world
         self.wf = blocks.world_f[world].T.copy()  # (3, m): ox, oy, 1 / cell
