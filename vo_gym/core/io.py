@@ -19,7 +19,8 @@ from __future__ import annotations
 import glob
 import os
 import tempfile
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
@@ -43,6 +44,26 @@ def _current_umask() -> int:
 _UMASK = _current_umask()
 
 
+@contextmanager
+def _replacing(path: Path, suffix: str = "") -> Iterator[tuple[int, str]]:
+    """A temporary file ``.{name}.XXXX.tmp{suffix}`` beside ``path`` (the folder created if needed), as
+    ``(fd, name)``: it becomes ``path`` by a rename when the block ends, and is removed when the block
+    raises or is interrupted."""
+    if path.is_dir():
+        raise ValueError(f"path {str(path)!r} is a directory, expected a file name")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{suffix}", dir=path.parent)
+    try:
+        yield fd, tmp
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
 def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes | str) -> Path:
     """Write ``path`` atomically; ``content`` is text (UTF-8), bytes, or a function writing to a binary file.
 
@@ -50,11 +71,7 @@ def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes |
     no temporary file behind.
     """
     p = Path(path)
-    if p.is_dir():
-        raise ValueError(f"path {str(p)!r} is a directory, expected a file name")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
+    with _replacing(p) as (fd, tmp):
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the usual mode
         with os.fdopen(fd, "wb") as fh:
             if isinstance(content, str):
@@ -65,13 +82,6 @@ def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes |
                 content(fh)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
     return p
 
 
@@ -89,23 +99,12 @@ def save_atomic(path: str | Path, save: Callable[[str], None], *, suffix: str = 
     interrupted (Ctrl-C, the command line's SIGTERM).
     """
     p = Path(path)
-    if p.is_dir():
-        raise ValueError(f"path {str(p)!r} is a directory, expected a file name")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=f".tmp{suffix}", dir=p.parent)
-    os.close(fd)
-    try:
+    with _replacing(p, suffix) as (fd, tmp):
+        os.close(fd)
         save(tmp)
         os.chmod(tmp, 0o666 & ~_UMASK)  # as an ordinary file (mkstemp, and some writers, make it private)
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
     return p
 
 
