@@ -3,7 +3,6 @@
 import math
 import multiprocessing
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -11,6 +10,7 @@ from concurrent.futures import Future
 from pathlib import Path
 
 import pytest
+from _processes import alive, kill_survivors, wait_for
 
 from vo_gym.agents.pool import hand_over_finished, run_tasks
 
@@ -113,14 +113,6 @@ def _stubborn_module(folder: Path) -> None:
     )
 
 
-def _alive(pid: int) -> bool:
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat[stat.rindex(")") + 2] != "Z"
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.integration
 def test_workers_that_ignore_sigterm_and_hold_the_gil_end_with_their_killed_parent(
@@ -144,15 +136,12 @@ def test_workers_that_ignore_sigterm_and_hold_the_gil_end_with_their_killed_pare
             time.sleep(0.05)
         parent.kill()
         parent.wait(timeout=hang_timeout)
-        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not any(_alive(w) for w in workers), "workers outlived their parent"
+        wait_for(lambda: not any(alive(w) for w in workers), hang_timeout, poll=0.05)
+        assert not any(alive(w) for w in workers), "workers outlived their parent"
     finally:
         if parent.poll() is None:
             parent.kill()
-        for w in workers:
-            if _alive(w):
-                os.kill(w, signal.SIGKILL)
+        kill_survivors(workers)
 
 
 @pytest.mark.integration
@@ -184,8 +173,6 @@ except KeyboardInterrupt:
     )
     try:
         assert res.stdout.split() == ["interrupted", "0"], res.stderr
-        assert not any(_alive(int(p.name)) for p in marks.iterdir())
+        assert not any(alive(int(p.name)) for p in marks.iterdir())
     finally:
-        for p in marks.iterdir():
-            if _alive(int(p.name)):
-                os.kill(int(p.name), signal.SIGKILL)
+        kill_survivors(int(p.name) for p in marks.iterdir())

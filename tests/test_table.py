@@ -8,10 +8,10 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from _processes import alive, kill_survivors, wait_for
 
 import vo_gym.agents.tuning.table as table
 from vo_gym.agents.tuning.base import get_tuner
@@ -88,17 +88,6 @@ def test_torn_last_line_is_cut_and_recomputed(tmp_path):
     assert _strip(res["rows"]) == _strip(full)
 
 
-def _wait_for(condition, seconds: float, poll: float = 0.02) -> bool:
-    """Poll ``condition()`` until it holds (True) or ``seconds`` have passed (False): a wait for an
-    event, whose bound (:func:`hang_timeout`) is only there to end a test that would hang."""
-    deadline = time.monotonic() + seconds
-    while not condition():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(poll)
-    return True
-
-
 @pytest.mark.extra("tune", "plot")
 @pytest.mark.integration
 def test_killed_table_run_resumes_without_duplicates(paper_robot, tmp_path, hang_timeout):
@@ -120,7 +109,7 @@ def test_killed_table_run_resumes_without_duplicates(paper_robot, tmp_path, hang
         return csv.exists() and len(csv.read_text().splitlines()) >= 4  # header + 3 rows
 
     try:
-        assert _wait_for(three_rows, hang_timeout, poll=0.01)
+        assert wait_for(three_rows, hang_timeout, poll=0.01)
         os.killpg(proc.pid, signal.SIGKILL)
     finally:
         proc.wait(timeout=hang_timeout)
@@ -267,14 +256,6 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return state[state.rindex(")") + 2] != "Z"
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
 @pytest.mark.extra("tune")
@@ -297,20 +278,18 @@ def test_workers_exit_when_their_parent_dies(tmp_path, sig, hang_timeout):
         return len(workers) >= 2
 
     try:
-        _wait_for(two_workers, hang_timeout, poll=0.05)
+        wait_for(two_workers, hang_timeout, poll=0.05)
         assert len(workers) == 2
         os.kill(proc.pid, sig)
         proc.wait(timeout=hang_timeout)
         # the workers end when the parent does (its SIGTERM handler ends them; on its SIGKILL the kernel's
         # death signal or their watchdog): each of them is hours from the end of its row
-        _wait_for(lambda: not any(_alive(w) for w in workers), hang_timeout, poll=0.05)
-        assert not any(_alive(w) for w in workers), "workers outlived their parent"
+        wait_for(lambda: not any(alive(w) for w in workers), hang_timeout, poll=0.05)
+        assert not any(alive(w) for w in workers), "workers outlived their parent"
     finally:
         if proc.poll() is None:
             proc.kill()
-        for w in workers:
-            if _alive(w):
-                os.kill(w, signal.SIGKILL)
+        kill_survivors(workers)
 
 
 # -- grid tables in batches (tune_rows) ------------------------------------------------------------
@@ -474,7 +453,7 @@ def test_an_interrupted_parallel_table_keeps_its_rows_and_resumes_to_the_uninter
     )
     csv = out.with_suffix(".csv")
     try:
-        assert _wait_for(lambda: csv.exists() and len(csv.read_text().splitlines()) >= 2, hang_timeout)
+        assert wait_for(lambda: csv.exists() and len(csv.read_text().splitlines()) >= 2, hang_timeout)
         os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)
         _, err = proc.communicate(timeout=hang_timeout)
     finally:
