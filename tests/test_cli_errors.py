@@ -9,22 +9,11 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from _cli import fails
 
 from vo_gym.app.cli import main
 
 ROBOT = ["--diameter", "0.3", "--margin", "0.113", "--step", "0.1"]
-
-
-def _fails(capsys, argv: list[str], match: str) -> str:
-    """Run ``vo-gym ARGV``: a non-zero exit and exactly one line on stderr containing ``match``."""
-    rc = main(argv)
-    out, err = capsys.readouterr()
-    lines = err.strip().splitlines()
-    assert rc != 0, (argv, out, err)
-    assert len(lines) == 1 and "Traceback" not in err, err
-    assert lines[0].startswith(f"vo-gym {argv[0]}: error: "), lines[0]
-    assert match in lines[0], lines[0]
-    return out
 
 
 def _scenario(tmp_path: Path, data: dict, name: str = "s.json") -> str:
@@ -44,7 +33,7 @@ def test_an_unreadable_scenario_file(capsys, tmp_path, monkeypatch):
         return real(self)
 
     monkeypatch.setattr(Path, "read_bytes", refuse)
-    _fails(capsys, ["tune", *ROBOT, "--scenario", path], "cannot read scenario file")
+    fails(capsys, ["tune", *ROBOT, "--scenario", path], "cannot read scenario file")
 
 
 @pytest.mark.parametrize(
@@ -69,21 +58,21 @@ def test_an_unreadable_scenario_file(capsys, tmp_path, monkeypatch):
     ],
 )
 def test_bad_scenario_files(capsys, tmp_path, data, match):
-    _fails(capsys, ["tune", *ROBOT, "--scenario", _scenario(tmp_path, data)], match)
+    fails(capsys, ["tune", *ROBOT, "--scenario", _scenario(tmp_path, data)], match)
 
 
 def test_a_scenario_path_that_is_a_directory(capsys, tmp_path):
-    _fails(capsys, ["tune", *ROBOT, "--scenario", str(tmp_path)], "is a directory")
+    fails(capsys, ["tune", *ROBOT, "--scenario", str(tmp_path)], "is a directory")
     (tmp_path / "d.json").mkdir()
-    _fails(capsys, ["tune", *ROBOT, "--scenario", str(tmp_path / "d.json")], "is a directory")
+    fails(capsys, ["tune", *ROBOT, "--scenario", str(tmp_path / "d.json")], "is a directory")
 
 
 def test_a_robot_overlapping_an_obstacle_at_its_start(capsys, tmp_path):
     path = _scenario(
         tmp_path, {"start": [0, 0], "goal": [2, 0], "obstacles": [{"center": [0, 0.2], "radius": 0.1}]}
     )
-    _fails(capsys, ["tune", *ROBOT, "--scenario", path], "overlaps obstacle 0")
-    _fails(capsys, ["check-lambda", "--lam", "0.5", *ROBOT, "--scenario", path], "overlaps obstacle 0")
+    fails(capsys, ["tune", *ROBOT, "--scenario", path], "overlaps obstacle 0")
+    fails(capsys, ["check-lambda", "--lam", "0.5", *ROBOT, "--scenario", path], "overlaps obstacle 0")
 
 
 # -- nonsense robots and budgets ----------------------------------------------------------------------------
@@ -96,22 +85,22 @@ def test_a_robot_overlapping_an_obstacle_at_its_start(capsys, tmp_path):
     ],
 )
 def test_robots_beyond_the_documented_caps(capsys, robot, match):
-    _fails(capsys, ["tune", *robot], match)
+    fails(capsys, ["tune", *robot], match)
 
 
 def test_work_beyond_the_caps_is_refused_in_one_line(capsys, tmp_path):
-    _fails(capsys, ["tune", "--diameter", "0.3", "--margin", "0.113", "--step", "1e-300"], "step must be >=")
-    _fails(capsys, ["tune", *ROBOT, "--resolution", "1e-9"], "more than the cap of 1000001")
-    _fails(capsys, ["tune", *ROBOT, "--budget", "1000000000"], "more than the cap of 1000001")
-    _fails(
+    fails(capsys, ["tune", "--diameter", "0.3", "--margin", "0.113", "--step", "1e-300"], "step must be >=")
+    fails(capsys, ["tune", *ROBOT, "--resolution", "1e-9"], "more than the cap of 1000001")
+    fails(capsys, ["tune", *ROBOT, "--budget", "1000000000"], "more than the cap of 1000001")
+    fails(
         capsys, ["tune", *ROBOT, "--params", "lam,eta,rho0", "--budget", "1000000000000"], "has 1e+12 points"
     )
-    _fails(
+    fails(
         capsys,
         [*"table --diameters 0.1:0.3:1e-9 --steps 0.1 --margins 0.1 --out".split(), str(tmp_path / "t")],
         "more than the cap of 10000 per axis",
     )
-    _fails(
+    fails(
         capsys,
         [
             *"table --diameters 0.3 --steps 0.1 --margins 0.1 --resolution 1e-9 --out".split(),
@@ -127,10 +116,10 @@ def test_work_beyond_the_caps_is_refused_in_one_line(capsys, tmp_path):
 def test_an_output_below_a_file(capsys, tmp_path):
     (tmp_path / "afile").write_text("x")
     table = ["table", "--diameters", "0.3", "--steps", "0.1", "--margins", "0.1", "--workers", "1"]
-    _fails(capsys, [*table, "--out", str(tmp_path / "afile" / "sub")], "afile")
-    out = _fails(capsys, ["tune", *ROBOT, "--plot", str(tmp_path / "afile" / "a6.png")], "afile")
+    fails(capsys, [*table, "--out", str(tmp_path / "afile" / "sub")], "afile")
+    out = fails(capsys, ["tune", *ROBOT, "--plot", str(tmp_path / "afile" / "a6.png")], "afile")
     assert "lambda*    0.46" in out  # the result is printed before the failing write
-    out = _fails(capsys, ["tune", *ROBOT, "--json", "--history", str(tmp_path / "afile" / "h.csv")], "afile")
+    out = fails(capsys, ["tune", *ROBOT, "--json", "--history", str(tmp_path / "afile" / "h.csv")], "afile")
     assert json.loads(out)["lambda"] == 0.46
 
 
@@ -152,10 +141,10 @@ def test_a_read_only_output_directory(capsys, tmp_path, monkeypatch):
 
     monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
     monkeypatch.setattr(os, "open", open_)
-    out = _fails(capsys, ["tune", *ROBOT, "--plot", str(ro / "a6.png")], "Permission denied")
+    out = fails(capsys, ["tune", *ROBOT, "--plot", str(ro / "a6.png")], "Permission denied")
     assert "lambda*    0.46" in out
     table = ["table", "--diameters", "0.3", "--steps", "0.1", "--margins", "0.1", "--workers", "1"]
-    _fails(capsys, [*table, "--out", str(ro / "lam")], "Permission denied")
+    fails(capsys, [*table, "--out", str(ro / "lam")], "Permission denied")
 
 
 # -- the lam table's journal ---------------------------------------------------------------------------------
@@ -173,13 +162,13 @@ def test_a_corrupt_table_csv_names_the_file_and_the_line(capsys, tmp_path):
     bad = lines[2].split(",")
     bad[col] = "maybe"
     csv.write_text("\n".join([lines[0], lines[1], ",".join(bad)]) + "\n")
-    _fails(capsys, argv, f"{str(csv)!r}, line 3: column 'reached' must be true or false, got 'maybe'")
+    fails(capsys, argv, f"{str(csv)!r}, line 3: column 'reached' must be true or false, got 'maybe'")
     bad = lines[1].split(",")
     bad[header.index("lambda")] = "abc"
     csv.write_text("\n".join([lines[0], ",".join(bad)]) + "\n")
-    _fails(capsys, argv, "line 2: column 'lambda' must be a number, got 'abc'")
+    fails(capsys, argv, "line 2: column 'lambda' must be a number, got 'abc'")
     csv.write_text("\n".join([lines[0], "0.3,0.1"]) + "\n")
-    _fails(capsys, argv, "line 2: 2 fields, expected")
+    fails(capsys, argv, "line 2: 2 fields, expected")
 
 
 def test_a_table_with_other_settings_on_the_same_output_is_refused(capsys, tmp_path):
@@ -189,7 +178,7 @@ def test_a_table_with_other_settings_on_the_same_output_is_refused(capsys, tmp_p
     ]
     assert main(argv) == 0
     capsys.readouterr()
-    _fails(capsys, [*argv, "--collision-blind"], "was started with other settings")
+    fails(capsys, [*argv, "--collision-blind"], "was started with other settings")
 
 
 # -- missing optional dependencies ------------------------------------------------------------------
@@ -208,7 +197,7 @@ def test_a_tuner_without_its_package_says_which_extra(capsys, monkeypatch, metho
         return real(name, *args, **kwargs)
 
     monkeypatch.setattr(importlib, "import_module", missing)
-    _fails(
+    fails(
         capsys,
         ["tune", *ROBOT, "--method", method],
         f"needs {module}, which is not installed: pip install 'vo-gym[tune]'",

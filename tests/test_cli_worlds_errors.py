@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli import fails
 from PIL import Image
 
-from vo_gym.app.cli import main
 from vo_gym.core.maps import map_scenario
 
 JACKAL = ["--diameter", "0.43", "--step", "0.1", "--margin", "0.05"]
@@ -36,16 +36,6 @@ def _argv(command: str, tmp_path: Path, *scenario: str) -> list[str]:
 COMMANDS = ["tune", "table", "check-lambda", "barn"]
 
 
-def _fails(capsys, argv: list[str], match: str) -> None:
-    rc = main(argv)
-    out, err = capsys.readouterr()
-    lines = err.strip().splitlines()
-    assert rc != 0, (argv, out, err)
-    assert len(lines) == 1 and "Traceback" not in err, err
-    assert lines[0].startswith(f"vo-gym {argv[0]}: error: "), lines[0]
-    assert match in lines[0], (match, lines[0])
-
-
 def _map(tmp_path: Path, text: str = GOOD_YAML, image: bytes | None = None) -> str:
     if image is None:
         Image.fromarray(np.full((40, 40), 254, dtype=np.uint8)).save(tmp_path / "m.pgm")
@@ -58,21 +48,21 @@ def _map(tmp_path: Path, text: str = GOOD_YAML, image: bytes | None = None) -> s
 @pytest.mark.parametrize("command", COMMANDS)
 def test_a_missing_map_file(capsys, tmp_path, command):
     path = str(tmp_path / "nope.yaml")
-    _fails(capsys, _argv(command, tmp_path, "--scenario", path), f"map file {path!r} does not exist")
+    fails(capsys, _argv(command, tmp_path, "--scenario", path), f"map file {path!r} does not exist")
     assert not (tmp_path / "t.csv").exists()  # the table wrote nothing
 
 
 @pytest.mark.parametrize("command", COMMANDS)
 def test_a_malformed_map_file(capsys, tmp_path, command):
     path = _map(tmp_path, "image: [\n")
-    _fails(capsys, _argv(command, tmp_path, "--scenario", path), f"map file {path!r} is malformed YAML")
+    fails(capsys, _argv(command, tmp_path, "--scenario", path), f"map file {path!r} is malformed YAML")
 
 
 @pytest.mark.parametrize("command", COMMANDS)
 def test_an_image_that_does_not_match_its_yaml(capsys, tmp_path, command):
     # the image's header says 40 x 40 cells, it holds 10 bytes of them
     path = _map(tmp_path, image=b"P5\n40 40\n255\n" + bytes(10))
-    _fails(capsys, _argv(command, tmp_path, "--scenario", path), "its image 'm.pgm' cannot be decoded")
+    fails(capsys, _argv(command, tmp_path, "--scenario", path), "its image 'm.pgm' cannot be decoded")
 
 
 @pytest.fixture(scope="module")
@@ -88,13 +78,13 @@ def depot_wall() -> list[float]:
 def test_a_start_or_goal_inside_an_obstacle_or_outside_the_map(capsys, tmp_path, command, depot_wall):
     wall = f"{depot_wall[0]},{depot_wall[1]}"
     argv = _argv(command, tmp_path, "--scenario", "map:depot", "--start", wall, "--goal", "20,10")
-    _fails(capsys, argv, f"start {depot_wall} is inside an obstacle of the map 'depot'")
+    fails(capsys, argv, f"start {depot_wall} is inside an obstacle of the map 'depot'")
     argv = _argv(command, tmp_path, "--scenario", "map:depot", "--start", "1,1", "--goal=-1,1")
-    _fails(capsys, argv, "goal [-1.0, 1.0] lies outside the map 'depot', whose extent is x 0..30.2")
+    fails(capsys, argv, "goal [-1.0, 1.0] lies outside the map 'depot', whose extent is x 0..30.2")
     argv = _argv(command, tmp_path, "--scenario", "map:depot", "--start", "1,x", "--goal", "2,2")
-    _fails(capsys, argv, "--start must be two numbers X,Y (metres), got '1,x'")
+    fails(capsys, argv, "--start must be two numbers X,Y (metres), got '1,x'")
     argv = _argv(command, tmp_path, "--scenario", "paper-a3", "--pairs", "3")
-    _fails(capsys, argv, "pairs apply to a map scenario")
+    fails(capsys, argv, "pairs apply to a map scenario")
 
 
 @pytest.mark.parametrize("command", COMMANDS)
@@ -107,17 +97,17 @@ def test_no_global_path_between_start_and_goal(capsys, tmp_path, command):
     argv = _argv(command, tmp_path, "--scenario", str(path))
     if command != "barn":  # the benchmark always plans the global path; the others along it only
         argv += ["--guide", "global-path"]
-    _fails(capsys, argv, "no path from the start [0.0, 0.0] to the goal [3.0, 0.0] of scenario 'ring'")
+    fails(capsys, argv, "no path from the start [0.0, 0.0] to the goal [3.0, 0.0] of scenario 'ring'")
 
 
 @pytest.mark.parametrize("command", COMMANDS)
 def test_a_barn_index_out_of_range(capsys, tmp_path, command):
-    _fails(
+    fails(
         capsys,
         _argv(command, tmp_path, "--scenario", "barn:300"),
         "BARN world index must be an integer in 0..299, got 300",
     )
-    _fails(capsys, _argv(command, tmp_path, "--scenario", "barn:-1"), "barn:-1")
+    fails(capsys, _argv(command, tmp_path, "--scenario", "barn:-1"), "barn:-1")
 
 
 @pytest.mark.parametrize(
@@ -131,7 +121,7 @@ def test_a_barn_index_out_of_range(capsys, tmp_path, command):
     ],
 )
 def test_bad_mode_and_pair_arguments(capsys, argv, match):
-    _fails(capsys, ["tune", *JACKAL, *argv], match)
+    fails(capsys, ["tune", *JACKAL, *argv], match)
 
 
 @pytest.mark.parametrize(
@@ -146,4 +136,4 @@ def test_bad_mode_and_pair_arguments(capsys, argv, match):
     ],
 )
 def test_bad_barn_arguments(capsys, argv, match):
-    _fails(capsys, ["barn", *argv], match)
+    fails(capsys, ["barn", *argv], match)
