@@ -12,6 +12,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from _scenarios import WALLED
 from gymnasium.wrappers import TimeLimit
 
 import vo_gym  # noqa: F401  (registers the envs)
@@ -1189,17 +1190,12 @@ def test_bad_real_world_reset_options_are_one_line(options, match):
 
 
 def test_no_global_path_is_refused_at_reset_in_one_line():
-    walled = Scenario(
-        name="walled", start=(0.0, 0.0), goal=(4.0, 0.0),
-        centers=[(2.0, y) for y in np.arange(-3, 3.01, 0.1)],
-        radii=[0.1] * 61, bounds=(-1.0, -3.0, 5.0, 3.0),
-    )  # fmt: skip
     with pytest.raises(ValueError, match="guide='global-path' on scenario 'walled': no path") as exc:
-        VirtualObstacleEnv(walled, guide="global-path", lam=0.5)
+        VirtualObstacleEnv(WALLED, guide="global-path", lam=0.5)
     assert "\n" not in str(exc.value)
     env = VirtualObstacleEnv("paper-a3", guide="global-path", lam=0.5)
     with pytest.raises(ValueError, match="no path"):
-        env.reset(options={"scenario": walled})
+        env.reset(options={"scenario": WALLED})
 
 
 @pytest.mark.parametrize("name, lam", [("barn:17", 0.5), ("barn:40", 0.3), ("barn:121", 0.8)])

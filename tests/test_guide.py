@@ -3,6 +3,7 @@ core's reference (vo_gym.core.global_path.lookahead), bit for bit."""
 
 import numpy as np
 import pytest
+from _scenarios import WALLED
 
 from vo_gym.core.config import RobotConfig
 from vo_gym.core.global_path import lookahead, plan_global_path
@@ -69,12 +70,7 @@ def test_path_for_plans_once_per_scenario_and_robot(monkeypatch):
 
 
 def test_no_path_is_one_line_naming_the_scenario():
-    wall = Scenario(
-        name="walled", start=(0.0, 0.0), goal=(4.0, 0.0),
-        centers=[(2.0, y) for y in np.arange(-3, 3.01, 0.1)],
-        radii=[0.1] * 61, bounds=(-1.0, -3.0, 5.0, 3.0),
-    )  # fmt: skip
     with pytest.raises(ValueError) as exc:
-        path_for(wall, RobotConfig())
+        path_for(WALLED, RobotConfig())
     assert "guide='global-path' on scenario 'walled'" in str(exc.value) and "no path" in str(exc.value)
     assert "\n" not in str(exc.value)
