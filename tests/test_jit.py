@@ -50,17 +50,22 @@ def _unwritable_install(tmp_path, repo_root):
     return root, env
 
 
-@pytest.mark.integration
-def test_a_read_only_install_compiles_without_a_cache_and_warns_once(tmp_path, repo_root):
-    root, env = _unwritable_install(tmp_path, repo_root)
-    out = subprocess.run(
+def _run_child(root, env, cwd) -> subprocess.CompletedProcess:
+    """:data:`_CHILD` run on the install ``root`` with the environment ``env``."""
+    return subprocess.run(
         [sys.executable, "-c", _CHILD, str(root)],
         env=env,
-        cwd=tmp_path,
+        cwd=cwd,
         capture_output=True,
         text=True,
         timeout=600,
     )
+
+
+@pytest.mark.integration
+def test_a_read_only_install_compiles_without_a_cache_and_warns_once(tmp_path, repo_root):
+    root, env = _unwritable_install(tmp_path, repo_root)
+    out = _run_child(root, env, tmp_path)
     assert out.returncode == 0, out.stderr
     count, caching, steps, message = out.stdout.strip().split(" ", 3)
     assert count == "1" and caching == "False" and steps == "1"
@@ -71,14 +76,7 @@ def test_a_read_only_install_compiles_without_a_cache_and_warns_once(tmp_path, r
 def test_a_writable_cache_directory_is_used_without_a_warning(tmp_path, repo_root):
     root, env = _unwritable_install(tmp_path, repo_root)
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba-cache")
-    out = subprocess.run(
-        [sys.executable, "-c", _CHILD, str(root)],
-        env=env,
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    out = _run_child(root, env, tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split()[:3] == ["0", "True", "1"]
     assert any(f.suffix in (".nbi", ".nbc") for f in (tmp_path / "numba-cache").rglob("*"))
