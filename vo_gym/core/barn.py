@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from vo_gym.core.io import check_input_file
 from vo_gym.core.scenarios import Scenario
 
 __all__ = [
@@ -293,10 +294,7 @@ def read_barn_world(path: str | Path) -> Scenario:
 
     p = Path(path)
     where = f"BARN world file {str(p)!r}"
-    if p.is_dir():
-        raise ValueError(f"{where} is a directory: expected a .world file")
-    if not p.is_file():
-        raise ValueError(f"{where} does not exist")
+    check_input_file(p, where, "a .world file")
     try:
         size = p.stat().st_size
         if size > MAX_WORLD_FILE_BYTES:

@@ -12,6 +12,9 @@ before it computes anything, and is refused when one of them exists, unless it w
 them (``--overwrite``) or the file is its own (a run it resumes: the command says how it knows, e.g.
 the table's ``FILE.meta.json``). Output names are taken literally (:func:`stem_files`): ``lam_0.1``
 is the stem of ``lam_0.1.csv``, not of ``lam_0.csv``.
+
+An input file that a user names (a map, a world) is checked by :func:`check_input_file` before it is
+read: a folder or a missing file is refused in one line.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ __all__ = [
     "check_new_files",
     "ExistingFileError",
     "stem_files",
+    "check_input_file",
 ]
 
 
@@ -184,3 +188,12 @@ def remove_stale_temporaries(directory: str | Path, names: Iterable[str]) -> lis
                 continue
             removed.append(tmp)
     return removed
+
+
+def check_input_file(path: Path, where: str, expected: str) -> None:
+    """Refuse in one line a ``path`` that is a directory (``expected``: what it should be) or that does not
+    exist; ``where`` names the file in the message (``f"map file {str(path)!r}"``)."""
+    if path.is_dir():
+        raise ValueError(f"{where} is a directory: expected {expected}")
+    if not path.is_file():
+        raise ValueError(f"{where} does not exist")

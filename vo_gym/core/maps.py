@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from vo_gym.core.io import check_input_file
 from vo_gym.core.scenarios import MAX_COORDINATE, Scenario
 
 __all__ = [
@@ -252,10 +253,7 @@ def _read_yaml(path: Path) -> dict:
     import yaml
 
     where = f"map file {str(path)!r}"
-    if path.is_dir():
-        raise ValueError(f"{where} is a directory: expected a map_server .yaml file")
-    if not path.is_file():
-        raise ValueError(f"{where} does not exist")
+    check_input_file(path, where, "a map_server .yaml file")
     try:
         with path.open("rb") as fh:
             raw = fh.read(MAX_YAML_BYTES + 1)
