@@ -278,16 +278,9 @@ class Lidar:
         return out
 
     # -- the scan ----------------------------------------------------------------------------------
-    def scan(
-        self,
-        ex: Sequence[float],
-        ey: Sequence[float],
-        dist: Sequence[float],
-        rho: Sequence[float],
-        radii: Sequence[float],
-        walls: Sequence[float] | None = None,
-    ) -> LidarReading:
-        """Scan, given the obstacles' true geometry from :func:`exact_geometry`.
+    def scan(self, ex, ey, dist, rho, radii, walls=None) -> LidarReading:
+        """Scan, given the obstacles' true geometry from :func:`exact_geometry` (the arguments of
+        :meth:`sense`).
 
         The simulator knows the geometry; the reading is what the beams would measure of it.
         ``walls`` are the beams' wall ranges (:meth:`wall_ranges`), or none.
