@@ -911,15 +911,18 @@ def _span_near(u, gx, gy, r, d, per_rad, half, margin):  # pragma: no cover - co
 
 
 @njit(inline="always")
-def _sort_small(a, n):  # pragma: no cover - compiled
-    """``a[:n]`` sorted in place (insertion sort: a few dozen entries)."""
-    for i in range(1, n):
-        v = a[i]
-        j = i - 1
-        while j >= 0 and a[j] > v:
-            a[j + 1] = a[j]
-            j -= 1
-        a[j + 1] = v
+def _sort_head(a, n):  # pragma: no cover - compiled
+    """``a[:n]`` sorted in place: an insertion sort up to 32 entries (a few dozen), numpy's sort beyond."""
+    if n <= 32:
+        for i in range(1, n):
+            v = a[i]
+            j = i - 1
+            while j >= 0 and a[j] > v:
+                a[j + 1] = a[j]
+                j -= 1
+            a[j + 1] = v
+    else:
+        a[:n] = np.sort(a[:n])
 
 
 @njit(inline="always")
@@ -1128,10 +1131,7 @@ def _indexed_kernel(
         ru = rows_ux[q]
         rv = rows_uy[q]
         if exact:
-            if nt <= 32:
-                _sort_small(touched, nt)
-            else:
-                touched[:nt] = np.sort(touched[:nt])
+            _sort_head(touched, nt)
             for t in range(nt):
                 grp = touched[t]
                 if cnt < K:
@@ -1147,10 +1147,7 @@ def _indexed_kernel(
                 if lbest[seen[t]] <= r0:
                     touched[nw] = seen[t]
                     nw += 1
-            if nw <= 32:
-                _sort_small(touched, nw)
-            else:
-                touched[:nw] = np.sort(touched[:nw])
+            _sort_head(touched, nw)
             for t in range(nw):
                 grp = touched[t]
                 if cnt < K:
