@@ -10,7 +10,7 @@ from concurrent.futures import Future
 from pathlib import Path
 
 import pytest
-from _processes import alive, kill_survivors, wait_for
+from _processes import alive, assert_all_end, end_all, kill_survivors
 
 from vo_gym.agents.pool import hand_over_finished, run_tasks
 
@@ -136,12 +136,9 @@ def test_workers_that_ignore_sigterm_and_hold_the_gil_end_with_their_killed_pare
             time.sleep(0.05)
         parent.kill()
         parent.wait(timeout=hang_timeout)
-        wait_for(lambda: not any(alive(w) for w in workers), hang_timeout, poll=0.05)
-        assert not any(alive(w) for w in workers), "workers outlived their parent"
+        assert_all_end(workers, hang_timeout)
     finally:
-        if parent.poll() is None:
-            parent.kill()
-        kill_survivors(workers)
+        end_all(parent, workers)
 
 
 @pytest.mark.integration

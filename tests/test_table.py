@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from _processes import alive, kill_survivors, wait_for
+from _processes import assert_all_end, end_all, wait_for
 
 import vo_gym.agents.tuning.table as table
 from vo_gym.agents.tuning.base import get_tuner
@@ -284,12 +284,9 @@ def test_workers_exit_when_their_parent_dies(tmp_path, sig, hang_timeout):
         proc.wait(timeout=hang_timeout)
         # the workers end when the parent does (its SIGTERM handler ends them; on its SIGKILL the kernel's
         # death signal or their watchdog): each of them is hours from the end of its row
-        wait_for(lambda: not any(alive(w) for w in workers), hang_timeout, poll=0.05)
-        assert not any(alive(w) for w in workers), "workers outlived their parent"
+        assert_all_end(workers, hang_timeout)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-        kill_survivors(workers)
+        end_all(proc, workers)
 
 
 # -- grid tables in batches (tune_rows) ------------------------------------------------------------
