@@ -481,6 +481,10 @@ def test_the_generators_distance_tests_decide_as_numpys_hypot_where_math_hypot_d
                 assert ref > limit
 
 
+#: the array fields of a Scenario
+_ARRAYS = ("start", "goal", "centers", "radii", "velocities")
+
+
 def test_generated_scenarios_equal_the_checked_construction_of_their_values(monkeypatch):
     """random_scenario builds its scenarios unchecked only where every check holds by construction; they
     equal Scenario(...) of the same values, with owned read-only float64 arrays, and the other cases go
@@ -490,19 +494,11 @@ def test_generated_scenarios_equal_the_checked_construction_of_their_values(monk
         rng = np.random.default_rng(7)
         for _ in range(20):
             sc = fn(rng, n, **kw)
-            ref = Scenario(
-                name=sc.name,
-                start=sc.start.tolist(),
-                goal=sc.goal.tolist(),
-                centers=sc.centers.tolist(),
-                radii=sc.radii.tolist(),
-                velocities=sc.velocities.tolist(),
-                bounds=sc.bounds,
-                description=sc.description,
-            )
+            values = {key: getattr(sc, key).tolist() for key in _ARRAYS}
+            ref = Scenario(name=sc.name, bounds=sc.bounds, description=sc.description, **values)
             assert sc.to_dict() == ref.to_dict() and sc.gains is None
             assert type(sc.bounds) is tuple and all(type(b) is float for b in sc.bounds)
-            for key in ("start", "goal", "centers", "radii", "velocities"):
+            for key in _ARRAYS:
                 a, b = getattr(sc, key), getattr(ref, key)
                 assert a.dtype == np.float64 and a.shape == b.shape and a.flags.c_contiguous
                 assert not a.flags.writeable and a.flags.owndata
