@@ -911,21 +911,6 @@ def _span_near(u, gx, gy, r, d, per_rad, half, margin):  # pragma: no cover - co
 
 
 @njit(inline="always")
-def _keep_nearest(grp, v, g, best, circ, listed, n):  # pragma: no cover - compiled
-    """Circle ``g`` at distance ``v`` becomes group ``grp``'s nearest (``best``, ``circ``) if it is nearer
-    than the one kept, or as near with a lower index; a group met for the first time is appended to
-    ``listed`` (``n`` entries so far). Returns ``(n, whether g was kept)``."""
-    if circ[grp] < 0:
-        listed[n] = grp
-        n += 1
-    elif not (v < best[grp] or (v == best[grp] and g < circ[grp])):
-        return n, False
-    best[grp] = v
-    circ[grp] = g
-    return n, True
-
-
-@njit(inline="always")
 def _sort_head(a, n):  # pragma: no cover - compiled
     """``a[:n]`` sorted in place: an insertion sort up to 32 entries (a few dozen), numpy's sort beyond."""
     if n <= 32:
@@ -1041,7 +1026,15 @@ def _indexed_kernel(
                             best = rh
                             best_c = g
                         if exact and rh <= r0:
-                            nt = _keep_nearest(gid[g], rh, g, gbest, gcirc, touched, nt)[0]
+                            grp = gid[g]
+                            if gcirc[grp] < 0:
+                                touched[nt] = grp
+                                nt += 1
+                                gbest[grp] = rh
+                                gcirc[grp] = g
+                            elif rh < gbest[grp] or (rh == gbest[grp] and g < gcirc[grp]):
+                                gbest[grp] = rh
+                                gcirc[grp] = g
                         if use_lidar and rh < max_range:
                             if rh <= 0.0 and (inside < 0 or g < inside):
                                 inside = g
@@ -1120,8 +1113,15 @@ def _indexed_kernel(
                         continue
                     g = gi[i]
                     grp = gid[g]
-                    ns, kept = _keep_nearest(grp, v, g, lbest, lcirc, seen, ns)
-                    if kept:
+                    if lcirc[grp] < 0:
+                        seen[ns] = grp
+                        ns += 1
+                        lbest[grp] = v
+                        lcirc[grp] = g
+                        lbeam[grp] = kb
+                    elif v < lbest[grp] or (v == lbest[grp] and g < lcirc[grp]):
+                        lbest[grp] = v
+                        lcirc[grp] = g
                         lbeam[grp] = kb
                     if near_g < 0 or lbest[grp] < lbest[near_g]:
                         near_g = grp
