@@ -384,20 +384,18 @@ def direction_xy(
     _add_repulsion_xy(
         dx, dy, rho, ux, uy, c_field * fc.eta if fc.eta != 1.0 else c_field, inv_rho0, rho_floor
     )
-    return _unit(dx, dy, c_field, _plain_xy, fc, dgx, dgy, rho, ux, uy, inv_rho0, rho_floor)
-
-
-def _unit(dx, dy, c_field, plain, *args) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(dx, dy, stuck)``: the force ``(dx, dy)`` scaled to unit length in place, and where it is exactly
-    zero (stuck: left 0). Where it is zero with ``c_field == 0`` (lam = 0 with the virtual obstacle out of
-    range) the limit is the plain field, ``plain(rows, *args)`` at those rows, scaled in its stead."""
     norm = dx * dx
     norm += dy * dy
     stuck = norm == 0
     if np.logical_or.reduce(stuck):  # stuck.any() without its Python wrapper (the hot path)
+        # lam = 0 with the virtual obstacle out of range: the limit is the plain field.
         lim = stuck & (c_field == 0)
         if lim.any():
-            dx[lim], dy[lim] = plain(lim, *args)
+            gx = fc.zeta * dgx[lim]
+            gy = fc.zeta * dgy[lim]
+            _add_repulsion_xy(gx, gy, rho[:, lim], ux[:, lim], uy[:, lim], fc.eta, inv_rho0, rho_floor)
+            dx[lim] = gx
+            dy[lim] = gy
             norm = dx * dx + dy * dy
             stuck = norm == 0
         norm[stuck] = np.inf
@@ -406,19 +404,6 @@ def _unit(dx, dy, c_field, plain, *args) -> tuple[np.ndarray, np.ndarray, np.nda
     dx *= norm
     dy *= norm
     return dx, dy, stuck
-
-
-def _plain_xy(rows, fc, dgx, dgy, rho, ux, uy, inv_rho0, rho_floor) -> tuple[np.ndarray, np.ndarray]:
-    """The plain field ``zeta dg + sum f_i`` at ``rows`` (obstacle-major repulsion, :func:`direction_xy`)."""
-    gx = fc.zeta * dgx[rows]
-    gy = fc.zeta * dgy[rows]
-    _add_repulsion_xy(gx, gy, rho[:, rows], ux[:, rows], uy[:, rows], fc.eta, inv_rho0, rho_floor)
-    return gx, gy
-
-
-def _plain_sums(rows, fc, dgx, dgy, sx, sy) -> tuple[np.ndarray, np.ndarray]:
-    """The plain field ``zeta dg + eta (sx, sy)`` at ``rows`` (summed repulsion, :func:`direction_sums`)."""
-    return fc.zeta * dgx[rows] + fc.eta * sx[rows], fc.zeta * dgy[rows] + fc.eta * sy[rows]
 
 
 def step_direction(
@@ -561,7 +546,22 @@ def direction_sums(
         dy -= k * near_y
     dx += scale * sx
     dy += scale * sy
-    return _unit(dx, dy, c_field, _plain_sums, fc, dgx, dgy, sx, sy)
+    norm = dx * dx
+    norm += dy * dy
+    stuck = norm == 0
+    if np.logical_or.reduce(stuck):
+        lim = stuck & (c_field == 0)
+        if lim.any():  # lam = 0 with the virtual obstacle out of range: the plain field
+            dx[lim] = fc.zeta * dgx[lim] + fc.eta * sx[lim]
+            dy[lim] = fc.zeta * dgy[lim] + fc.eta * sy[lim]
+            norm = dx * dx + dy * dy
+            stuck = norm == 0
+        norm[stuck] = np.inf
+    np.sqrt(norm, out=norm)
+    np.divide(1.0, norm, out=norm)
+    dx *= norm
+    dy *= norm
+    return dx, dy, stuck
 
 
 # ---------------------------------------------------------------------------------------------------
