@@ -51,14 +51,15 @@ def _copy_sources(dest: Path) -> Path:
     return dest
 
 
-def _pip_wheel(source: Path, out: Path, timeout: float) -> Path:
-    subprocess.run(
+def _pip_wheel(source: Path, out: Path, timeout: float) -> tuple[Path, str]:
+    """The wheel built from ``source``, and the build's log (verbose: setuptools' warnings in it)."""
+    done = subprocess.run(
         [
             sys.executable,
             "-m",
             "pip",
             "wheel",
-            "--quiet",
+            "--verbose",
             "--no-deps",
             "--no-build-isolation",
             "-w",
@@ -71,7 +72,7 @@ def _pip_wheel(source: Path, out: Path, timeout: float) -> Path:
         timeout=timeout,
     )
     (wheel,) = out.glob("vo_gym-*.whl")
-    return wheel
+    return wheel, done.stdout + done.stderr
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +80,7 @@ def built(tmp_path_factory, hang_timeout) -> dict[str, Path]:
     """A wheel from the sources, an sdist from the sources, and a wheel built from that sdist."""
     root = tmp_path_factory.mktemp("packaging")
     src = _copy_sources(root / "src")
-    wheel = _pip_wheel(src, root / "wheel", hang_timeout)
+    wheel, wheel_log = _pip_wheel(src, root / "wheel", hang_timeout)
     sdist_dir = root / "sdist"
     sdist_dir.mkdir()
     sdist_build = subprocess.run(
@@ -99,12 +100,13 @@ def built(tmp_path_factory, hang_timeout) -> dict[str, Path]:
     with tarfile.open(sdist) as tar:
         tar.extractall(unpacked, filter="data") if sys.version_info >= (3, 12) else tar.extractall(unpacked)
     (sdist_root,) = unpacked.iterdir()
-    wheel_from_sdist = _pip_wheel(sdist_root, root / "wheel-from-sdist", hang_timeout)
+    wheel_from_sdist, _ = _pip_wheel(sdist_root, root / "wheel-from-sdist", hang_timeout)
     return {
         "wheel": wheel,
         "sdist": sdist,
         "wheel_from_sdist": wheel_from_sdist,
         "sdist_log": sdist_build.stdout + sdist_build.stderr,
+        "wheel_log": wheel_log,
     }
 
 
@@ -214,10 +216,14 @@ def test_installed_vo_gym_provides_no_top_level_agents(tmp_path, hang_timeout):
     assert origin == "None" or not Path(origin).resolve().is_relative_to(REPO)
 
 
-def test_the_build_warns_of_no_deprecated_setting(built):
-    """setuptools deprecated ``project.license`` as a table (issue 17): the licence is an SPDX string."""
-    log = built["sdist_log"]
+@pytest.mark.parametrize("which", ["sdist_log", "wheel_log"])
+def test_the_build_warns_of_no_deprecated_setting(built, which):
+    """setuptools deprecated ``project.license`` as a table (issue 17): the licence is an SPDX string.
+    Nor does it warn that a folder of data (vo_gym/data, the training configurations) "would be
+    ignored" as a package absent from ``packages``: each is listed."""
+    log = built[which]
     assert "Deprecat" not in log and "project.license" not in log, log[-2000:]
+    assert "absent from the `packages` configuration" not in log and "_Warning" not in log, log[-4000:]
 
 
 @pytest.mark.parametrize("which", ["wheel", "wheel_from_sdist"])

@@ -66,6 +66,34 @@ def test_the_text_is_in_a_panel_above_the_arena_never_over_it():
     assert tuple(frame[r0, (c0 + c1) // 2]) == (90, 90, 90)
 
 
+def test_a_line_too_long_for_a_small_frame_is_shrunk_to_fit_not_cut_off():
+    """At 160 pixels, play's panel line of a LambdaTuning run ("step 34   lam 0.824 (fixed)   goal
+    reached", wider than the frame at the smallest font) is scaled into the panel, inside its 8-pixel
+    margins, so that its end stays in the picture; a line that fits is drawn as it is."""
+    env = VirtualObstacleEnv("paper-a3", lam=0.48, render_mode="rgb_array", render_size=160)
+    env.reset(seed=0)
+    env.render()
+    r = env._renderer
+    view = view_of(env)
+    top = r.panel
+
+    def text_columns(text):
+        view.text = text
+        band = r.rgb_array(view)[: top - 1]
+        dark = np.any(band < 200, axis=-1)  # the text's pixels (the panel is (236, 236, 236))
+        return np.flatnonzero(dark.any(axis=0))
+
+    long = ["step 34", "lam 0.824 (fixed)", "goal reached"]
+    assert r.font.size("   ".join(long))[0] > 160  # wider than the frame as drawn
+    cols = text_columns(long)
+    assert cols.min() >= 8 and cols.max() < 160 - 8  # inside the margins: nothing cut off
+    assert cols.max() >= 160 - 8 - 6  # and as wide as the room allows (not shrunk further)
+    short = ["step 0"]
+    cols = text_columns(short)
+    assert cols.min() >= 8 and cols.max() - cols.min() + 1 <= r.font.size("step 0")[0]
+    env.close()
+
+
 def test_frames_change_as_the_robot_moves():
     env = VirtualObstacleEnv("paper-a3", lam=0.48, render_mode="rgb_array")
     env.reset(seed=0)

@@ -274,7 +274,11 @@ class Renderer:
             pg.draw.line(s, _WALL, (0, self.panel - 1), (self.width, self.panel - 1), 1)
             if frame.text:
                 img = self.font.render("   ".join(frame.text), True, _TEXT)
-                s.blit(img, (8, 4))
+                room = self.width - 16
+                if img.get_width() > room:  # a small frame: the line shrunk to fit, never cut off
+                    h = max(1, round(img.get_height() * room / img.get_width()))
+                    img = pg.transform.smoothscale(img, (room, h))
+                s.blit(img, (8, 4 + (self.panel - 8 - img.get_height()) // 2))
         return s
 
     def _draw_grid(self, cells: np.ndarray, extent: tuple[float, float, float, float]) -> None:
