@@ -283,6 +283,65 @@ def test_run_plays_the_ppo_policy_as_evaluation_does(tmp_path, capsys):
     assert len(_gif(out)[0]) == 7
 
 
+#: every run shipped in docs/results/models (the README's and rl.md's, and rl-experiment's residual runs)
+SHIPPED = sorted(p.parent for p in MODELS.rglob("config.yml"))
+
+
+def test_the_shipped_runs_are_found():
+    names = {p.relative_to(MODELS).as_posix() for p in SHIPPED}
+    assert {
+        PPO.name,
+        SAC.name,
+        "VirtualObstacle-v0-moving-ppo",
+        "VirtualObstacle-v0-random-ppo-2.5M",
+    } <= names
+    assert sum(n.startswith("experiment/") for n in names) == 6
+
+
+@pytest.mark.extra("rl")
+@pytest.mark.parametrize(
+    "run", [p for p in SHIPPED if p != SAC], ids=lambda p: p.relative_to(MODELS).as_posix()
+)
+def test_every_shipped_virtual_obstacle_run_plays_as_evaluation_does(run, tmp_path, capsys):
+    """Each shipped VirtualObstacle-v0 run (static and moving scenes, the residual ones of rl-experiment):
+    --run plays the λ of the evaluation's deterministic episode, into a GIF and into an MP4 of as many
+    frames (4 steps: the start and a frame per step)."""
+    import imageio.v3 as iio
+
+    from vo_gym.agents.rl.episodes import evaluate_policies
+    from vo_gym.agents.rl.policies import LearnedPolicy
+
+    (ref,) = evaluate_policies([LearnedPolicy.from_run(run, name="p")], {"max_steps": 4}, [2])
+    lams = ref.lams
+    for suffix in (".gif", ".mp4"):
+        out = tmp_path / f"run{suffix}"
+        argv = [
+            "play",
+            "--run",
+            str(run),
+            "--seed",
+            "2",
+            "--max-steps",
+            "4",
+            "--size",
+            "64",
+            "--out",
+            str(out),
+        ]
+        assert main(argv) == 0
+        line, wrote = capsys.readouterr().out.splitlines()
+        assert line.startswith("episode 1/1 (seed 2), ")
+        assert f"lam {lams.min():.3f} to {lams.max():.3f} (mean {lams.mean():.3f}); " in line
+        assert "did not reach the goal after 4 steps" in line and wrote.startswith(f"wrote 5 frames to {out}")
+        if suffix == ".gif":
+            frames = _gif(out)[0]
+            assert len(frames) == 5
+        else:  # the last frame held for a second at --fps: repeated
+            frames = list(iio.imiter(out))
+            assert len(frames) > 5 and np.array_equal(frames[-1], frames[-2])
+        assert frames[0].shape == (64, 64, 3)
+
+
 @pytest.mark.extra("rl")
 def test_run_on_lambda_tuning_shows_the_path_of_the_chosen_lambda(tmp_path, capsys):
     """The SAC run (one-step LambdaTuning-v0): the λ the policy chose for the episode's robot (that of the
