@@ -436,6 +436,24 @@ def test_run_refuses_a_missing_run_and_an_env_it_cannot_show(tmp_path, capsys):
 
 
 @pytest.mark.extra("rl")
+@pytest.mark.parametrize(
+    "which, match",
+    [
+        ("best", "no policy file '{run}/eval/best_policy.safetensors'"),
+        ("latest", "no checkpoint checkpoints/policy_<steps>_steps.safetensors in '{run}/checkpoints'"),
+    ],
+)
+def test_run_without_the_policy_file_asked_for_names_what_it_looked_for(which, match, tmp_path, capsys):
+    """The shipped runs keep their final policy only: --which best or latest is one line naming the file
+    (or, for a checkpoint, the pattern and the folder) that is missing, not a made-up file name."""
+    out = tmp_path / "x.gif"
+    assert main(["play", "--run", str(PPO), "--which", which, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.endswith(match.format(run=PPO)) and "<none>" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.extra("rl")
 def test_run_in_a_window(capsys, monkeypatch):
     monkeypatch.setattr(play, "why_no_display", lambda: None)  # SDL's dummy driver stands in for the window
     assert main(["play", "--run", str(PPO), "--max-steps", "2", "--size", "64", "--episodes", "2"]) == 0

@@ -304,19 +304,27 @@ def load_run(
             safe, zipped = p / "eval" / "best_policy.safetensors", p / "eval" / "best_model.zip"
         else:
             found = policy_checkpoints(p)
-            safe = found[0][1] if found else p / "checkpoints" / "policy_<none>_steps.safetensors"
+            safe = found[0][1] if found else None
             zipped = latest_checkpoint(p)
+    # what was looked for, in the messages below (a checkpoint has no one name until one is found)
+    if safe is not None:
+        wanted, missing = safe.name, f"no policy file {str(safe)!r}"
+    elif run_dir is p:  # --which latest, and no checkpoint
+        wanted = "checkpoints/policy_<steps>_steps.safetensors"
+        missing = f"no checkpoint {wanted} in {str(p / 'checkpoints')!r}"
+    else:
+        wanted, missing = POLICY_FILE, f"no policy file {str(p)!r}"
     cfg = _run_config(run_dir, run)
     if safe is not None and safe.is_file():
         return load_policy(safe, cfg), cfg
     if zipped is not None and zipped.is_file():
         if not trust_pickle:
             raise PickleRefused(
-                f"run {str(run)!r} has no {safe.name if safe is not None else POLICY_FILE} but only "
+                f"run {str(run)!r} has no {wanted} but only "
                 f"{str(zipped)!r}; {_PICKLE_HINT} (export_policy then writes the safe file)"
             )
         return load_model(zipped, cfg["algo"], device=cfg["device"], trust_pickle=True), cfg
-    raise ValueError(f"run {str(run)!r}: no policy file {str(safe if safe is not None else p)!r}")
+    raise ValueError(f"run {str(run)!r}: {missing}")
 
 
 def export_policy(run: str | Path, *, trust_pickle: bool = False) -> Path:
