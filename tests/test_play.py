@@ -243,6 +243,7 @@ def test_progress_by_default_in_a_terminal_only(tmp_path, capsys, monkeypatch):
     assert main([*argv, "--out", str(tmp_path / "b.gif")]) == 0
     err = capsys.readouterr().err
     assert "play" in err and "step" in err and "episode 1/1" in err
+    assert "writing: 3step" in err and "writing: :" not in err  # then the GIF is written (tqdm's desc)
     assert main([*argv, "--out", str(tmp_path / "c.gif"), "--no-progress"]) == 0
     assert capsys.readouterr().err == ""
 

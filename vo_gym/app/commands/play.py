@@ -323,7 +323,7 @@ def _record_atomically(
             sink = _Gif(fps)
             result["lines"] = _play(source, seeds, sink, every, bar)
             if bar is not None:
-                bar.set_description("writing")
+                bar.set_description_str("writing")
             sink.save(tmp)
             result["frames"] = sink.frames
 
