@@ -25,7 +25,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -132,28 +132,45 @@ def held_out_seeds(n: int, start: int = HELD_OUT_SEED0) -> list[int]:
     return list(range(int(start), int(start) + int(n)))
 
 
-def make_eval_env(policy: Policy, env_kwargs: Mapping[str, Any]) -> gym.Env:
+def make_eval_env(
+    policy: Policy, env_kwargs: Mapping[str, Any], render: Mapping[str, Any] | None = None
+) -> gym.Env:
     """The env of ``policy``: ``VirtualObstacle-v0`` with ``env_kwargs`` (the evaluation's),
-    then the policy's own arguments, then its wrappers."""
+    then the policy's own arguments, then its wrappers. ``render`` (``render_mode``, ``render_size``) is
+    for watching the episodes (``vo-gym play``); an evaluation renders nothing."""
     kwargs = {**dict(env_kwargs), **policy.env_kwargs}
     kwargs.pop("render_mode", None)
+    kwargs.update(render or {})
     env = apply_wrappers(gym.make(ENV_ID, **kwargs), policy.wrappers, f"wrappers of policy {policy.name!r}")
     if isinstance(policy, LearnedPolicy):
         policy.check_env(env)
     return env
 
 
-def run_episode(env: gym.Env, policy: Policy, seed: int) -> Episode:
-    """One episode with ``policy`` from ``env.reset(seed=seed)``; metrics from the env and its ``info``."""
+def run_episode(
+    env: gym.Env,
+    policy: Policy,
+    seed: int,
+    on_step: Callable[[gym.Env, dict[str, Any], bool], None] | None = None,
+) -> Episode:
+    """One episode with ``policy`` from ``env.reset(seed=seed)``; metrics from the env and its ``info``.
+
+    ``on_step(env, info, done)``, if given, is called after the reset and after every step (``done``:
+    the episode has ended), e.g. to render the frames (``vo-gym play``).
+    """
     obs, info = env.reset(seed=int(seed))
     base = env.unwrapped
     sc = base.scenario
     collided = bool(info.get("collided", False))
+    if on_step is not None:
+        on_step(env, info, False)
     lams: list[float] = []
     while True:
         obs, _, terminated, truncated, info = env.step(policy.act(obs))
         collided |= bool(info["collided"])
         lams.append(float(info["lam"]))
+        if on_step is not None:
+            on_step(env, info, bool(terminated or truncated))
         if terminated or truncated:
             break
     path = np.asarray(base.path, dtype=np.float64)
@@ -360,7 +377,7 @@ def write_episodes(episodes: Sequence[Episode], path: str | Path) -> Path:
 
 def plot_paths(episodes: Sequence[Episode], seeds: Sequence[int], path: str | Path, *, dpi: int = 80) -> Path:
     """The paths of every policy on the scenarios of ``seeds`` (one panel per seed), written
-    atomically. Each panel lists every policy's F (or how it failed) in its colour; moving
+    atomically. Under each panel, every policy's F (or how it failed) in its colour; moving
     obstacles are drawn where they start, with an arrow of 5 s of their motion."""
     seeds = check_seeds(seeds, "plot seeds")
     have = {e.seed for e in episodes}
@@ -369,7 +386,7 @@ def plot_paths(episodes: Sequence[Episode], seeds: Sequence[int], path: str | Pa
         raise ValueError(f"plot seeds {missing} are not among the evaluated seeds")
     plt = require_matplotlib()
     names = list(dict.fromkeys(e.policy for e in episodes))
-    fig, axes = plt.subplots(1, len(seeds), figsize=(3.3 * len(seeds), 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(seeds), figsize=(3.3 * len(seeds), 4.6), squeeze=False)
     colours = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"]
     styles = ["-", "--", "-.", ":", "-", "--"]
     handles = {}
@@ -394,16 +411,18 @@ def plot_paths(episodes: Sequence[Episode], seeds: Sequence[int], path: str | Pa
             notes.append(
                 (f"F = {e.fitness:.3f}" if e.reached else ("collided" if e.collided else "no goal"), colour)
             )
+        # the notes under the panel, outside the arena, so that none sits on an obstacle or a path
         for j, (text, colour) in enumerate(notes):
-            ax.text(
-                0.02,
-                0.98 - 0.065 * j,
+            ax.annotate(
                 text,
+                xy=(0.5, 0.0),
+                xycoords="axes fraction",
+                xytext=(0, -22 - 9 * j),
+                textcoords="offset points",
                 color=colour,
                 fontsize=7,
-                transform=ax.transAxes,
+                ha="center",
                 va="top",
-                bbox={"facecolor": "white", "alpha": 0.7, "lw": 0, "pad": 0.5},
             )
         if sc.bounds is not None:
             x0, y0, x1, y1 = sc.bounds

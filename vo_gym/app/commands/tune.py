@@ -339,7 +339,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_overwrite_argument(p, "the --plot and --history files")
 
 
-def _fmt(result: dict) -> str:
+#: the line under ``collided yes`` where the scenarios have walls: ``safe`` (3.5) is the clearance to the
+#: obstacles, so a path that only touched a wall collided with ``min safe`` >= 0
+WALL_NOTE = "           (a wall contact is a collision too; min safe measures the obstacles only)"
+
+
+def _fmt(result: dict, walls: bool = False) -> str:
     lines = [f"lambda*    {result['lambda']:.4g}"]
     tuned = result.get("tuned", ())
     for k in ("eta", "rho0", "lookahead"):
@@ -362,6 +367,8 @@ def _fmt(result: dict) -> str:
         f"collided   {'yes' if result['collided'] else 'no'}"
         + (" (collision-blind)" if result.get("collisions") == "allow" else ""),
     ]
+    if result["collided"] and walls:
+        lines.append(WALL_NOTE)
     if "collision_rate" in result:
         lines.append(f"collisions {result['collision_rate']:.0%} of the scenarios")
     if result.get("n_scenarios", 1) > 1:
@@ -372,6 +379,13 @@ def _fmt(result: dict) -> str:
     lines.append(
         f"method     {result['method']} ({result['evaluations']} evaluations, {result['seconds']:.2f} s)"
     )
+    if "front" in result:
+        f = result["front"]
+        lines.append(
+            f"front      {result['front_size']} points, from lam {f['lam'][0]:.3g} (alphapath "
+            f"{f['alphapath'][0]:.3g}, d {f['d'][0]:.3g}) to lam {f['lam'][1]:.3g} (alphapath "
+            f"{f['alphapath'][1]:.3g}, d {f['d'][1]:.3g})"
+        )
     if "study_name" in result:
         lines.append(f"study      {result['study_name']} ({result['storage']})")
     return "\n".join(lines)
@@ -428,6 +442,7 @@ def run(args: argparse.Namespace) -> int:
             result[k] = res.extra[k]
     if "front" in res.extra:
         result["front_size"] = len(res.extra["front"])
+        result["front"] = front_ends(res)
     if args.history:
         result["history"] = str(args.history)
     if args.plot:
@@ -436,7 +451,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(finite_or_none(result)), flush=True)
     else:
-        print(_fmt(result), flush=True)
+        print(_fmt(result, walls=any(sc.bounds is not None for sc in objective.scenarios)), flush=True)
     if args.history:
         res.write_history(args.history)
     if args.plot:
@@ -444,6 +459,18 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"figure     {args.plot}")
     return 0
+
+
+def front_ends(res) -> dict[str, list[float]]:
+    """The two ends of the Pareto front of an ``nsga2`` result (its lowest and highest lam): their lam,
+    alphapath and d, each as ``[low-lam end, high-lam end]``."""
+    pts = [res.history[i] for i in res.extra["front"]]
+    lo, hi = min(pts, key=lambda t: t.params["lam"]), max(pts, key=lambda t: t.params["lam"])
+    return {
+        "lam": [float(lo.params["lam"]), float(hi.params["lam"])],
+        "alphapath": [float(lo.alphapath), float(hi.alphapath)],
+        "d": [float(lo.d), float(hi.d)],
+    }
 
 
 def _plot(res, path: str) -> None:
