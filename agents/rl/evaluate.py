@@ -48,10 +48,14 @@ from vo_gym.agents.rl.policies import ClassicAPFPolicy, LearnedPolicy, StaticLam
 from vo_gym.agents.rl.policy_files import load_run
 from vo_gym.agents.rl.seeds import AMORTISED_HELD_OUT_SEED, HELD_OUT_SEED0, STATIC_SEEDS
 from vo_gym.agents.rl.static_lambda import best_static_lambda, env_grid_lambda
+from vo_gym.core import generators
+from vo_gym.core.algorithm2 import lambda_grid
+from vo_gym.core.config import check_real, shown
 from vo_gym.core.io import write_text_atomic
 from vo_gym.core.paper import PAPER_LAMBDA, TEST_SCENARIO
 
 __all__ = [
+    "MAX_EPISODES",
     "MODES",
     "AdaptiveOptions",
     "AmortisedOptions",
@@ -68,9 +72,19 @@ __all__ = [
 MODES = {"vo_gym/VirtualObstacle-v0": "adaptive", "vo_gym/LambdaTuning-v0": "amortised"}
 
 
-def _at_least(name: str, v: int | None, low: int = 1) -> None:
+#: The most held-out episodes (``--episodes``) or robot configurations (``--configs``,
+#: ``--static-configs``) of one evaluation: the time of as many episodes or tunings, and their rows.
+MAX_EPISODES: int = 100_000
+
+
+def _at_least(name: str, v: int | None, low: int = 1, cap: int | None = None, attr: str = "") -> None:
     if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < low):
-        raise ValueError(f"{name} must be a whole number >= {low}, got {v!r}")
+        raise ValueError(f"{name} must be a whole number >= {low}, got {shown(v)}")
+    if v is not None and cap is not None and v > cap:
+        raise ValueError(f"{name} must be <= {cap} ({attr}), got {shown(v)}; to go beyond, raise {attr}")
+
+
+_EPISODES = "vo_gym.agents.rl.evaluate.MAX_EPISODES"
 
 
 @dataclass
@@ -106,8 +120,13 @@ class AdaptiveOptions:
     plot: bool = True
 
     def check(self) -> None:
-        _at_least("--episodes", self.episodes)
-        _at_least("--static-seeds", self.static_seeds)
+        _at_least("--episodes", self.episodes, cap=MAX_EPISODES, attr=_EPISODES)
+        _at_least(
+            "--static-seeds",
+            self.static_seeds,
+            cap=generators.MAX_SCENARIOS,
+            attr="vo_gym.core.generators.MAX_SCENARIOS",
+        )
         _at_least("--seed0", self.seed0, 0)
         if self.collisions not in ("fail", "allow"):
             raise ValueError(f"--collisions must be 'fail' or 'allow', got {self.collisions!r}")
@@ -125,9 +144,10 @@ class AmortisedOptions:
     static_configs: int = 200
 
     def check(self) -> None:
-        _at_least("--configs", self.configs)
-        _at_least("--static-configs", self.static_configs, 0)
+        _at_least("--configs", self.configs, cap=MAX_EPISODES, attr=_EPISODES)
+        _at_least("--static-configs", self.static_configs, 0, cap=MAX_EPISODES, attr=_EPISODES)
         _at_least("--config-seed", self.config_seed, 0)
+        lambda_grid(check_real("--resolution", self.resolution, positive=True))  # its cap on the points
 
 
 @dataclass
