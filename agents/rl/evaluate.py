@@ -51,7 +51,7 @@ from vo_gym.agents.rl.static_lambda import best_static_lambda, env_grid_lambda
 from vo_gym.core import generators
 from vo_gym.core.algorithm2 import lambda_grid
 from vo_gym.core.config import check_real, shown
-from vo_gym.core.io import write_text_atomic
+from vo_gym.core.io import check_out, write_text_atomic
 from vo_gym.core.paper import PAPER_LAMBDA, TEST_SCENARIO
 
 __all__ = [
@@ -203,6 +203,7 @@ def evaluate_run(
     (so that it lists only the options of that mode). ``trust_pickle`` allows loading a run that has
     only SB3 zips (they are unpickled: for the user's own runs).
     """
+    check_out(out)
     adaptive = adaptive or AdaptiveOptions()
     amortised = amortised or AmortisedOptions()
     adaptive.check()

@@ -67,7 +67,7 @@ from vo_gym.agents.rl.policy_files import POLICY_FILE, PickleRefused, latest_che
 from vo_gym.agents.rl.schema import check_model_memory
 from vo_gym.agents.rl.vec_env import native_vec_env
 from vo_gym.core.extras import require
-from vo_gym.core.io import write_text_atomic
+from vo_gym.core.io import check_out, write_text_atomic
 from vo_gym.sim.wrappers import SuccessInfo
 
 __all__ = [
@@ -394,13 +394,20 @@ def train(
     ``model.zip`` and ``summary.json`` in ``out`` are renamed ``<name>.replaced-<time>`` (kept, out
     of the way of later resumes).
     """
+    out = check_out(out)
     yaml = require("yaml", "rl", "training", package="pyyaml")
     cfg = validate_config({**copy.deepcopy(DEFAULTS), **copy.deepcopy(dict(cfg))})
     algo_cls = algo_class(cfg["algo"])
     kwargs = sb3_kwargs(algo_cls, cfg["algo"], cfg["hyperparams"])  # fail before writing anything
-    out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"out must be a directory, got the file {str(out)!r}")
+    # the networks and the buffer for the env's spaces (one env tells them), before anything is written
+    # and before SB3 allocates them
+    probe = make_vec(cfg, n_envs=1, vec_env="native" if cfg["vec_env"] == "native" else "dummy")
+    try:
+        check_model_memory(cfg, probe.observation_space, probe.action_space, cfg["n_envs"])
+    finally:
+        probe.close()
     out.mkdir(parents=True, exist_ok=True)
     ckpt = latest_checkpoint(out) if resume else None
     if ckpt is not None and not trust_pickle:
@@ -452,8 +459,6 @@ def train(
         if eval_env is not None:  # the evaluation reports raw returns
             eval_env = VecNormalize(eval_env, training=False, norm_obs=False, norm_reward=False)
     try:
-        # the networks and the buffer for the env's spaces, before SB3 allocates them
-        check_model_memory(cfg, venv.observation_space, venv.action_space, venv.num_envs)
         if ckpt is not None:
             model = algo_cls.load(str(ckpt), env=venv, device=cfg["device"])
             model.tensorboard_log = str(out / "tb")
@@ -566,6 +571,8 @@ def train_from_options(
             items.append(f"{key}={value}")
     cfg = apply_overrides(cfg, items)
     out = (
-        Path(out) if out else Path("runs") / cfg["env_id"].split("/")[-1] / f"{cfg['algo']}-seed{cfg['seed']}"
+        check_out(out)
+        if out is not None
+        else Path("runs") / cfg["env_id"].split("/")[-1] / f"{cfg['algo']}-seed{cfg['seed']}"
     )
     return train(cfg, out, **train_kwargs)

@@ -36,7 +36,7 @@ from vo_gym.agents.tuning.plots import plot_convergence
 from vo_gym.core.algorithm2 import acceptable, lambda_grid
 from vo_gym.core.config import PlannerConfig, RobotConfig, StepSizeWarning, check_real
 from vo_gym.core.generators import max_start_goal_distance, random_scenario
-from vo_gym.core.io import write_text_atomic
+from vo_gym.core.io import check_out, write_text_atomic
 from vo_gym.core.paper import PAPER_ROBOTS, TEST_SCENARIO, PaperRobot
 from vo_gym.core.planner import rollout
 from vo_gym.core.scenarios import Scenario, get_scenario
@@ -291,6 +291,7 @@ def run_benchmark(
     command: str = "",
 ) -> dict[str, Any]:
     """Run the benchmark and write its files (see the module docstring); returns the rows and paths."""
+    check_out(out_dir)
     names = list(tuners or tuner_names())
     if not names:
         raise ValueError("tuners must name at least one tuner")

@@ -59,7 +59,7 @@ from vo_gym.agents.tuning.objective import Objective, check_path_steps, make_rob
 from vo_gym.agents.tuning.plots import plot_heatmap
 from vo_gym.core.algorithm2 import algorithm2_batch, lambda_grid, penalised_fitness
 from vo_gym.core.config import StepSizeWarning, check_real
-from vo_gym.core.io import write_text_atomic
+from vo_gym.core.io import check_out, write_text_atomic
 from vo_gym.core.planner import WorkLimits
 
 __all__ = [
@@ -386,6 +386,7 @@ def make_table(
 
     Returns ``{"rows": [...], "computed": k, "resumed": j, "csv": ..., "json": ..., "png": ...}``.
     """
+    check_out(out)
     tuner_class(spec.method)  # a clear error for an unknown method, before anything is written
     if spec.budget is not None:
         check_budget(spec.budget)

@@ -50,6 +50,8 @@ def shown(value: Any, limit: int = 120) -> str:
         text = reprlib_repr(value)
     except Exception:  # a value whose repr fails (a huge int inside a container, a broken object)
         text = f"<{type(value).__name__}>"
+    if "\n" in text:  # an array's repr spans lines: a message is one line
+        text = " ".join(text.split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

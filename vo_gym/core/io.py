@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["write_atomic", "write_text_atomic", "remove_stale_temporaries"]
+__all__ = ["check_out", "write_atomic", "write_text_atomic", "remove_stale_temporaries"]
 
 
 def _current_umask() -> int:
@@ -48,13 +48,23 @@ def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes |
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, p)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError) and exc.filename is None:  # a full disk: name the file being written
+            exc.filename = str(p)
         raise
     return p
+
+
+def check_out(out: str | Path, name: str = "--out") -> Path:
+    """``out`` (an output path) as a ``Path``; an empty name is refused (``Path("")`` is the current
+    directory, where ``--out ""`` would write), in one line naming ``name``."""
+    if not isinstance(out, (str, os.PathLike)) or not str(os.fspath(out)).strip():
+        raise ValueError(f"{name} must name a file or directory, got {out!r}")
+    return Path(out)
 
 
 def write_text_atomic(path: str | Path, text: str) -> Path:

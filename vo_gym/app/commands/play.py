@@ -15,7 +15,9 @@ from typing import Any
 import numpy as np
 
 from vo_gym.app.commands import add_command
+from vo_gym.core.config import shown
 from vo_gym.core.extras import require
+from vo_gym.core.io import check_out
 from vo_gym.core.paper import DEFAULT_ROBOT, PAPER_LAMBDA, TEST_SCENARIO
 from vo_gym.core.scenarios import SCENARIO_SETS, scenario_names
 
@@ -64,11 +66,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
-    out = Path(args.out) if args.out else None
+    out = check_out(args.out) if args.out is not None else None
     if out is not None and out.suffix.lower() not in (".gif", ".mp4"):
         raise ValueError(f"--out must end in .gif or .mp4, got {str(out)!r}")
     if args.fps < 1:
         raise ValueError(f"--fps must be >= 1, got {args.fps}")
+    if args.seed is not None and not 0 <= args.seed < 2**63:  # gymnasium's reset(seed=-1) is a traceback
+        raise ValueError(f"--seed must be a whole number in [0, 2**63), got {shown(args.seed)}")
     require("pygame", "render", "vo-gym play")
     if out is not None:
         require("imageio", "render", "recording a GIF or MP4")

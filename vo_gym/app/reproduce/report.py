@@ -27,7 +27,7 @@ from vo_gym.app.reproduce.table import (
     table_markdown,
 )
 from vo_gym.core.config import check_real
-from vo_gym.core.io import remove_stale_temporaries, write_atomic
+from vo_gym.core.io import check_out, remove_stale_temporaries, write_atomic
 
 __all__ = ["Reproduction", "reproduce"]
 
@@ -60,7 +60,7 @@ OUTPUT_FILES: tuple[str, ...] = (
 
 
 def _prepare_out(out: str | Path) -> Path:
-    p = Path(out)
+    p = check_out(out)
     if p.exists() and not p.is_dir():
         raise ValueError(
             f"--out must be a directory (existing or new), got {str(p)!r}, which is an existing file"

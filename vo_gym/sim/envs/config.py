@@ -250,6 +250,9 @@ class VirtualObstacleConfig:
     MAX_LIDAR_BEAMS: ClassVar[int] = 3600
     #: pixels of the rendered square: the frame's memory
     MAX_RENDER_SIZE: ClassVar[int] = 4096
+    #: the largest fixed ``lam``: the observation (float32) holds it, and beyond it the virtual obstacle's
+    #: weight ``1 / lam**3`` is below 1e-18 (no effect); ``lam=1e300`` put ``inf`` into the observation
+    MAX_LAM: ClassVar[float] = 1e6
 
     scenario: str | Path | Scenario = "paper-a3"
     diameter: float = DEFAULT_ROBOT.diameter
@@ -309,6 +312,12 @@ class VirtualObstacleConfig:
             raise ValueError(f"sensing must be 'lidar' or 'exact', got {self.sensing!r}")
         if self.lam is not None:
             _set(self, "lam", check_real("lam", self.lam, nonnegative=True))
+            if self.lam > self.MAX_LAM:
+                raise ValueError(
+                    f"lam must be <= {self.MAX_LAM:g} (VirtualObstacleConfig.MAX_LAM: the observation holds "
+                    f"lam as a float32), got {self.lam!r}; to go beyond, raise "
+                    "vo_gym.sim.envs.config.VirtualObstacleConfig.MAX_LAM"
+                )
         _set(self, "virtual_obstacle", _flag("virtual_obstacle", self.virtual_obstacle))
         # the classic APF: no lam at all, the action is ignored
         _set(self, "fixed_lam", 1.0 if self.lam is None and not self.virtual_obstacle else self.lam)

@@ -25,7 +25,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from vo_gym.core.algorithm2 import acceptable, penalised_fitness
-from vo_gym.core.config import FieldConfig, RobotConfig
+from vo_gym.core.config import FieldConfig, RobotConfig, real_array
 from vo_gym.core.planner import BatchResult, RolloutResult, rollout, rollout_batch
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.config import LambdaTuningConfig, make_config
@@ -387,14 +387,10 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
         }
 
     def _check_action(self, action: Any) -> float:
-        try:
-            a = np.asarray(action, dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(
-                f"action must be lam, a number or an array of shape (1,), got {action!r}"
-            ) from exc
-        if a.shape != (1,):
-            raise ValueError(f"action must be lam, of shape (1,), got shape {np.shape(action)}")
+        a = real_array("action", action, what="lam, a number or an array of shape (1,)")
+        if a.shape not in ((), (1,)):
+            raise ValueError(f"action must be lam, of shape (1,), got shape {a.shape}")
+        a = a.reshape(1)
         if not math.isfinite(a[0]):
             raise ValueError(f"action must be a finite lam in [0, 1], got {a[0]!r}")
         return float(np.clip(a[0], 0.0, 1.0))
@@ -693,12 +689,7 @@ class LambdaTuningVectorEnv(VectorEnv):
 
     def _actions(self, actions: Any) -> np.ndarray:
         N = self.num_envs
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(
-                f"actions must be lam per env, an array of shape ({N}, 1), got {actions!r}"
-            ) from exc
+        a = real_array("actions", actions, what=f"lam per env, an array of shape ({N}, 1)")
         if a.shape not in ((N, 1), (N,)):
             raise ValueError(f"actions must be lam per env, of shape ({N}, 1), got shape {a.shape}")
         return a.reshape(N)

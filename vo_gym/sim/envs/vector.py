@@ -43,7 +43,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from vo_gym.core.config import FieldConfig
+from vo_gym.core.config import FieldConfig, real_array
 from vo_gym.core.fitness import closest_term, turn_term, window_term
 from vo_gym.core.forces import direction_xy, lambda_weights
 from vo_gym.core.geometry import outside_box, segment_hits_circle
@@ -495,13 +495,9 @@ class VirtualObstacleVectorEnv(VectorEnv):
         lam = self.config.fixed_lam
         if lam is not None:
             return np.full(self.num_envs, lam)
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(
-                f"actions must be an array of shape ({self.num_envs}, 1) holding lam, got {actions!r}"
-            ) from exc
-        if a.size != self.num_envs:
+        expected = f"an array of shape ({self.num_envs}, 1) holding lam"
+        a = real_array("actions", actions, what=expected)  # a complex lam or a boolean is refused
+        if a.shape not in ((self.num_envs, 1), (self.num_envs,)):  # as the single env: no (1, N)
             raise ValueError(
                 f"actions must be an array of shape ({self.num_envs}, 1) holding lam, got shape {a.shape}"
             )

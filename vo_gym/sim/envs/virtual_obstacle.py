@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.error import ResetNeeded as _GymResetNeeded
 
+from vo_gym.core.config import real_array
 from vo_gym.core.fitness import FitnessTracker
 from vo_gym.core.forces import virtual_obstacle_distance, virtual_obstacle_position
 from vo_gym.core.scenarios import Scenario
@@ -414,7 +415,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # -- internals ---------------------------------------------------------------------------------
     def _action_lam(self, action: Any) -> float:
-        if type(action) is np.ndarray and action.shape == (1,):  # the usual case, fast
+        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":  # the usual case
             v = float(action[0])
             if v == v and -math.inf < v < math.inf:
                 return 0.0 if v < 0.0 else 1.0 if v > 1.0 else v
@@ -424,11 +425,8 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"action must be {expected}, got None (only an env made with a fixed lam=... ignores the "
                 "action)"
             )
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action must be {expected}, got {action!r}") from exc
-        if a.size != 1:
+        a = real_array("action", action, what=expected)  # a complex lam or a boolean is refused
+        if a.shape not in ((), (1,)):
             raise ValueError(f"action must be {expected}, got shape {a.shape}")
         v = float(a.reshape(-1)[0])
         if not math.isfinite(v):
