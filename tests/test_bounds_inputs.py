@@ -6,6 +6,7 @@ code before the fix."""
 from __future__ import annotations
 
 import errno
+import math
 import os
 
 import gymnasium as gym
@@ -226,3 +227,56 @@ def test_a_policy_files_space_is_bounded_before_it_is_built(data):
     with pytest.raises(ValueError, match=r"expected a Box or Discrete space .*MAX_SPACE_SIZE"):
         space_from_json(data, "observation_space")
     assert space_from_json({"type": "Discrete", "n": 5}).n == 5
+
+
+# -- the frames of a recording, the counts of an evaluation -------------------------------------------
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        # was: 251 frames of 4096² pixels kept in memory (11.8 GiB) before the GIF was written
+        (["--size", "4096"], "up to 251 frames (the episode's step budget) of 4096x4096 pixels, 11.8 GiB"),
+        (["--scenario", "random", "--max-steps", "1000000"], "up to 1000001 frames"),
+    ],
+)
+def test_play_refuses_a_recording_beyond_its_frame_memory(capsys, tmp_path, monkeypatch, extra, match):
+    import vo_gym.app.commands.play as play
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the episode was played before the recording was refused")
+
+    monkeypatch.setattr(play, "play_episode", refuse)
+    line = _one_line(capsys, ["play", "--out", str(tmp_path / "p.gif"), *extra], match, 2)
+    assert "vo_gym.app.commands.play.MAX_FRAME_BYTES" in line
+
+
+def test_check_frames_is_exact_at_the_cap(monkeypatch):
+    import vo_gym.app.commands.play as play
+
+    monkeypatch.setattr(play, "MAX_FRAME_BYTES", 10 * 4 * 4 * 3)
+    play.check_frames(10, 4)
+    with pytest.raises(ValueError, match="up to 11 frames"):
+        play.check_frames(11, 4)
+
+
+def test_max_budget_is_the_largest_episode_budget():
+    from vo_gym.sim.envs.config import VirtualObstacleConfig
+
+    assert VirtualObstacleConfig().max_budget() == 250  # paper-a3: 2.5 m at 0.1 m, budget factor 10
+    assert VirtualObstacleConfig(max_steps=7).max_budget() == 7
+    # a generated scenario: the arena's diagonal (2 sqrt(2) x 3 m) at 0.1 m, factor 10
+    assert VirtualObstacleConfig(scenario="random").max_budget() == math.ceil(10 * 6 * math.sqrt(2) / 0.1)
+
+
+@RL
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        (["--episodes", "1000001"], "--episodes must be <= 100000 (vo_gym.agents.rl.evaluate.MAX_EPISODES)"),
+        (["--static-seeds", "100000000"], "--static-seeds must be <= 10000"),
+        (["--configs", "1000001"], "--configs must be <= 100000"),
+        (["--resolution", "1e-9"], "more than the cap of 1000001"),
+        (["--resolution", "nan"], "--resolution must be finite"),
+    ],
+)
+def test_evaluate_refuses_its_counts_before_loading_the_run(capsys, tmp_path, extra, match):
+    _one_line(capsys, ["evaluate", "--run", str(tmp_path / "nowhere"), *extra], match, 2)

@@ -89,6 +89,12 @@ def run(args: argparse.Namespace) -> int:
     if args.max_steps is not None:
         kwargs["max_steps"] = args.max_steps
     env = gym.make("vo_gym/VirtualObstacle-v0", **kwargs)  # checks the arguments
+    if out is not None:
+        try:
+            check_frames(env.unwrapped.config.max_budget() + 1, args.size)
+        except ValueError:
+            env.close()
+            raise
     no_display = None if out is not None else why_no_display()
     if no_display is not None:
         env.close()
@@ -116,6 +122,23 @@ def run(args: argparse.Namespace) -> int:
         f"{info['min_safe']:.4g} m" + (f"; wrote {len(frames)} frames to {out}" if out is not None else "")
     )
     return 0
+
+
+#: The most memory the frames of a recorded episode may take (``--out``): they are kept until the video
+#: is written, one ``--size``² × 3 bytes frame per step, up to the episode's step budget.
+MAX_FRAME_BYTES: int = 2 * 2**30
+
+
+def check_frames(frames: int, size: int) -> None:
+    """Refuse a recording of up to ``frames`` frames of ``size``² pixels beyond :data:`MAX_FRAME_BYTES`."""
+    need = frames * size * size * 3
+    if need > MAX_FRAME_BYTES:
+        raise ValueError(
+            f"--out records up to {frames} frames (the episode's step budget) of {size}x{size} pixels, "
+            f"{need / 2**30:.3g} GiB, beyond the cap of {MAX_FRAME_BYTES / 2**30:g} GiB "
+            "(vo_gym.app.commands.play.MAX_FRAME_BYTES): a smaller --size or --max-steps; to go beyond, "
+            "raise vo_gym.app.commands.play.MAX_FRAME_BYTES"
+        )
 
 
 def why_no_display() -> str | None:

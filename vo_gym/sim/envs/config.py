@@ -393,24 +393,34 @@ class VirtualObstacleConfig:
         _set(self, "render_size", size)
         self._check_spec(self.scenario_spec)
 
-    def _check_spec(self, spec: Any) -> None:
-        """The budget (and the guide's needs) of a checked scenario spec, as far as they are known here."""
+    def max_budget(self) -> int:
+        """The largest step budget of an episode of this configuration (of its scenario; for generated
+        scenarios and maps, of the longest start-goal distance they can have)."""
+        return self._check_spec(self.scenario_spec)
+
+    def _check_spec(self, spec: Any) -> int:
+        """The budget (and the guide's needs) of a checked scenario spec, as far as they are known here;
+        returns the largest budget."""
         if isinstance(spec, Scenario):
-            self.budget(spec)
+            budget = self.budget(spec)
             self.check_guide(spec)
+            return budget
         elif isinstance(spec, ScenarioSet):
+            budgets = [self.budget(sc) for sc in spec.scenarios]
             for sc in spec.scenarios:
-                self.budget(sc)
                 self.check_guide(sc, plan=False)
+            return max(budgets, default=0)
         elif isinstance(spec, MapScenarios):  # a start-goal distance is at most the map's diagonal
-            self._check_budget(None, spec.diagonal, spec.name)
+            return self._check_budget(None, spec.diagonal, spec.name)
         else:  # a generated scenario: its start-goal distance is at most the arena's diagonal
             if self.guide == "global-path" and spec == "moving":
                 raise ValueError(
                     "guide='global-path' needs static obstacles (a global path is planned around them at "
                     "reset), got scenario 'moving'"
                 )
-            self._check_budget(None, 2.0 * math.sqrt(2.0) * float(self.generator_options.get("arena", 3.0)))
+            return self._check_budget(
+                None, 2.0 * math.sqrt(2.0) * float(self.generator_options.get("arena", 3.0))
+            )
 
     def check_guide(self, sc: Scenario, *, plan: bool = True) -> None:
         """With ``guide="global-path"``: refuse a scenario whose obstacles move; with ``plan``, plan its path
