@@ -57,6 +57,7 @@ def _refused_in_bounded_memory(cases: list[tuple[list[str], str]], cwd, env, tim
 
 
 ROBOT = ["--diameter", "0.3", "--margin", "0.113", "--step", "0.1"]
+TABLE = ["table", "--diameters", "0.3", "--steps", "0.1", "--margins", "0.1", "--out", "t"]
 
 CORE_CASES = [
     (["check-lambda", "--lam", "0.5", "--obstacles", "2147483648"], "MAX_OBSTACLES"),
@@ -67,10 +68,7 @@ CORE_CASES = [
     (["benchmark-tuners", "--out", "b", "--seeds", "100000000"], "MAX_PATH_STEPS"),
     (["benchmark-tuners", "--out", "b", "--random", "100000000"], "k_random must be <= 1000"),
     (["benchmark-tuners", "--out", "b", "--workers", "2147483648"], "MAX_WORKERS"),
-    (
-        ["table", "--diameters", "0.3", "--steps", "0.1", "--margins", "0.1", "--out", "t", "--random", "100000000"],
-        "MAX_SCENARIOS",
-    ),
+    ([*TABLE, "--random", "100000000"], "MAX_SCENARIOS"),
     (["play", "--size", "4096", "--out", "p.gif"], "MAX_FRAME_BYTES"),
     (["play", "--max-steps", "1000000", "--out", "p.gif"], "MAX_FRAME_BYTES"),
 ]  # fmt: skip

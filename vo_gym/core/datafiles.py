@@ -161,7 +161,8 @@ def check_structure(
             if size > size_cap:
                 raise ValueError(
                     f"{where} holds more than {size_cap} values, the cap of vo_gym.core.datafiles.MAX_VALUES "
-                    "(numbers, strings, lists and tables; a YAML alias counts as its copy); to go beyond, raise it"
+                    "(numbers, strings, lists and tables; a YAML alias counts as its copy); to go beyond, "
+                    "raise it"
                 )
             memo[key] = (depth, size)
             continue
