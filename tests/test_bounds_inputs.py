@@ -280,3 +280,22 @@ def test_max_budget_is_the_largest_episode_budget():
 )
 def test_evaluate_refuses_its_counts_before_loading_the_run(capsys, tmp_path, extra, match):
     _one_line(capsys, ["evaluate", "--run", str(tmp_path / "nowhere"), *extra], match, 2)
+
+
+def test_play_refuses_an_unwritable_out_before_the_episode(capsys, tmp_path, monkeypatch):
+    import vo_gym.app.commands.play as play
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the episode was played before --out was refused")
+
+    monkeypatch.setattr(play, "play_episode", refuse)
+    (tmp_path / "afile").write_text("")
+    # was: the episode played, then "File exists" (and imageio's "Exception ignored" traceback)
+    _one_line(capsys, ["play", "--out", str(tmp_path / "afile" / "x.gif")], "is a file, not a directory", 2)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    monkeypatch.setattr(io.os, "access", lambda path, mode: str(path) != str(ro))  # as for a non-root user
+    _one_line(
+        capsys, ["play", "--out", str(ro / "d" / "x.gif")], f"the directory {str(ro)!r} is not writable", 2
+    )
+    assert list(ro.iterdir()) == []

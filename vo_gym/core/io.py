@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["check_out", "write_atomic", "write_text_atomic", "remove_stale_temporaries"]
+__all__ = ["check_out", "check_writable", "write_atomic", "write_text_atomic", "remove_stale_temporaries"]
 
 
 def _current_umask() -> int:
@@ -65,6 +65,22 @@ def check_out(out: str | Path, name: str = "--out") -> Path:
     if not isinstance(out, (str, os.PathLike)) or not str(os.fspath(out)).strip():
         raise ValueError(f"{name} must name a file or directory, got {out!r}")
     return Path(out)
+
+
+def check_writable(path: str | Path, name: str = "--out") -> Path:
+    """``path`` (a file to write, its folders created if missing) checked before the work that makes it:
+    not a directory, and its nearest existing folder a writable directory. One ``ValueError`` line."""
+    p = check_out(path, name)
+    if p.is_dir():
+        raise ValueError(f"{name} {str(p)!r} is a directory, expected a file name")
+    parent = p.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"{name} {str(p)!r}: {str(parent)!r} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {str(p)!r}: the directory {str(parent)!r} is not writable")
+    return p
 
 
 def write_text_atomic(path: str | Path, text: str) -> Path:

@@ -17,7 +17,7 @@ import numpy as np
 from vo_gym.app.commands import add_command
 from vo_gym.core.config import shown
 from vo_gym.core.extras import require
-from vo_gym.core.io import check_out
+from vo_gym.core.io import check_writable
 from vo_gym.core.paper import DEFAULT_ROBOT, PAPER_LAMBDA, TEST_SCENARIO
 from vo_gym.core.scenarios import SCENARIO_SETS, scenario_names
 
@@ -66,7 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
-    out = check_out(args.out) if args.out is not None else None
+    out = check_writable(args.out) if args.out is not None else None
     if out is not None and out.suffix.lower() not in (".gif", ".mp4"):
         raise ValueError(f"--out must end in .gif or .mp4, got {str(out)!r}")
     if args.fps < 1:
