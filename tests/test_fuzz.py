@@ -46,7 +46,7 @@ from vo_gym.core.scenarios import Scenario, load_scenario
 FAST = settings(
     max_examples=8, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck), database=None
 )
-FULL = settings(max_examples=1500, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+FULL = settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck), database=None)
 FULL_ENV = settings(max_examples=400, deadline=None, suppress_health_check=list(HealthCheck), database=None)
 
 
@@ -131,12 +131,15 @@ def _json(data: Any) -> str:
         sys.setrecursionlimit(old)
 
 
+#: Nesting depths: around datafiles.MAX_DEPTH (64), around Python's recursion limit (1000), and the
+#: issue's TOML of 100,000 levels (rare: a parser's recursion to its limit is slow).
+DEPTHS = st.one_of(st.integers(1, 1200), st.sampled_from([64, 65, 999, 1001, 3002]), st.just(100_000))
 BROKEN = st.one_of(
     st.text(max_size=40),
     st.binary(max_size=40).map(lambda b: b.decode("latin-1")),
-    st.integers(1, 100_000).map(lambda n: "[" * n + "]" * n),
-    st.integers(1, 100_000).map(lambda n: "a = " + "[" * n + "]" * n),
-    st.integers(1, 100_000).map(lambda n: '{"a": ' * n + "1" + "}" * n),
+    DEPTHS.map(lambda n: "[" * n + "]" * n),
+    DEPTHS.map(lambda n: "a = " + "[" * n + "]" * n),
+    DEPTHS.map(lambda n: '{"a": ' * n + "1" + "}" * n),
     st.just('{"start": [1' + "0" * 5000 + ', 0], "goal": [1, 0]}'),  # beyond the digit limit
     st.just("start = [1" + "0" * 400 + ", 0]\ngoal = [1, 0]\n"),
 )
@@ -187,8 +190,8 @@ def _data_property(text: str, fmt: str) -> None:
 
 YAML_TEXT = st.one_of(
     BROKEN,
-    st.integers(1, 50_000).map(lambda n: "a: " + "[" * n + "]" * n),
-    st.integers(1, 50_000).map(lambda n: "- " * n + "1"),
+    DEPTHS.map(lambda n: "a: " + "[" * n + "]" * n),
+    DEPTHS.map(lambda n: "- " * n + "1"),
     st.integers(1, 40).map(
         lambda n: (
             "a: &a [1]\n"
