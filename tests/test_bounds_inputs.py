@@ -299,3 +299,25 @@ def test_play_refuses_an_unwritable_out_before_the_episode(capsys, tmp_path, mon
         capsys, ["play", "--out", str(ro / "d" / "x.gif")], f"the directory {str(ro)!r} is not writable", 2
     )
     assert list(ro.iterdir()) == []
+
+
+# -- found by tests/test_fuzz.py -----------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        # was: accepted when the env was made, a ValueError at its first reset (the robot drawn then)
+        ({"randomize": True, "diameter": 2**31}, "diameter must be at most 10 m"),
+        ({"diameter": (0.1, 1e9)}, r"diameter must be at most 10 m .*got \(0.1, 1000000000.0\)"),
+        ({"margin": (0.0, 11)}, "margin must be at most 10 m"),
+        # was: bool(value), so randomize="no" drew random robots
+        ({"randomize": "no"}, "randomize must be True or False, got 'no'"),
+        ({"randomize": 1}, "randomize must be True or False, got 1"),
+        ({"step_le_radius": "false"}, "step_le_radius must be True or False"),
+        ({"record_path": None}, "record_path must be True or False"),
+    ],
+)
+def test_lambda_tuning_checks_its_ranges_and_flags_when_made(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("vo_gym/LambdaTuning-v0", **kwargs)
+    with pytest.raises(ValueError, match=match):
+        gym.make_vec("vo_gym/LambdaTuning-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs)

@@ -480,7 +480,8 @@ def _run_cli(argv: list[str]) -> None:
     if rc == 0:
         assert "Traceback" not in text, text
         return
-    lines = text.strip().splitlines()
+    # the command's own warnings (``warning: step=... exceeds the robot radius``) may come first
+    lines = [line for line in text.strip().splitlines() if not line.startswith("warning: ")]
     assert rc in (1, 2), (argv, rc, text)
     assert len(lines) == 1 and lines[0].startswith(f"vo-gym {cmd}: error: "), (argv, text)
 

@@ -31,8 +31,9 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 from gymnasium import spaces
 
+from vo_gym.core import config as _core_config
 from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY
-from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
+from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real, shown
 from vo_gym.core.generators import check_obstacle_count, moving_scenario, random_scenario
 from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.scenarios import SCENARIO_SETS, Scenario, get_scenario, scenario_names, scenario_set
@@ -639,18 +640,27 @@ RANDOM_RANGES = {"diameter": (0.2, 0.8), "step": (0.05, 0.4), "margin": (0.0, 0.
 
 
 def _range(name: str, value: Any) -> tuple[float, float] | float:
-    """A fixed value, or a (low, high) pair drawn from uniformly per episode."""
+    """A fixed value, or a (low, high) pair drawn from uniformly per episode; at most
+    :data:`vo_gym.core.config.MAX_ROBOT_LENGTH` (checked here, not when an episode draws it)."""
     if isinstance(value, (tuple, list)):
         if len(value) != 2:
-            raise ValueError(f"{name} must be a number or a (low, high) pair, got {value!r}")
+            raise ValueError(f"{name} must be a number or a (low, high) pair, got {shown(value)}")
         lo = check_real(f"{name} low", value[0], nonnegative=True)
         hi = check_real(f"{name} high", value[1], nonnegative=True)
         if lo > hi:
-            raise ValueError(f"{name} range must have low <= high, got {value!r}")
+            raise ValueError(f"{name} range must have low <= high, got {shown(value)}")
         if name != "margin" and lo <= 0:
-            raise ValueError(f"{name} range must be > 0, got {value!r}")
-        return (lo, hi)
-    return check_real(name, value, nonnegative=(name == "margin"), positive=(name != "margin"))
+            raise ValueError(f"{name} range must be > 0, got {shown(value)}")
+        out: tuple[float, float] | float = (lo, hi)
+    else:
+        hi = out = check_real(name, value, nonnegative=(name == "margin"), positive=(name != "margin"))
+    cap = float(_core_config.MAX_ROBOT_LENGTH)
+    if hi > cap:
+        raise ValueError(
+            f"{name} must be at most {cap:g} m (vo_gym.core.config.MAX_ROBOT_LENGTH: a larger robot is "
+            f"almost certainly a unit mistake; raise that constant to go beyond it), got {shown(value)}"
+        )
+    return out
 
 
 _ROBOT_KEYS = ("diameter", "step", "margin")
@@ -689,6 +699,8 @@ class LambdaTuningConfig:
     collisions: str = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        for name in ("randomize", "step_le_radius", "record_path"):  # bool("no") would be True
+            _set(self, name, _flag(name, getattr(self, name)))
         ranges = {}
         for k in _ROBOT_KEYS:
             v = getattr(self, k)
@@ -714,8 +726,6 @@ class LambdaTuningConfig:
         _set(self, "failure_penalty", check_real("failure_penalty", self.failure_penalty, positive=True))
         _set(self, "collision_blind", _flag("collision_blind", self.collision_blind))
         _set(self, "collisions", "allow" if self.collision_blind else "fail")
-        _set(self, "randomize", bool(self.randomize))
-        _set(self, "step_le_radius", bool(self.step_le_radius))
         _set(
             self,
             "fitness",
@@ -727,7 +737,6 @@ class LambdaTuningConfig:
             "planner",
             _config_object(PlannerConfig, self.planner, "planner", dicts=False) or PlannerConfig(),
         )
-        _set(self, "record_path", bool(self.record_path))
         fixed = None
         if not any(isinstance(v, tuple) for v in ranges.values()):  # validated (and warned about) once, here
             fixed = RobotConfig(**ranges)
