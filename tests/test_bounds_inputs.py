@@ -321,3 +321,12 @@ def test_lambda_tuning_checks_its_ranges_and_flags_when_made(kwargs, match):
         gym.make("vo_gym/LambdaTuning-v0", **kwargs)
     with pytest.raises(ValueError, match=match):
         gym.make_vec("vo_gym/LambdaTuning-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def test_max_goal_distance_fits_the_float32_observation_space():
+    # was: accepted, and the observation space's bound overflowed to inf (numpy's cast warning)
+    with pytest.raises(ValueError, match=r"max_goal_distance must be <= 3.403e\+38"):
+        gym.make("vo_gym/VirtualObstacle-v0", max_goal_distance=1e300)
+    env = gym.make("vo_gym/VirtualObstacle-v0", max_goal_distance=3e38)
+    assert np.isfinite(env.observation_space.high).all()
+    env.close()

@@ -47,7 +47,7 @@ FAST = settings(
     max_examples=8, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck), database=None
 )
 FULL = settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck), database=None)
-FULL_ENV = settings(max_examples=400, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+FULL_ENV = settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck), database=None)
 
 
 def _one_line_value_error(exc: BaseException) -> None:
@@ -494,7 +494,7 @@ def test_fuzz_cli_sample(argv):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("cmd", sorted(COMMANDS))
-@settings(max_examples=250, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+@settings(max_examples=500, deadline=None, suppress_health_check=list(HealthCheck), database=None)
 @given(data=st.data())
 def test_fuzz_cli(cmd, data):
     _run_cli(data.draw(argvs(cmd)))

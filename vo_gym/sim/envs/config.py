@@ -384,6 +384,11 @@ class VirtualObstacleConfig:
         _set(
             self, "max_goal_distance", check_real("max_goal_distance", self.max_goal_distance, positive=True)
         )
+        if self.max_goal_distance > _FLOAT32_MAX:  # the observation space's bound is a float32
+            raise ValueError(
+                f"max_goal_distance must be <= {_FLOAT32_MAX:.4g} (a float32, the observation's type), got "
+                f"{self.max_goal_distance!r}"
+            )
         if self.kernel not in Controller.KERNELS:
             raise ValueError(f"kernel must be one of {Controller.KERNELS}, got {self.kernel!r}")
         size = self._count(
@@ -664,6 +669,7 @@ def _range(name: str, value: Any) -> tuple[float, float] | float:
 
 
 _ROBOT_KEYS = ("diameter", "step", "margin")
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 @dataclasses.dataclass(frozen=True)
