@@ -352,7 +352,7 @@ WORK = {
     "benchmark-tuners": [("vo_gym.agents.tuning.benchmark", "make_problems")],
     "reproduce": [("vo_gym.app.reproduce.report", "reproduce_table")],
     "play": [("vo_gym.app.commands.play", "play_episode")],
-    "train": [("stable_baselines3.common.base_class.BaseAlgorithm", "learn")],
+    "train": [("stable_baselines3", "learn")],  # every algorithm's learn (each overrides its base's)
     "evaluate": [("vo_gym.agents.rl.evaluate", "load_run")],
     "rl-experiment": [("vo_gym.app.commands.rl_experiment", "run_step")],
 }
@@ -436,6 +436,15 @@ def argvs(draw, cmd: str | None = None) -> list[str]:
     return argv
 
 
+def _sb3_classes() -> list[type]:
+    """The SB3 algorithm classes and their bases (each may define its own ``learn``)."""
+    import stable_baselines3 as sb3
+
+    return sorted(
+        {c for algo in (sb3.PPO, sb3.SAC, sb3.TD3, sb3.A2C, sb3.DDPG) for c in algo.__mro__}, key=str
+    )
+
+
 def _run_cli(argv: list[str]) -> None:
     """The property: ``main(argv)`` succeeds (or reaches the work), or fails with one error line."""
     import importlib
@@ -445,11 +454,11 @@ def _run_cli(argv: list[str]) -> None:
     cmd = argv[0]
     patches = []
     for module, attr in WORK[cmd]:
-        if module.endswith("BaseAlgorithm"):
-            obj = importlib.import_module(module.rsplit(".", 1)[0]).BaseAlgorithm
+        if module == "stable_baselines3":
+            patches += [(cls, attr, cls.__dict__[attr]) for cls in _sb3_classes() if attr in cls.__dict__]
         else:
             obj = importlib.import_module(module)
-        patches.append((obj, attr, getattr(obj, attr)))
+            patches.append((obj, attr, getattr(obj, attr)))
     err, out = io.StringIO(), io.StringIO()
     cwd = os.getcwd()
     with tempfile.TemporaryDirectory() as d:
