@@ -330,3 +330,15 @@ def test_max_goal_distance_fits_the_float32_observation_space():
     env = gym.make("vo_gym/VirtualObstacle-v0", max_goal_distance=3e38)
     assert np.isfinite(env.observation_space.high).all()
     env.close()
+
+
+def test_a_robot_too_large_for_the_scenarios_start_is_refused_when_the_env_is_made():
+    # was (found by the fuzzer): gym.make(..., diameter=5) accepted, a ValueError at the first reset
+    for make in (
+        lambda: gym.make("vo_gym/VirtualObstacle-v0", diameter=5),
+        lambda: gym.make_vec(
+            "vo_gym/VirtualObstacle-v0", num_envs=2, vectorization_mode="vector_entry_point", diameter=5
+        ),
+    ):
+        with pytest.raises(ValueError, match=r"scenario 'paper-a3': the robot \(radius 2.5 m\) at the start"):
+            make()

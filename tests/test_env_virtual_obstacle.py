@@ -524,12 +524,14 @@ def test_bad_reset_options(options, match):
 
 def test_start_overlapping_an_obstacle_is_refused():
     sc = one_obstacle("tight", [0.0, 0.0], [2.0, 0.0], [0.2, 0.0], 0.1)
-    env = VirtualObstacleEnv(sc)
-    with pytest.raises(ValueError, match="overlaps obstacle 0"):
-        env.reset(seed=0)
+    with pytest.raises(ValueError, match="overlaps obstacle 0"):  # when the env is made (issue 17)
+        VirtualObstacleEnv(sc)
+    env = VirtualObstacleEnv()
+    with pytest.raises(ValueError, match="overlaps obstacle 0"):  # a scenario given to reset
+        env.reset(seed=0, options={"scenario": sc})
     sc2 = Scenario(name="wall", start=np.array([0.9, 0.0]), goal=np.array([0.0, 0.0]), bounds=(-1, -1, 1, 1))
     with pytest.raises(ValueError, match="does not fit inside the bounds"):
-        VirtualObstacleEnv(sc2).reset(seed=0)
+        VirtualObstacleEnv(sc2)
 
 
 @pytest.mark.parametrize(

@@ -36,8 +36,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+
+pytest.importorskip("hypothesis", reason="hypothesis (the dev extra) is not installed")
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
 
 import vo_gym  # noqa: F401  (registers the envs)
 from vo_gym.core import datafiles
@@ -452,6 +455,8 @@ def _run_cli(argv: list[str]) -> None:
     from vo_gym.app.cli import main
 
     cmd = argv[0]
+    if cmd in ("train", "evaluate", "rl-experiment"):
+        pytest.importorskip("stable_baselines3", reason="the rl extra is not installed")
     patches = []
     for module, attr in WORK[cmd]:
         if module == "stable_baselines3":

@@ -207,7 +207,7 @@ def test_vo_gym_train_cli_and_its_command_line(tmp_path, capsys):
         (["--set", "hyperparams.gamma"], "key=value"),
         (["--set", "nonsense=3"], "unknown key 'nonsense'"),
         (["--config", "no/such/file.yml"], "no such file"),
-        (["--env", "vo_gym/Nope-v0"], "not one of the configurations shipped"),
+        (["--env", "vo_gym/Nope-v0"], "ships no training configuration for this env"),
         (["--config", "Nope"], "LambdaTuning-v0"),
         (["--seed", "-1"], "seed must be a whole number"),
         (["--n-envs", "0"], "n_envs must be a whole number >= 1"),

@@ -409,11 +409,13 @@ class VirtualObstacleConfig:
         returns the largest budget."""
         if isinstance(spec, Scenario):
             budget = self.budget(spec)
+            check_start(spec, self.robot.radius)  # when the env is made, not at its first reset
             self.check_guide(spec)
             return budget
         elif isinstance(spec, ScenarioSet):
             budgets = [self.budget(sc) for sc in spec.scenarios]
             for sc in spec.scenarios:
+                check_start(sc, self.robot.radius)
                 self.check_guide(sc, plan=False)
             return max(budgets, default=0)
         elif isinstance(spec, MapScenarios):  # a start-goal distance is at most the map's diagonal
