@@ -14,6 +14,8 @@ import pytest
 
 resource = pytest.importorskip("resource")
 
+pytestmark = pytest.mark.integration  # a subprocess each (the integration tier)
+
 #: The address space of the subprocess: its imports (numpy, numba, pymunk; torch for ``train``) need
 #: under 1 GiB here; every request below asked for more than 4 GiB before its cap.
 LIMIT = 3 * 2**30
