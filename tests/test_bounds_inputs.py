@@ -342,3 +342,16 @@ def test_a_robot_too_large_for_the_scenarios_start_is_refused_when_the_env_is_ma
     ):
         with pytest.raises(ValueError, match=r"scenario 'paper-a3': the robot \(radius 2.5 m\) at the start"):
             make()
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"diameter": 4}, {"diameter": (0.2, 4.0), "scenario": ["paper-a3", "random"]}]
+)
+def test_lambda_tuning_refuses_a_robot_too_large_for_its_random_scenarios_when_made(kwargs):
+    # was (found by the fuzzer): accepted, then the generator's min_distance error at the first reset
+    kwargs = {"scenario": "random", **kwargs}
+    with pytest.raises(ValueError, match=r"a robot of radius 2 m does not fit the random scenarios"):
+        gym.make("vo_gym/LambdaTuning-v0", **kwargs)
+    env = gym.make("vo_gym/LambdaTuning-v0", scenario="random", diameter=(0.2, 1.0))  # the largest fits
+    env.reset(seed=0)
+    env.close()

@@ -22,6 +22,7 @@ __all__ = [
     "check_obstacle_count",
     "MAX_OBSTACLES",
     "MAX_SCENARIOS",
+    "check_random_arguments",
     "MAX_TRIES",
     "check_scenario_count",
     "max_start_goal_distance",
@@ -105,6 +106,33 @@ def _check_arguments(
     speed = check_real("max_speed", max_speed, nonnegative=True)
     max_tries = _capped("max_tries", max_tries, MAX_TRIES, "MAX_TRIES", positive=True)
     return n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries
+
+
+def check_random_arguments(
+    n_obstacles: int = 10,
+    *,
+    radius_range: tuple[float, float] = (0.1, 0.4),
+    arena: float = 3.0,
+    clearance: float = 0.5,
+    wall_clearance: float = 0.25,
+    min_distance: float | None = None,
+    max_speed: float = 0.0,
+    n_moving: int = 0,
+    max_tries: int = 1000,
+) -> None:
+    """:func:`random_scenario`'s arguments checked without a draw (its defaults, its errors): an env that
+    draws its scenarios checks them when it is made, not at its first reset."""
+    _check_arguments(
+        n_obstacles,
+        radius_range,
+        arena,
+        clearance,
+        wall_clearance,
+        min_distance,
+        max_speed,
+        n_moving,
+        max_tries,
+    )
 
 
 def random_scenario(

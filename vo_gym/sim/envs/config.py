@@ -34,7 +34,12 @@ from gymnasium import spaces
 from vo_gym.core import config as _core_config
 from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real, shown
-from vo_gym.core.generators import check_obstacle_count, moving_scenario, random_scenario
+from vo_gym.core.generators import (
+    check_obstacle_count,
+    check_random_arguments,
+    moving_scenario,
+    random_scenario,
+)
 from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.scenarios import SCENARIO_SETS, Scenario, get_scenario, scenario_names, scenario_set
 from vo_gym.sim.guide import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, GUIDES
@@ -731,6 +736,18 @@ class LambdaTuningConfig:
         if isinstance(self.scenario, list):
             _set(self, "scenario", tuple(self.scenario))
         _set(self, "n_obstacles", check_obstacle_count(self.n_obstacles))
+        if any(isinstance(s, str) and s == "random" for s in self.scenarios):
+            # the largest robot a random episode may draw must fit the generator's walls (as _draw_scenario
+            # asks), checked here rather than at a reset
+            d = ranges["diameter"]
+            radius = 0.5 * (d[1] if isinstance(d, tuple) else d)
+            try:
+                check_random_arguments(self.n_obstacles, wall_clearance=max(0.25, radius))
+            except ValueError as exc:
+                raise ValueError(
+                    f"diameter {shown(d)}: a robot of radius {radius:g} m does not fit the random scenarios, "
+                    f"whose start and goal keep a robot radius off the walls ({exc})"
+                ) from None
         _set(self, "failure_penalty", check_real("failure_penalty", self.failure_penalty, positive=True))
         _set(self, "collision_blind", _flag("collision_blind", self.collision_blind))
         _set(self, "collisions", "allow" if self.collision_blind else "fail")
