@@ -149,15 +149,15 @@ def test_an_interrupt_while_recording_keeps_the_old_file_and_no_temporary(
 
 
 def test_an_out_that_cannot_be_written_is_one_line_before_any_episode(tmp_path, capsys, monkeypatch):
-    """--out below a file: one line (exit 1) naming the path, before an episode is played, and nothing of
-    imageio's (no 'Exception ignored' at exit: no writer was opened)."""
+    """--out below a file: one line (exit 2, the argument refused) naming the path, before an episode is
+    played, and nothing of imageio's (no 'Exception ignored' at exit: no writer was opened)."""
     import gc
 
     (tmp_path / "file").write_text("x")
     played = []
     monkeypatch.setattr(play, "_play", lambda *a, **k: played.append(1))
     for name in ("x.gif", "x.mp4"):
-        assert main(["play", "--out", str(tmp_path / "file" / name), "--size", "64"]) == 1
+        assert main(["play", "--out", str(tmp_path / "file" / name), "--size", "64"]) == 2
         gc.collect()
         err = capsys.readouterr().err.strip()
         assert err.startswith("vo-gym play: error:") and "file" in err and len(err.splitlines()) == 1

@@ -55,6 +55,8 @@ from vo_gym.agents.rl.config import (
     algo_class,
     apply_overrides,
     apply_wrappers,
+    config_names,
+    hyperparams_file,
     load_config,
     read_yaml,
     sb3_kwargs,
@@ -62,9 +64,10 @@ from vo_gym.agents.rl.config import (
     wrapper_spec,
 )
 from vo_gym.agents.rl.policy_files import POLICY_FILE, PickleRefused, latest_checkpoint, save_policy
+from vo_gym.agents.rl.schema import check_model_memory
 from vo_gym.agents.rl.vec_env import native_vec_env
 from vo_gym.core.extras import require
-from vo_gym.core.io import check_new_files, save_atomic, write_text_atomic
+from vo_gym.core.io import check_new_files, check_out, save_atomic, write_text_atomic
 from vo_gym.sim.wrappers import SuccessInfo
 
 __all__ = [
@@ -468,11 +471,20 @@ def train(
     temporary file outlives an interrupted save. ``progress_bar``: a bar on stderr with the steps, the
     steps per second and the latest evaluation's mean reward and success rate.
     """
+    out = check_out(out)
     yaml = require("yaml", "rl", "training", package="pyyaml")
     cfg = validate_config({**copy.deepcopy(DEFAULTS), **copy.deepcopy(dict(cfg))})
     algo_cls = algo_class(cfg["algo"])
     kwargs = sb3_kwargs(algo_cls, cfg["algo"], cfg["hyperparams"])  # fail before writing anything
-    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out must be a directory, got the file {str(out)!r}")
+    # the networks and the buffer for the env's spaces (one env tells them), before anything is written
+    # and before SB3 allocates them
+    probe = make_vec(cfg, n_envs=1, vec_env="native" if cfg["vec_env"] == "native" else "dummy")
+    try:
+        check_model_memory(cfg, probe.observation_space, probe.action_space, cfg["n_envs"])
+    finally:
+        probe.close()
     claim_run_dir(out, overwrite=overwrite)
     out.mkdir(parents=True, exist_ok=True)
     ckpt = latest_checkpoint(out) if resume else None
@@ -635,6 +647,15 @@ def resolve_run(
 ) -> tuple[dict[str, Any], Path]:
     """The configuration and the run directory of :func:`train_from_options`'s arguments, as it would
     train them (nothing is written)."""
+    if not config:
+        try:
+            hyperparams_file(env)
+        except ValueError:
+            raise ValueError(
+                f"--env {str(env)!r}: vo-gym ships no training configuration for this env (it ships "
+                f"{', '.join(config_names())}); to train on another env, write a configuration with its "
+                "env_id and pass --config FILE.yml"
+            ) from None
     cfg = load_config(config or env)
     if config and env != "vo_gym/LambdaTuning-v0" and cfg["env_id"] != env:
         raise ValueError(f"--env {env!r} disagrees with env_id {cfg['env_id']!r} of --config {str(config)!r}")
@@ -643,7 +664,7 @@ def resolve_run(
         if value is not None:
             items.append(f"{key}={value}")
     cfg = apply_overrides(cfg, items)
-    return cfg, Path(out) if out else default_run_dir(cfg, config)
+    return cfg, check_out(out) if out is not None else default_run_dir(cfg, config)
 
 
 def train_from_options(

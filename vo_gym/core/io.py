@@ -28,6 +28,8 @@ from pathlib import Path
 from typing import BinaryIO
 
 __all__ = [
+    "check_out",
+    "check_writable",
     "write_atomic",
     "write_text_atomic",
     "save_atomic",
@@ -60,11 +62,13 @@ def _replacing(path: Path, suffix: str = "") -> Iterator[tuple[int, str]]:
     try:
         yield fd, tmp
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError) and exc.filename is None:  # a full disk: name the file being written
+            exc.filename = str(path)
         raise
 
 
@@ -86,6 +90,30 @@ def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes |
                 content(fh)
             fh.flush()
             os.fsync(fh.fileno())
+    return p
+
+
+def check_out(out: str | Path, name: str = "--out") -> Path:
+    """``out`` (an output path) as a ``Path``; an empty name is refused (``Path("")`` is the current
+    directory, where ``--out ""`` would write), in one line naming ``name``."""
+    if not isinstance(out, (str, os.PathLike)) or not str(os.fspath(out)).strip():
+        raise ValueError(f"{name} must name a file or directory, got {out!r}")
+    return Path(out)
+
+
+def check_writable(path: str | Path, name: str = "--out") -> Path:
+    """``path`` (a file to write, its folders created if missing) checked before the work that makes it:
+    not a directory, and its nearest existing folder a writable directory. One ``ValueError`` line."""
+    p = check_out(path, name)
+    if p.is_dir():
+        raise ValueError(f"{name} {str(p)!r} is a directory, expected a file name")
+    parent = p.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"{name} {str(p)!r}: {str(parent)!r} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {str(p)!r}: the directory {str(parent)!r} is not writable")
     return p
 
 

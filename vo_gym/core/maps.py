@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from vo_gym.core.io import check_input_file
-from vo_gym.core.scenarios import MAX_COORDINATE, Scenario
+from vo_gym.core.scenarios import MAX_COORDINATE, Scenario, check_circle_count
 
 __all__ = [
     "OccupancyMap",
@@ -218,7 +218,10 @@ def grid_obstacles(
         raise ValueError(f"mask must be a 2-D array, got shape {mask.shape}")
     labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
     interior = ndimage.binary_erosion(mask, structure=ndimage.generate_binary_structure(2, 1), border_value=1)
-    rows, cols = np.nonzero(mask & ~interior)
+    boundary = mask & ~interior
+    del interior
+    check_circle_count(int(np.count_nonzero(boundary)), "the obstacle grid (a circle per boundary cell)")
+    rows, cols = np.nonzero(boundary)
     h = float(resolution)
     centers = np.column_stack((origin[0] + (cols + 0.5) * h, origin[1] + (rows + 0.5) * h))
     return centers, np.full(len(rows), h / math.sqrt(2.0)), (labels[rows, cols] - 1).astype(np.int64)
@@ -250,28 +253,19 @@ def _number(where: str, data: Mapping, key: str) -> float:
 
 
 def _read_yaml(path: Path) -> dict:
-    import yaml
+    from vo_gym.core import datafiles
 
     where = f"map file {str(path)!r}"
     check_input_file(path, where, "a map_server .yaml file")
     try:
-        with path.open("rb") as fh:
-            raw = fh.read(MAX_YAML_BYTES + 1)
-    except OSError as exc:
-        raise ValueError(f"cannot read {where}: {exc.strerror or exc}") from None
-    if len(raw) > MAX_YAML_BYTES:
+        raw = datafiles.read_bytes(path, "map file", max_bytes=MAX_YAML_BYTES)
+    except ValueError as exc:
+        if "larger than" not in str(exc):
+            raise
         raise ValueError(
             f"{where} is more than MAX_YAML_BYTES = {MAX_YAML_BYTES} bytes: not a map_server YAML"
-        )
-    try:
-        data = yaml.safe_load(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{where} is not UTF-8 text: {exc.reason} at byte {exc.start}") from None
-    except RecursionError:
-        raise ValueError(f"{where} is malformed: it is nested too deeply") from None
-    except (yaml.YAMLError, ValueError, OverflowError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ValueError(f"{where} is malformed YAML: {first}") from None
+        ) from None
+    data = datafiles.parse(raw, "yaml", where)
     if not isinstance(data, dict):
         raise ValueError(
             f"{where}: expected a mapping with image, resolution, origin, ..., got {type(data).__name__}"
@@ -454,7 +448,10 @@ def _obstacles(m: OccupancyMap, unknown_occupied: bool) -> dict[str, Any]:
         from scipy import ndimage
 
         mask = m.obstacle_mask(unknown_occupied)
-        centers, radii, groups = grid_obstacles(mask, m.resolution, m.origin)
+        try:
+            centers, radii, groups = grid_obstacles(mask, m.resolution, m.origin)
+        except ValueError as exc:
+            raise ValueError(f"map {m.name!r}: {exc}") from None
         # the circle model's distance from each cell centre to the nearest obstacle surface (the nearest
         # occupied cell is a boundary cell), with the map's rim counted as a wall (the scenario's bounds)
         padded = np.pad(~mask, 1, constant_values=False)

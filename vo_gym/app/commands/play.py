@@ -29,8 +29,9 @@ from typing import Any
 import numpy as np
 
 from vo_gym.app.commands import add_command, add_overwrite_argument, add_progress_argument, progress_from_args
+from vo_gym.core.config import shown
 from vo_gym.core.extras import require
-from vo_gym.core.io import check_new_files, remove_stale_temporaries, save_atomic
+from vo_gym.core.io import check_new_files, check_writable, remove_stale_temporaries, save_atomic
 from vo_gym.core.paper import DEFAULT_ROBOT, PAPER_LAMBDA, TEST_SCENARIO
 from vo_gym.core.scenarios import SCENARIO_SETS, scenario_names
 
@@ -112,6 +113,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 # -- the recordings ------------------------------------------------------------------------------------
+
+
+def check_gif_frames(frames: int, size: int) -> None:
+    """Refuse, before the episode, a GIF of up to ``frames`` frames of ``size``² pixels (one byte each, as
+    :class:`_Gif` keeps them) beyond :data:`MAX_GIF_BYTES`."""
+    need = frames * size * size
+    if need > MAX_GIF_BYTES:
+        raise ValueError(
+            f"--out records up to {frames} frames (the episodes' step budgets) of {size}x{size} pixels, "
+            f"{need / 2**30:.3g} GiB, beyond the cap of {MAX_GIF_BYTES / 2**30:g} GiB "
+            "(vo_gym.app.commands.play.MAX_GIF_BYTES): record fewer frames (--every, --episodes, "
+            "--max-steps), smaller ones (--size), or an .mp4, which is streamed"
+        )
 
 
 class _Window:
@@ -205,13 +219,18 @@ class _Mp4:
 
 
 def _check(args: argparse.Namespace) -> Path | None:
-    out = Path(args.out) if args.out else None
+    out = check_writable(args.out) if args.out is not None else None
     if out is not None and out.suffix.lower() not in (".gif", ".mp4"):
         raise ValueError(f"--out must end in .gif or .mp4, got {str(out)!r}")
     for name in ("fps", "episodes", "every"):
         v = getattr(args, name)
         if v < 1:
             raise ValueError(f"--{name} must be a whole number >= 1, got {v}")
+    if not 0 <= args.seed <= 2**63 - args.episodes:  # gymnasium's reset(seed=-1) is a traceback
+        raise ValueError(
+            f"--seed must be a whole number in [0, 2**63) (each episode's seed, --seed + k for k < "
+            f"--episodes {args.episodes}), got {shown(args.seed)}"
+        )
     if args.run is not None:
         fixed = [f"--{n}" for n in ("lam", "sensing") if getattr(args, n) is not None]
         if fixed:
@@ -270,7 +289,16 @@ def run(args: argparse.Namespace) -> int:
             )
         )
     else:
-        source = _FixedLambda(_fixed_env(args, render_mode))
+        env = _fixed_env(args, render_mode)
+        source = _FixedLambda(env)
+        if out is not None and out.suffix.lower() == ".gif":
+            try:
+                # the reset's frame, every --every-th step's and the last one's
+                per_episode = env.unwrapped.config.max_budget() // args.every + (1 if args.every == 1 else 2)
+                check_gif_frames(args.episodes * per_episode, args.size)
+            except ValueError:
+                source.close()
+                raise
     try:
         no_display = None if out is not None else why_no_display()
         if no_display is not None:

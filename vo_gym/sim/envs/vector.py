@@ -44,7 +44,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from vo_gym.core.clearance import ScenarioClearance
-from vo_gym.core.config import FieldConfig
+from vo_gym.core.config import FieldConfig, real_array
 from vo_gym.core.diffdrive import THETA, V, W, X, Y, make_state, track
 from vo_gym.core.diffdrive import step as drive_step
 from vo_gym.core.fitness import closest_term, turn_term, window_term
@@ -528,13 +528,9 @@ class VirtualObstacleVectorEnv(VectorEnv):
         lam = self.config.fixed_lam
         if lam is not None:
             return np.full(self.num_envs, lam)
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(
-                f"actions must be an array of shape ({self.num_envs}, 1) holding lam, got {actions!r}"
-            ) from exc
-        if a.size != self.num_envs:
+        expected = f"an array of shape ({self.num_envs}, 1) holding lam"
+        a = real_array("actions", actions, what=expected)  # a complex lam or a boolean is refused
+        if a.shape not in ((self.num_envs, 1), (self.num_envs,)):  # as the single env: no (1, N)
             raise ValueError(
                 f"actions must be an array of shape ({self.num_envs}, 1) holding lam, got shape {a.shape}"
             )
