@@ -60,8 +60,8 @@ from vo_gym.core.diffdrive import THETA, DiffDriveConfig, TrackingConfig, V, X, 
 from vo_gym.core.diffdrive import step as drive_step
 from vo_gym.core.diffdrive import track as track_law
 from vo_gym.core.dwa import DWAConfig, dwa_command
-from vo_gym.core.fitness import FitnessTerms, closest_term, combine, turn_term, window_term
-from vo_gym.core.forces import direction_xy, lambda_weights
+from vo_gym.core.fitness import closest_term, turn_term, window_term
+from vo_gym.core.forces import lambda_weights
 from vo_gym.core.geometry import outside_box
 from vo_gym.core.global_path import GlobalPath
 from vo_gym.core.planner import (
@@ -73,9 +73,14 @@ from vo_gym.core.planner import (
     _block_engine,
     _Blocks,
     _BlockSet,
+    _DistinctRows,
+    _few_direction,
     _guide_path,
     _Guides,
     _GuideState,
+    _per_row,
+    _RecordedRows,
+    _scored,
     _WorkingSet,
 )
 from vo_gym.core.scenarios import Scenario, get_scenario
@@ -114,7 +119,7 @@ def robot_config(robot: DiffDriveConfig, radius: float, margin: float) -> RobotC
 
 
 @dataclass(frozen=True, eq=False)
-class DriveResult:
+class DriveResult(_DistinctRows, _RecordedRows):
     """The rows of a :func:`drive_rollout`; arrays have shape ``(N,)`` unless stated.
 
     Attributes:
@@ -179,9 +184,6 @@ class DriveResult:
     lookahead: np.ndarray
     _record: list | None = dataclass_field(default=None, repr=False)
 
-    def __len__(self) -> int:
-        return int(self.reached.shape[0])
-
     @property
     def time(self) -> np.ndarray:
         """Seconds driven: ``steps * period``."""
@@ -200,23 +202,6 @@ class DriveResult:
     def min_safe(self) -> np.ndarray:
         """Equation (3.5)'s smallest ``safe`` over the path, ``min_clearance - margin``."""
         return self.min_rho - self.radius - self.margin
-
-    @property
-    def terms(self) -> FitnessTerms:
-        return FitnessTerms(self.alphapath, self.d, self.fitness, self.min_safe, self.reached)
-
-    @property
-    def has_paths(self) -> bool:
-        return self._record is not None
-
-    @cached_property
-    def offsets(self) -> np.ndarray:
-        """Row ``i``'s states are ``states[offsets[i]:offsets[i + 1]]``; shape ``(N + 1,)``."""
-        if self._record is None:
-            raise ValueError("this rollout was made with record_paths=False: it holds no points")
-        out = np.zeros(len(self) + 1, dtype=np.int64)
-        np.cumsum(self.n_points, out=out[1:])
-        return out
 
     @cached_property
     def states(self) -> np.ndarray:
@@ -239,20 +224,8 @@ class DriveResult:
 
     def poses(self, i: int) -> np.ndarray:
         """The states of row ``i``, ``(n_i, 5)``."""
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"row {i} out of range for a rollout of {len(self)} rows")
-        i %= len(self)
+        i = self._row(i)
         return self.states[self.offsets[i] : self.offsets[i + 1]]
-
-    @cached_property
-    def scenarios(self) -> tuple[Scenario, ...]:
-        """Each row's scenario."""
-        return tuple(self.distinct_scenarios[u] for u in self.scenario_index.tolist())
-
-    @cached_property
-    def guides(self) -> tuple[GlobalPath | None, ...]:
-        """Each row's global path (``None``: straight to the goal)."""
-        return tuple(None if k < 0 else self.distinct_guides[k] for k in self.guide_index.tolist())
 
     def outcome(self, i: int) -> str:
         """BARN's outcome of row ``i``: ``succeeded``, ``collided`` or ``timeout`` (a stuck APF counts as a
@@ -302,26 +275,6 @@ def _count(name: str, value: Any, counts: dict[str, int], *, array: bool = False
         counts[name] = len(value)
     elif array and value is not None and np.ndim(value) >= 1:
         counts[name] = int(np.shape(value)[0])
-
-
-def _rows_of(name: str, value: Any, N: int, convert) -> tuple[list, np.ndarray]:
-    """One item, or a sequence of ``N``, as its distinct items converted and each row's index into them."""
-    if not _is_rows(value):
-        return [convert(value)], np.zeros(N, dtype=np.intp)
-    if len(value) != N:
-        raise ValueError(
-            f"{name} must be one item or a sequence of {N} (one per row), got {len(value)} items"
-        )
-    seen: dict[int, int] = {}
-    items: list = []
-    inv = np.empty(N, dtype=np.intp)
-    for i, v in enumerate(value):
-        k = seen.get(id(v))
-        if k is None:
-            k = seen[id(v)] = len(items)
-            items.append(convert(v))
-        inv[i] = k
-    return items, inv
 
 
 def _per_row_values(name: str, value: Any, N: int, *, positive: bool, allow_inf: bool = False) -> np.ndarray:
@@ -562,7 +515,7 @@ def _run_chunk(g: _Group, ids: np.ndarray, out: _Out, record: list | None) -> No
             if g.block:
                 dx, dy, stuck = direction(ws)
             else:
-                dx, dy, stuck = _apf_direction(ws, g.fc, g.rho_floor)
+                dx, dy, stuck = _few_direction(ws, g.fc, g.rho_floor, "goal")
             if stuck.any():
                 c.retire(out, stuck, t, stuck=True)
                 dx, dy = c.drop(ws, stuck, dx, dy)
@@ -594,26 +547,6 @@ def _run_chunk(g: _Group, ids: np.ndarray, out: _Out, record: list | None) -> No
         ws.state[1] = S1[:, Y]
         if record is not None:
             record.append((t, c.live.copy(), S1.copy()))
-
-
-def _apf_direction(ws: _WorkingSet, fc: FieldConfig, rho_floor: float):
-    """The field's direction on the few-circle engine: :class:`vo_gym.core.planner._Rollout`'s."""
-    if ws.n_obs:
-        dist = ws.dist
-        if float(dist.min()) > 0:
-            inv = 1.0 / dist
-        else:  # on an obstacle's centre: no direction, no push
-            with np.errstate(divide="ignore"):
-                inv = np.where(dist > 0, 1.0 / dist, 0.0)
-        ws.ex *= inv
-        ws.ey *= inv
-        rho, ux, uy, rho_min = ws.rho, ws.ex, ws.ey, ws.rho_min
-    else:
-        rho = ux = uy = np.empty((0, ws.size))
-        rho_min = None
-    return direction_xy(
-        ws.fgx, ws.fgy, ws.frho, rho, ux, uy, ws.c_field, ws.c_vo, fc, rho_floor, rho_min=rho_min, push="goal"
-    )
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -735,7 +668,7 @@ def drive_rollout(
     N = lengths.pop() if lengths else 1
     if N < 1:
         raise ValueError(f"a rollout needs at least one row, got {counts}")
-    u_scs, sc_of = _rows_of("scenarios", scenarios, N, get_scenario)
+    u_scs, sc_of = _per_row("scenarios", scenarios, N, get_scenario)
     start_sc = np.array([sc.start for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
     goal = np.array([sc.goal for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
     # the start states
@@ -769,7 +702,7 @@ def drive_rollout(
             for f in field if _is_rows(field) else [field]:
                 if not isinstance(f, FieldConfig):
                     raise ValueError(f"field must be a FieldConfig, one or per row, got {f!r}")
-            u_fields, fd_of = _rows_of("field", field, N, lambda f: f)
+            u_fields, fd_of = _per_row("field", field, N, lambda f: f)
         else:
             u_fields = list(dict.fromkeys(sc.field_config for sc in u_scs))
             fd_of = np.array([u_fields.index(u_scs[u].field_config) for u in sc_of.tolist()], dtype=np.intp)
@@ -790,7 +723,7 @@ def drive_rollout(
                 f"dwa must be a DWAConfig, a dict of its fields or None, one or per row, got {v!r}"
             )
 
-        u_dwa, dw_of = _rows_of("dwa", dwa, N, to_dwa)
+        u_dwa, dw_of = _per_row("dwa", dwa, N, to_dwa)
         u_fields, fd_of = [], np.full(N, -1, dtype=np.intp)
     if g_rad is None:  # one period at full speed; DWA's shortest trajectory (it cannot settle closer)
         g_rad = np.full(N, rob.max_speed * rob.period)
@@ -913,22 +846,13 @@ def drive_rollout(
         margin=mg,
         tracking=tc,
         fitness_config=fit,
-        reached=out.reached,
-        collided=out.collided,
-        stuck=out.stuck,
         timed_out=out.timed_out,
-        steps=out.steps,
-        length=out.length,
         min_rho=out.min_rho,
-        alphapath=out.alpha,
-        d=np.asarray(d, dtype=np.float64),
-        fitness=np.asarray(combine(out.alpha, d, out.reached, fit), dtype=np.float64),
         decision_time=out.dec_time,
         fallbacks=out.fallbacks,
         budget=budget,
         goal_radius=g_rad,
         start=S0,
-        end=out.end,
         goal=goal,
         lam=lams,
         distinct_scenarios=tuple(u_scs),
@@ -941,4 +865,5 @@ def drive_rollout(
         guide_index=gd_of,
         lookahead=np.where(gd_of >= 0, look, np.nan),
         _record=record,
+        **_scored(out, np.asarray(d, dtype=np.float64), fit),
     )

@@ -207,8 +207,79 @@ def _path_points(record: list, offsets: np.ndarray, appended: np.ndarray, start,
     return z.view(np.float64).reshape(n, 2)
 
 
+class _RecordedRows:
+    """What every batched rollout's result shares (:class:`RolloutResult`, :class:`BatchResult` and
+    :class:`vo_gym.core.drive.DriveResult`): its rows, the points it recorded (``_record``) and where each
+    row's lie, its fitness terms.
+
+    Its subclasses are frozen dataclasses with the fields ``reached``, ``n_points``, ``alphapath``, ``d``,
+    ``fitness``, ``min_safe`` (a field or a property) and ``_record``.
+    """
+
+    def __len__(self) -> int:
+        return int(self.reached.shape[0])
+
+    @property
+    def has_paths(self) -> bool:
+        """Whether the points were recorded (``record_paths=True``)."""
+        return self._record is not None
+
+    @cached_property
+    def offsets(self) -> np.ndarray:
+        """Row ``i``'s points are ``points[offsets[i]:offsets[i + 1]]``; shape ``(len + 1,)``."""
+        if self._record is None:
+            raise ValueError("this rollout was made with record_paths=False: it holds no points")
+        offsets = np.zeros(len(self) + 1, dtype=np.int64)
+        np.cumsum(self.n_points, out=offsets[1:])
+        return offsets
+
+    @property
+    def terms(self) -> FitnessTerms:
+        return FitnessTerms(self.alphapath, self.d, self.fitness, self.min_safe, self.reached)
+
+    def _row(self, i: int) -> int:
+        """Row ``i`` (negative: from the end) as an index from 0; ``IndexError`` out of range."""
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"row {i} out of range for a result of {len(self)} rows")
+        return i % len(self)
+
+
+class _DistinctRows:
+    """The rows' scenarios and global paths of a result that holds them as the distinct ones and each row's
+    index (``distinct_scenarios``, ``scenario_index``; ``distinct_guides``, ``guide_index``: -1 or ``None``
+    for straight to the goal): :class:`BatchResult` and :class:`vo_gym.core.drive.DriveResult`."""
+
+    @cached_property
+    def guides(self) -> tuple:
+        """Each row's global path (``None``: straight to the goal)."""
+        if self.guide_index is None:
+            return (None,) * len(self)
+        return tuple(None if k < 0 else self.distinct_guides[k] for k in self.guide_index.tolist())
+
+    @cached_property
+    def scenarios(self) -> tuple[Scenario, ...]:
+        """Each row's scenario."""
+        return tuple(self.distinct_scenarios[u] for u in self.scenario_index.tolist())
+
+
+def _scored(o, d: np.ndarray, fit: FitnessConfig) -> dict[str, np.ndarray]:
+    """The fields of a result that its per-row outputs ``o`` give (the outcome, the length, the last point,
+    the fitness terms), with ``d`` the band term (3.6) per row."""
+    return {
+        "reached": o.reached,
+        "collided": o.collided,
+        "stuck": o.stuck,
+        "steps": o.steps,
+        "length": o.length,
+        "end": o.end,
+        "alphapath": o.alpha,
+        "d": d,
+        "fitness": np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),
+    }
+
+
 @dataclass(frozen=True, eq=False)
-class _PathRows:
+class _PathRows(_RecordedRows):
     """What :class:`RolloutResult` and :class:`BatchResult` share: the outcome arrays, the rows' points,
     terms and summaries.
 
@@ -235,23 +306,6 @@ class _PathRows:
     def _mode(self, i: int) -> str:
         raise NotImplementedError
 
-    def __len__(self) -> int:
-        return int(self.lam.shape[0])
-
-    @property
-    def has_paths(self) -> bool:
-        """Whether the points were recorded (``record_paths=True``)."""
-        return self._record is not None
-
-    @cached_property
-    def offsets(self) -> np.ndarray:
-        """Path ``i`` is ``points[offsets[i]:offsets[i + 1]]``; shape ``(B + 1,)``."""
-        if self._record is None:
-            raise ValueError("this rollout was made with record_paths=False: it holds no points")
-        offsets = np.zeros(len(self) + 1, dtype=np.int64)
-        np.cumsum(self.n_points, out=offsets[1:])
-        return offsets
-
     @cached_property
     def points(self) -> np.ndarray:
         """All points, path after path, shape ``(sum of n_points, 2)``.
@@ -264,15 +318,9 @@ class _PathRows:
             self._record, self.offsets, self.reached & (self.n_points > self.steps + 1), start, goal
         )
 
-    @property
-    def terms(self) -> FitnessTerms:
-        return FitnessTerms(self.alphapath, self.d, self.fitness, self.min_safe, self.reached)
-
     def path(self, i: int) -> np.ndarray:
         """The points of path ``i``, shape ``(n_i, 2)``."""
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"path index {i} out of range for a batch of {len(self)}")
-        i %= len(self)
+        i = self._row(i)
         return self.points[self.offsets[i] : self.offsets[i + 1]]
 
     def summary(self, i: int) -> dict[str, float | bool | int]:
@@ -1010,6 +1058,28 @@ def _ar(n: int) -> np.ndarray:
     return a
 
 
+def _few_direction(ws: _WorkingSet, fc: FieldConfig, rho_floor: float, push: str):
+    """The field's direction at the rows of the few-circle working set ``ws`` (its geometry located):
+    :func:`vo_gym.core.forces.direction_xy` on every circle; :class:`_Rollout`'s and the
+    differential-drive rollout's (:mod:`vo_gym.core.drive`)."""
+    if ws.n_obs:
+        dist = ws.dist
+        if _min(dist, axis=None) > 0:
+            inv = 1.0 / dist
+        else:  # on an obstacle's centre: no direction, no push
+            with np.errstate(divide="ignore"):
+                inv = np.where(dist > 0, 1.0 / dist, 0.0)
+        ws.ex *= inv  # now the unit vectors from the obstacles to the robot
+        ws.ey *= inv
+        rho, ux, uy, rho_min = ws.rho, ws.ex, ws.ey, ws.rho_min
+    else:
+        rho = ux = uy = np.empty((0, ws.size))
+        rho_min = None
+    return direction_xy(
+        ws.fgx, ws.fgy, ws.frho, rho, ux, uy, ws.c_field, ws.c_vo, fc, rho_floor, rho_min=rho_min, push=push
+    )
+
+
 class _Rollout:
     """One rollout's constants and its loop, chunk after chunk (one robot on one scenario)."""
 
@@ -1155,33 +1225,7 @@ class _Rollout:
         _flag(ws.collided, ri, ws.goal_outside)
 
     def _direction(self, ws: _WorkingSet):
-        if self.n_obs:
-            dist = ws.dist
-            if _min(dist, axis=None) > 0:
-                inv = 1.0 / dist
-            else:  # on an obstacle's centre: no direction, no push
-                with np.errstate(divide="ignore"):
-                    inv = np.where(dist > 0, 1.0 / dist, 0.0)
-            ws.ex *= inv  # now the unit vectors from the obstacles to the robot
-            ws.ey *= inv
-            rho, ux, uy, rho_min = ws.rho, ws.ex, ws.ey, ws.rho_min
-        else:
-            rho = ux = uy = np.empty((0, ws.size))
-            rho_min = None
-        return direction_xy(
-            ws.fgx,
-            ws.fgy,
-            ws.frho,
-            rho,
-            ux,
-            uy,
-            ws.c_field,
-            ws.c_vo,
-            self.fc,
-            self.pc.rho_floor,
-            rho_min=rho_min,
-            push=self.reading.push,
-        )
+        return _few_direction(ws, self.fc, self.pc.rho_floor, self.reading.push)
 
     def _move(self, ws: _WorkingSet, dx: np.ndarray, dy: np.ndarray, t: int) -> None:
         """One constant step along ``(dx, dy)``: the turn term (3.7), the swept contact, the new point."""
@@ -1235,17 +1279,9 @@ class _Rollout:
             planner=self.pc,
             reading=self.reading,
             lam=lams,
-            reached=o.reached,
-            collided=o.collided,
-            stuck=o.stuck,
-            steps=o.steps,
-            length=o.length,
-            end=o.end,
             n_points=o.steps + 1 + o.appended,
             min_safe=min_safe,
-            alphapath=o.alpha,
-            d=np.asarray(d, dtype=np.float64) * np.ones(self.B),
-            fitness=np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),
+            **_scored(o, np.asarray(d, dtype=np.float64) * np.ones(self.B), fit),
         )
         object.__setattr__(res, "_record", self.record)
         return res
@@ -1453,7 +1489,7 @@ def reroll(res: RolloutResult, rows: np.ndarray | int) -> RolloutResult:
 
 
 @dataclass(frozen=True, eq=False)
-class BatchResult(_PathRows):
+class BatchResult(_DistinctRows, _PathRows):
     """The paths of :func:`rollout_batch`: row ``i`` is robot ``robots[i]`` with ``lam[i]`` on
     ``scenarios[i]``.
 
@@ -1492,18 +1528,6 @@ class BatchResult(_PathRows):
         return "direct" if self.guide_index is None or self.guide_index[i] < 0 else "global-path"
 
     @cached_property
-    def guides(self) -> tuple:
-        """Each row's global path (``None``: straight to the goal)."""
-        if self.guide_index is None:
-            return (None,) * len(self)
-        return tuple(None if k < 0 else self.distinct_guides[k] for k in self.guide_index.tolist())
-
-    @cached_property
-    def scenarios(self) -> tuple[Scenario, ...]:
-        """Each row's scenario."""
-        return tuple(self.distinct_scenarios[u] for u in self.scenario_index.tolist())
-
-    @cached_property
     def robots(self) -> tuple[RobotConfig, ...]:
         """Each row's robot."""
         return tuple(self.distinct_robots[u] for u in self.robot_index.tolist())
@@ -1534,7 +1558,7 @@ def _per_row(name: str, value, B: int, convert) -> tuple[list, np.ndarray]:
     if isinstance(value, (list, tuple)):
         if len(value) != B:
             raise ValueError(
-                f"{name} must be one item or a sequence of {B} (one per lam), got {len(value)} items"
+                f"{name} must be one item or a sequence of {B} (one per row), got {len(value)} items"
             )
         if all(v is value[0] for v in value):
             return [convert(value[0])], np.zeros(B, dtype=np.intp)
@@ -1864,17 +1888,9 @@ def rollout_batch(
         planner=pc,
         reading=rd,
         lam=lams,
-        reached=o.reached,
-        collided=o.collided,
-        stuck=o.stuck,
-        steps=o.steps,
-        length=o.length,
-        end=o.end,
         min_safe=min_safe,
-        alphapath=o.alpha,
-        d=np.asarray(d, dtype=np.float64),
-        fitness=np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),
         n_points=o.steps + 1 + o.appended,
+        **_scored(o, np.asarray(d, dtype=np.float64), fit),
         start=start,
         goal=goal,
         distance=distance,
