@@ -75,7 +75,7 @@ from vo_gym.core.planner import (
     _BlockSet,
     _DistinctRows,
     _few_direction,
-    _guide_path,
+    _guide_rows,
     _Guides,
     _GuideState,
     _per_row,
@@ -312,24 +312,15 @@ def _per_row_angles(value: Any, N: int) -> np.ndarray:
     return arr
 
 
-def _robot_limits(robot: Any) -> DiffDriveConfig:
-    if robot is None:
-        return DiffDriveConfig()
-    if isinstance(robot, Mapping):
-        return DiffDriveConfig.from_dict(dict(robot), where="robot")
-    if not isinstance(robot, DiffDriveConfig):
-        raise ValueError(f"robot must be a DiffDriveConfig, a dict of its fields or None, got {robot!r}")
-    return robot
-
-
-def _tracking(tracking: Any) -> TrackingConfig:
-    if tracking is None:
-        return TrackingConfig()
-    if isinstance(tracking, Mapping):
-        return TrackingConfig.from_dict(dict(tracking), where="tracking")
-    if not isinstance(tracking, TrackingConfig):
-        raise ValueError(f"tracking must be a TrackingConfig, a dict of its fields or None, got {tracking!r}")
-    return tracking
+def _config(name: str, value: Any, cls: type):
+    """``value`` as a ``cls`` configuration: itself, a dict of its fields, or ``None`` (the defaults)."""
+    if value is None:
+        return cls()
+    if isinstance(value, Mapping):
+        return cls.from_dict(dict(value), where=name)
+    if not isinstance(value, cls):
+        raise ValueError(f"{name} must be a {cls.__name__}, a dict of its fields or None, got {value!r}")
+    return value
 
 
 def _budgets(robot, planner, lim, distance, max_periods, time_limit) -> np.ndarray:
@@ -626,11 +617,11 @@ def drive_rollout(
     """
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
-    rob = _robot_limits(robot)
+    rob = _config("robot", robot, DiffDriveConfig)
     R = check_real("radius", radius, positive=True)
     mg = check_real("margin", margin, nonnegative=True)
     paper_robot = robot_config(rob, R, mg)
-    tc = _tracking(tracking)
+    tc = _config("tracking", tracking, TrackingConfig)
     fit = fitness or FitnessConfig()
     if not isinstance(fit, FitnessConfig):
         raise ValueError(f"fitness must be a FitnessConfig or None, got {fitness!r}")
@@ -733,26 +724,7 @@ def drive_rollout(
     # the global paths
     look = _per_row_values("lookahead", lookahead, N, positive=True)
     srch = check_real("search", search, nonnegative=True)
-    g_paths: list[GlobalPath] = []
-    gd_of = np.full(N, -1, dtype=np.intp)
-    if guide is not None:
-        items = list(guide) if _is_rows(guide) else None
-        if items is not None and len(items) != N:
-            raise ValueError(
-                f"guide must be one item or a sequence of {N} (one per row), got {len(items)} items"
-            )
-        seen: dict[tuple, int] = {}
-        for i in range(N):
-            gi = items[i] if items is not None else guide
-            if gi is None:
-                continue
-            u = int(sc_of[i])
-            key = (id(gi), u) if isinstance(gi, str) else (id(gi),)
-            k = seen.get(key)
-            if k is None:
-                k = seen[key] = len(g_paths)
-                g_paths.append(_guide_path(gi, u_scs[u], paper_robot))
-            gd_of[i] = k
+    g_paths, gd_of = _guide_rows(guide, u_scs, sc_of, [paper_robot], np.zeros(N, dtype=np.intp), N)
     if controller == "dwa":  # DWA's lookahead is its local goal distance
         look = np.array([u_dwa[k].local_goal_distance for k in dw_of.tolist()])
     band = fit.band_for(paper_robot)
