@@ -379,9 +379,10 @@ def test_reset_budgets_fields_and_obstacle_slots_equal_the_single_envs():
     assert np.all(venv.pad[:, 1:] == math.inf) and np.all(venv.pad[:, 0] == 0.0)
 
 
-def test_the_contact_screen_flags_exactly_the_moves_the_swept_test_flags(monkeypatch):
-    """The screen skips robots farther from every obstacle than their move and their obstacles' moves
-    allow; it flags the same robots as the swept test run on every robot and obstacle."""
+def _check_the_contact_screen(monkeypatch, swept) -> dict[str, int]:
+    """Check every call of the env's contact screen against the swept test on every robot: leaving the
+    bounds, or ``swept(env, px, py, tx, ty, ncx, ncy, grow)`` (per robot: the move hits an obstacle). The
+    counts of the calls and of the robots flagged, filled as the env steps."""
     original = VirtualObstacleVectorEnv._maybe_contact
     seen = {"flagged": 0, "checked": 0}
 
@@ -390,15 +391,26 @@ def test_the_contact_screen_flags_exactly_the_moves_the_swept_test_flags(monkeyp
         grow = self.config.robot.radius + self.CONTACT_TOLERANCE
         b = self.bounds
         full = outside_box(tx, ty, (b[:, 0] + grow, b[:, 1] + grow, b[:, 2] - grow, b[:, 3] - grow))
-        reach = np.where(self.pad == 0.0, self.radii + grow, 0.0)
-        bx, by = tx[:, None] - (ncx - self.cx), ty[:, None] - (ncy - self.cy)
-        full |= segment_hits_circle(px[:, None], py[:, None], bx, by, self.cx, self.cy, reach).any(axis=1)
+        full |= swept(self, px, py, tx, ty, ncx, ncy, grow)
         np.testing.assert_array_equal(out, full & moving)
         seen["flagged"] += int(out.sum())
         seen["checked"] += 1
         return out
 
     monkeypatch.setattr(VirtualObstacleVectorEnv, "_maybe_contact", checked)
+    return seen
+
+
+def test_the_contact_screen_flags_exactly_the_moves_the_swept_test_flags(monkeypatch):
+    """The screen skips robots farther from every obstacle than their move and their obstacles' moves
+    allow; it flags the same robots as the swept test run on every robot and obstacle."""
+
+    def swept(env, px, py, tx, ty, ncx, ncy, grow):
+        reach = np.where(env.pad == 0.0, env.radii + grow, 0.0)
+        bx, by = tx[:, None] - (ncx - env.cx), ty[:, None] - (ncy - env.cy)
+        return segment_hits_circle(px[:, None], py[:, None], bx, by, env.cx, env.cy, reach).any(axis=1)
+
+    seen = _check_the_contact_screen(monkeypatch, swept)
     rng = np.random.default_rng(0)
     for scenario in ("random", "moving"):
         env = _native(
@@ -530,26 +542,15 @@ def test_robots_on_indexed_and_on_slotted_scenarios_together_equal_the_single_en
 
 
 def test_the_contact_screen_of_indexed_robots_flags_exactly_the_swept_test(monkeypatch):
-    from vo_gym.core.geometry import outside_box, segment_hits_circle
-
-    original = VirtualObstacleVectorEnv._maybe_contact
-    seen = {"flagged": 0, "checked": 0}
-
-    def checked(self, px, py, tx, ty, ncx, ncy, moving):
-        out = original(self, px, py, tx, ty, ncx, ncy, moving)
-        grow = self.config.robot.radius + self.CONTACT_TOLERANCE
-        b = self.bounds
-        full = outside_box(tx, ty, (b[:, 0] + grow, b[:, 1] + grow, b[:, 2] - grow, b[:, 3] - grow))
-        for i in range(self.num_envs):
-            sc = self._scenarios[i]
+    def swept(env, px, py, tx, ty, ncx, ncy, grow):
+        hits = np.zeros(env.num_envs, dtype=bool)
+        for i in range(env.num_envs):
+            sc = env._scenarios[i]
             c, r = sc.centers, sc.radii
-            full[i] |= segment_hits_circle(px[i], py[i], tx[i], ty[i], c[:, 0], c[:, 1], r + grow).any()
-        np.testing.assert_array_equal(out, full & moving)
-        seen["flagged"] += int(out.sum())
-        seen["checked"] += 1
-        return out
+            hits[i] = segment_hits_circle(px[i], py[i], tx[i], ty[i], c[:, 0], c[:, 1], r + grow).any()
+        return hits
 
-    monkeypatch.setattr(VirtualObstacleVectorEnv, "_maybe_contact", checked)
+    seen = _check_the_contact_screen(monkeypatch, swept)
     rng = np.random.default_rng(0)
     env = _native(32, scenario="barn-train", max_steps=60, field=WEAK)
     env.reset(seed=1)
