@@ -38,12 +38,13 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMB
 import argparse  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
 from contextlib import contextmanager  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 from _bench import machine  # noqa: E402
+from _rates import rate  # noqa: E402
+from _rates import rate_vec as _rate_vec  # noqa: E402
 
 import vo_gym  # noqa: E402,F401  (registers the envs)
 from vo_gym.core.drive import drive_rollout  # noqa: E402
@@ -80,42 +81,12 @@ def _core_dwa(on: bool):
         vector_module.dwa_fast, single_module.dwa_fast = saved
 
 
-def _per_second(run: Callable[[], None], steps_per_run: int, seconds: float) -> float:
-    """Steps per second of ``run()`` (``steps_per_run`` steps a call), repeated for about ``seconds``."""
-    steps = 0
-    start = time.perf_counter()
-    while True:
-        run()
-        steps += steps_per_run
-        elapsed = time.perf_counter() - start
-        if elapsed >= seconds:
-            return steps / elapsed
-
-
 def rate_single(env: gym.Env, seconds: float, seed: int) -> float:
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    actions = [env.action_space.sample() for _ in range(256)]
-
-    def run() -> None:
-        for a in actions:
-            _, _, terminated, truncated, _ = env.step(a)
-            if terminated or truncated:
-                env.reset()
-
-    return _per_second(run, len(actions), seconds)
+    return rate(env, seconds, seed, 256)
 
 
 def rate_vec(env: gym.vector.VectorEnv, seconds: float, seed: int) -> float:
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    actions = [env.action_space.sample() for _ in range(4)]
-
-    def run() -> None:
-        for a in actions:
-            env.step(a)
-
-    return _per_second(run, len(actions) * env.num_envs, seconds)
+    return _rate_vec(env, seconds, seed, 4)
 
 
 class DecisionClock:

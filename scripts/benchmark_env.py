@@ -41,8 +41,8 @@ import cProfile  # noqa: E402
 import pstats  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
 
+import _rates  # noqa: E402
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -54,51 +54,18 @@ from vo_gym.sim import sensing  # noqa: E402
 ID = "vo_gym/VirtualObstacle-v0"
 
 
-def _actions(env: gym.Env | gym.vector.VectorEnv, seed: int, n: int) -> list:
-    """Reset ``env`` with ``seed`` and draw ``n`` random actions from its seeded action space."""
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    return [env.action_space.sample() for _ in range(n)]
-
-
 #: the clock of the rates: wall-clock time (``--against`` takes the CPU time of its processes instead)
 CLOCK = time.perf_counter
 
 
-def _per_second(run: Callable[[], None], steps_per_run: int, seconds: float) -> float:
-    """Steps per second of ``run()`` (``steps_per_run`` steps a call), repeated for about ``seconds``."""
-    steps = 0
-    start = CLOCK()
-    while True:
-        run()
-        steps += steps_per_run
-        elapsed = CLOCK() - start
-        if elapsed >= seconds:
-            return steps / elapsed
-
-
 def rate(env: gym.Env, seconds: float, seed: int) -> float:
     """Steps per second of a single ``env`` over about ``seconds`` of random actions."""
-    actions = _actions(env, seed, 1024)
-
-    def run() -> None:
-        for a in actions:
-            _, _, terminated, truncated, _ = env.step(a)
-            if terminated or truncated:
-                env.reset()
-
-    return _per_second(run, len(actions), seconds)
+    return _rates.rate(env, seconds, seed, 1024, CLOCK)
 
 
 def rate_vec(env: gym.vector.VectorEnv, seconds: float, seed: int) -> float:
     """Steps per second (sub-env steps) of a vector ``env``, which resets its sub-envs itself."""
-    actions = _actions(env, seed, 16)
-
-    def run() -> None:
-        for a in actions:
-            env.step(a)
-
-    return _per_second(run, len(actions) * env.num_envs, seconds)
+    return _rates.rate_vec(env, seconds, seed, 16, CLOCK)
 
 
 def _groups(stats: pstats.Stats, groups: dict[str, tuple[str, ...]], total: str) -> dict[str, float]:
