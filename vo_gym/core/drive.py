@@ -277,15 +277,20 @@ def _count(name: str, value: Any, counts: dict[str, int], *, array: bool = False
         counts[name] = int(np.shape(value)[0])
 
 
-def _per_row_values(name: str, value: Any, N: int, *, positive: bool, allow_inf: bool = False) -> np.ndarray:
+def _per_row_array(name: str, value: Any, N: int, unit: str = "") -> np.ndarray:
+    """A number or ``N`` numbers as an ``(N,)`` float array of its own (``unit``: said in the message)."""
     try:
         arr = np.asarray(value, dtype=np.float64)
         ok = arr.ndim == 0 or arr.shape == (N,)
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise ValueError(f"{name} must be a number or {N} numbers (one per row), got {value!r}")
-    arr = np.broadcast_to(arr, (N,)).copy()
+        raise ValueError(f"{name} must be a number or {N} numbers ({unit}one per row), got {value!r}")
+    return np.broadcast_to(arr, (N,)).copy()
+
+
+def _per_row_values(name: str, value: Any, N: int, *, positive: bool, allow_inf: bool = False) -> np.ndarray:
+    arr = _per_row_array(name, value, N)
     bad = np.isnan(arr) | (np.isinf(arr) if not allow_inf else (arr == -np.inf))
     bad |= (arr <= 0) if positive else (arr < 0)
     if bad.any():
@@ -299,14 +304,7 @@ def _per_row_values(name: str, value: Any, N: int, *, positive: bool, allow_inf:
 
 
 def _per_row_angles(value: Any, N: int) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-        ok = arr.ndim == 0 or arr.shape == (N,)
-    except (TypeError, ValueError):
-        ok = False
-    if not ok:
-        raise ValueError(f"heading must be a number or {N} numbers (radians, one per row), got {value!r}")
-    arr = np.broadcast_to(arr, (N,)).copy()
+    arr = _per_row_array("heading", value, N, "radians, ")
     if not np.isfinite(arr).all():
         raise ValueError(f"heading must be finite, got {arr[~np.isfinite(arr)][0]!r}")
     return arr
