@@ -78,6 +78,7 @@ from vo_gym.core.planner import (
     _guide_rows,
     _Guides,
     _GuideState,
+    _padded_circles,
     _per_row,
     _RecordedRows,
     _scored,
@@ -790,18 +791,11 @@ def drive_rollout(
         else:
             members = np.unique(sc_of[ids])
             n = int(max(u_scs[u].n_obstacles for u in members.tolist()))
-            far = 4.0 * (reach_max + fc.rho0) + 1.0
-            obs = np.zeros((4, n, N))
-            obs[0:2] = far
-            for i in ids.tolist():
-                sc = u_scs[int(sc_of[i])]
-                k = sc.n_obstacles
-                obs[0, :k, i] = sc.centers[:, 0]
-                obs[1, :k, i] = sc.centers[:, 1]
-                obs[2, :k, i] = sc.radii
+            obs_u = _padded_circles(u_scs, members, n, 4.0 * (reach_max + fc.rho0) + 1.0)
+            cols = members[:1] if members.size == 1 else sc_of  # each row its scenario's (ids' are read)
+            obs = np.empty((4, n, cols.size))
+            obs[:3] = obs_u[:, :, cols]
             obs[3] = obs[2] + R
-            if members.size == 1:
-                obs = obs[:, :, ids[:1]]
             grp.obs = obs
             grp.n_obs = n if has_obs else 0
             grp.has_radius = bool(np.any(obs[2] > 0))

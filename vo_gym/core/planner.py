@@ -1575,6 +1575,22 @@ def _per_row(name: str, value, B: int, convert) -> tuple[list, np.ndarray]:
     return [convert(value)], np.zeros(B, dtype=np.intp)
 
 
+def _padded_circles(u_scs: list, members: np.ndarray, n: int, far: float) -> np.ndarray:
+    """The circles of each scenario ``u_scs[u]``, ``u`` in ``members``, as ``(3, n, len(u_scs))`` (x, y,
+    radius), padded with absent ones at ``(far, far)``, radius 0: from any point a path reaches they are
+    farther than rho0 (no repulsion) and than every real obstacle (never the nearest). The other
+    scenarios' columns: padding only."""
+    obs = np.zeros((3, n, len(u_scs)))
+    obs[0:2] = far
+    for u in members.tolist():
+        sc = u_scs[u]
+        k = sc.n_obstacles
+        obs[0, :k, u] = sc.centers[:, 0]
+        obs[1, :k, u] = sc.centers[:, 1]
+        obs[2, :k, u] = sc.radii
+    return obs
+
+
 def _goal_rho(u_scs: list, members: np.ndarray) -> np.ndarray:
     """``min_i rho_i`` at the goal of each scenario ``u_scs[u]``, ``u`` in ``members`` (as rollout_batch's
     rows)."""
@@ -1749,7 +1765,6 @@ def rollout_batch(
         else np.full(B, math.inf)
     )
     offset_safe = R + margin
-    U = len(u_scs)
     n_real_u = np.array([sc.n_obstacles for sc in u_scs], dtype=np.intp)
     bounds_u = np.array(
         [(-np.inf, -np.inf, np.inf, np.inf) if sc.bounds is None else sc.bounds for sc in u_scs]
@@ -1819,17 +1834,7 @@ def rollout_batch(
             continue
         members = np.unique(sc_of[ids])
         n = int(n_real_u[members].max())
-        # the obstacles, padded with absent ones at (far, far), radius 0: from any point a path reaches they
-        # are farther than rho0 (no repulsion) and than every real obstacle (never the nearest)
-        far = 4.0 * (reach_max + fc.rho0) + 1.0
-        obs_u = np.zeros((3, n, U))
-        obs_u[0:2] = far
-        for u in members.tolist():
-            sc = u_scs[u]
-            k = sc.n_obstacles
-            obs_u[0, :k, u] = sc.centers[:, 0]
-            obs_u[1, :k, u] = sc.centers[:, 1]
-            obs_u[2, :k, u] = sc.radii
+        obs_u = _padded_circles(u_scs, members, n, 4.0 * (reach_max + fc.rho0) + 1.0)
         Rg, mg, bg = R[ids], margin[ids], band[ids]
         one = members.size == 1 and bool(np.all(Rg == Rg[0]))  # the same obstacles for every row: shared
         cols = members[:1] if one else sc_of[ids]
