@@ -261,11 +261,12 @@ def _children(pid: int) -> list[int]:
 @pytest.mark.extra("tune")
 @pytest.mark.integration
 def test_workers_exit_when_their_parent_dies(tmp_path, sig, hang_timeout):
-    # a row takes hours (--budget 1000000): a worker that ends did not end because its row was done
+    # a row takes hours (--budget 500000, within MAX_PATH_STEPS): a worker that ends did not end because its
+    # row was done
     args = [
         sys.executable,
         *"-m vo_gym.app.cli table --diameters 0.3:0.8:0.01 --steps 0.1 --margins 0.1".split(),
-        *"--method tpe --budget 1000000 --workers 2 --no-progress --no-plot --out".split(),
+        *"--method tpe --budget 500000 --workers 2 --no-progress --no-plot --out".split(),
         str(tmp_path / "orphans"),
     ]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
