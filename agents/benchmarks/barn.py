@@ -49,11 +49,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from vo_gym.agents.stats import mean_ci, rate_ci
+from vo_gym.agents.tuning.objective import DWA_FIELDS
 from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, lambda_grid
 from vo_gym.core.barn import (
     BARN_SUCCESS_RADIUS,
@@ -65,6 +66,9 @@ from vo_gym.core.barn import (
     optimal_length,
 )
 from vo_gym.core.config import FieldConfig, PlannerConfig, RobotConfig, check_real
+from vo_gym.core.diffdrive import DiffDriveConfig, TrackingConfig
+from vo_gym.core.drive import DEFAULT_MARGIN, DEFAULT_RADIUS, DriveResult, drive_rollout, robot_config
+from vo_gym.core.dwa import DWAConfig
 from vo_gym.core.geometry import outside_box, segment_hits_circle
 from vo_gym.core.global_path import GlobalPath, plan_global_path
 from vo_gym.core.io import write_text_atomic
@@ -84,6 +88,11 @@ __all__ = [
     "PUBLISHED_DWA",
     "MAX_RUNS",
     "default_controllers",
+    "DriveController",
+    "DriveRun",
+    "default_drive_controllers",
+    "drive_protocol",
+    "run_drive_benchmark",
     "read_tuned",
     "first_contact",
     "run_outcome",
@@ -207,6 +216,14 @@ class Controller:
         object.__setattr__(self, "lookahead", check_real("lookahead", self.lookahead, positive=True))
         object.__setattr__(self, "tuned_on", tuple(self.tuned_on))
 
+    #: The robot the controller drives (:class:`DriveController`: ``diff-drive``).
+    robot: ClassVar[str] = "holonomic"
+
+    @property
+    def kind(self) -> str:
+        """The controller's kind: ``apf`` (the classic APF) or ``apf-vo`` (with the virtual obstacle)."""
+        return "apf" if self.lam is None else "apf-vo"
+
     @property
     def guided(self) -> bool:
         return self.mode == "global-path"
@@ -238,6 +255,80 @@ def default_controllers() -> list[Controller]:
     ] + [Controller("apf-vo-paper", mode, PAPER_LAMBDA, source="the paper's lam (robot 1)") for mode in MODES]
 
 
+@dataclass(frozen=True)
+class DriveController(Controller):
+    """A controller of the differential-drive robot (a row of the diff-drive table): the APF through the
+    tracking law (``controller="apf"``: :class:`Controller`'s ``lam``, gains and lookahead, and the tracking
+    ``gain``) or the Dynamic Window Approach (``controller="dwa"``: ``dwa``, the fields of
+    :class:`vo_gym.core.dwa.DWAConfig` changed from BARN's values, as ``(field, value)`` pairs), rolled out
+    by :func:`vo_gym.core.drive.drive_rollout`.
+
+    Attributes:
+        controller: ``"apf"`` or ``"dwa"``.
+        gain: (APF) the tracking law's heading gain (1/s; ``None``: the default 3).
+        dwa: (DWA) the changed fields of its configuration (empty: BARN's parameters).
+        tuned_for: the disc ``(diameter, step, margin)`` the values were tuned for (``step``: the distance of
+            one period at full speed).
+    """
+
+    controller: str = "apf"
+    gain: float | None = None
+    dwa: tuple[tuple[str, float], ...] = ()
+
+    robot: ClassVar[str] = "diff-drive"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.controller not in ("apf", "dwa"):
+            raise ValueError(
+                f"controller {self.name!r}: controller must be 'apf' or 'dwa', got {self.controller!r}"
+            )
+        if self.controller == "dwa":
+            if self.lam is not None or self.eta is not None or self.rho0 is not None or self.gain is not None:
+                raise ValueError(f"controller {self.name!r}: DWA takes no lam, eta, rho0 or gain")
+            if not self.guided:
+                raise ValueError(f"controller {self.name!r}: DWA follows the global path (mode global-path)")
+        elif self.dwa:
+            raise ValueError(f"controller {self.name!r}: dwa applies to controller='dwa' only")
+        if self.gain is not None:
+            object.__setattr__(self, "gain", check_real("gain", self.gain, positive=True))
+        object.__setattr__(self, "dwa", tuple((str(k), float(v)) for k, v in self.dwa))
+        DWAConfig(**dict(self.dwa))  # the fields and their values are checked (one line) here
+
+    @property
+    def kind(self) -> str:
+        return "dwa" if self.controller == "dwa" else super().kind
+
+    def dwa_config(self, drive: DiffDriveConfig, radius: float) -> DWAConfig:
+        """The DWA's configuration for the robot ``drive`` of ``radius``: BARN's, with ``dwa`` changed."""
+        return DWAConfig.for_robot(drive, robot_radius=radius, **dict(self.dwa))
+
+    def params(self, sc: Scenario) -> dict[str, Any]:
+        if self.controller == "dwa":
+            cfg = self.dwa_config(DiffDriveConfig(), DEFAULT_RADIUS)
+            keys = ("pdist_scale", "gdist_scale", "occdist_scale", "speed_scale", "local_goal_distance",
+                    "sim_time", "vx_samples", "vtheta_samples", "inflation_radius")  # fmt: skip
+            return {k: getattr(cfg, k) for k in keys}
+        out = super().params(sc)
+        out["gain"] = TrackingConfig().gain if self.gain is None else self.gain
+        return out
+
+    @property
+    def label(self) -> str:
+        return f"{self.name} ({self.mode}, diff-drive)"
+
+
+def default_drive_controllers() -> list[DriveController]:
+    """The diff-drive rows without tuned values: the classic APF and APF with the virtual obstacle at the
+    paper's lam, each straight to the goal and along the global path, and DWA with BARN's parameters along
+    the global path."""
+    return (
+        [DriveController("classic-apf", m, None, source="Khatib's field, the tracking law") for m in MODES]
+        + [DriveController("apf-vo-paper", m, PAPER_LAMBDA, source="the paper's lam") for m in MODES]
+        + [DriveController("dwa-barn", "global-path", None, controller="dwa", source="BARN's DWA parameters")]
+    )
+
+
 def read_tuned(path: str | Path) -> Controller:
     """The controller of a ``vo-gym tune --json`` file (read as JSON, never executed): ``apf-vo-tuned`` when
     lam alone was tuned, ``apf-vo-tuned-gains`` when gains (and the lookahead) were too; its mode, lam,
@@ -264,7 +355,9 @@ def read_tuned(path: str | Path) -> Controller:
     if missing:
         raise ValueError(f"{where}: missing the key(s) {missing} (expected the output of vo-gym tune --json)")
     tuned = data["tuned"]
-    if not isinstance(tuned, list) or not tuned or tuned[0] != "lam":
+    drive = data.get("robot") == "diff-drive"
+    dwa = drive and data.get("controller") == "dwa"
+    if not isinstance(tuned, list) or not tuned or (tuned[0] != "lam" and not dwa):
         raise ValueError(f"{where}: 'tuned' must list the tuned parameters, lam first, got {tuned!r}")
     names = data.get("scenarios") or [data.get("scenario")]
     if not all(isinstance(n, str) for n in names):
@@ -279,6 +372,28 @@ def read_tuned(path: str | Path) -> Controller:
         return float(v)
 
     try:
+        if dwa:
+            fields = data.get("dwa")
+            if not isinstance(fields, dict):
+                raise ValueError(
+                    "'dwa' must hold the DWA's configuration (vo-gym tune --controller dwa --json)"
+                )
+            changed = tuple((DWA_FIELDS[n], number(n)) for n in tuned if n in DWA_FIELDS)
+            if len(changed) != len(tuned):
+                raise ValueError(
+                    f"'tuned' must name DWA's parameters ({', '.join(DWA_FIELDS)}), got {tuned!r}"
+                )
+            return DriveController(
+                name="dwa-tuned", mode=data["mode"], lam=None, controller="dwa", dwa=changed, source=str(p),
+                tuned_on=tuple(names), tuned_for=(number("diameter"), number("step"), number("margin")),
+            )  # fmt: skip
+        if drive:
+            return DriveController(
+                name="apf-vo-tuned" if tuned == ["lam"] else "apf-vo-tuned-gains", mode=data["mode"],
+                lam=number("lambda"), eta=number("eta"), rho0=number("rho0"),
+                lookahead=number("lookahead", DEFAULT_LOOKAHEAD), gain=number("gain"), source=str(p),
+                tuned_on=tuple(names), tuned_for=(number("diameter"), number("step"), number("margin")),
+            )  # fmt: skip
         ctrl = Controller(
             name="apf-vo-tuned" if tuned == ["lam"] else "apf-vo-tuned-gains",
             mode=data["mode"],
@@ -446,6 +561,7 @@ def run_benchmark(
     guides = _plan(scs, robot)
     lengths = [reference_length(sc, g) for sc, g in zip(scs, guides)]
     rows_sc = [sc for _ in ctrls for sc in scs]
+    t1 = time.perf_counter()
     res = rollout_batch(
         rows_sc,
         robot,
@@ -456,6 +572,7 @@ def run_benchmark(
         guide=[g if c.guided else None for c in ctrls for g in guides],
         lookahead=np.array([c.lookahead for c in ctrls for _ in scs]),
     )
+    step_us = (time.perf_counter() - t1) / max(int(res.steps.sum()), 1) * 1e6
     worlds: list[list[dict[str, Any]]] = []
     for c in range(len(ctrls)):
         per = []
@@ -481,7 +598,126 @@ def run_benchmark(
             )
         worlds.append(per)
     return BarnRun(ctrls, scs, robot, protocol, res, guides, worlds, time.perf_counter() - t0,
-                   extra={"L_opt": [w for _, w in lengths]})  # fmt: skip
+                   extra={"L_opt": [w for _, w in lengths], "step_us": [step_us] * len(ctrls)})  # fmt: skip
+
+
+@dataclass
+class DriveRun(BarnRun):
+    """What :func:`run_drive_benchmark` returns: :class:`BarnRun`'s fields, ``rollout`` the first of the
+    rollouts, ``drive`` the robot's limits, and each controller's rollout (``rollouts``, ``firsts``: the
+    row of its first world)."""
+
+    drive: DiffDriveConfig = field(default_factory=DiffDriveConfig)
+    rollouts: list[DriveResult] = field(default_factory=list)
+    firsts: list[int] = field(default_factory=list)
+
+    def path(self, c: int, w: int) -> np.ndarray:
+        return self.rollouts[c].path(self.firsts[c] + w)
+
+
+def drive_protocol(protocol: Protocol | None = None, drive: DiffDriveConfig | None = None) -> Protocol:
+    """``protocol`` (BARN's by default) with the period of the differential-drive robot (``drive``,
+    BARN's Jackal at 20 Hz by default): its time is periods x period."""
+    p = protocol or Protocol()
+    return Protocol(period=(drive or DiffDriveConfig()).period, time_limit=p.time_limit,
+                    success_radius=p.success_radius)  # fmt: skip
+
+
+def run_drive_benchmark(
+    scenarios: Sequence[Scenario],
+    controllers: Sequence[DriveController],
+    drive: DiffDriveConfig | None = None,
+    protocol: Protocol | None = None,
+    *,
+    radius: float = DEFAULT_RADIUS,
+    margin: float = DEFAULT_MARGIN,
+) -> DriveRun:
+    """Every controller of the differential-drive robot on every world, scored as :func:`run_benchmark`
+    scores the holonomic planner (:func:`run_outcome` on its recorded positions, the time periods x the
+    robot's period; ``protocol``'s period is replaced by the robot's, :func:`drive_protocol`). The rows run
+    in batched :func:`vo_gym.core.drive.drive_rollout` calls, one per controller kind and tracking gain (all
+    APF rows in one, all DWA rows in another), each world's global path planned once for the disc's radius
+    and margin. Each world's entry adds ``decision_us`` (the controller's compute time per decision of that
+    run, microseconds: its share of the batched calls) and the row's ``step_us`` (the call's wall time over
+    its rows' periods: the whole rollout's cost per robot per period)."""
+    t0 = time.perf_counter()
+    drive = drive or DiffDriveConfig()
+    scs, ctrls = list(scenarios), list(controllers)
+    if not scs or not ctrls:
+        raise ValueError(f"a benchmark needs worlds and controllers, got {len(scs)} and {len(ctrls)}")
+    if len(scs) * len(ctrls) > MAX_RUNS:
+        raise ValueError(
+            f"{len(ctrls)} controllers x {len(scs)} worlds is more than MAX_RUNS = {MAX_RUNS} runs"
+        )
+    for c in ctrls:
+        if not isinstance(c, DriveController):
+            raise ValueError(f"controller {c.name!r} is not a DriveController: it drives the holonomic robot")
+    protocol = drive_protocol(protocol, drive)
+    robot = robot_config(drive, radius, margin)
+    guides = _plan(scs, robot)
+    lengths = [reference_length(sc, g) for sc, g in zip(scs, guides)]
+    budget = protocol.budget(robot)
+    groups: dict[tuple, list[int]] = {}
+    for k, c in enumerate(ctrls):
+        groups.setdefault((c.controller, c.gain), []).append(k)
+    rollouts: list[Any] = [None] * len(ctrls)
+    firsts = [0] * len(ctrls)
+    step_us = [0.0] * len(ctrls)
+    S = len(scs)
+    for (kind, gain), members in groups.items():
+        cs = [ctrls[k] for k in members]
+        kw: dict[str, Any] = dict(
+            robot=drive, radius=radius, margin=margin, max_periods=budget, record_paths=True,
+            guide=[g if c.guided else None for c in cs for g in guides],
+        )  # fmt: skip
+        t1 = time.perf_counter()
+        if kind == "dwa":
+            cfgs = [c.dwa_config(drive, radius) for c in cs]
+            res = drive_rollout(
+                [sc for _ in cs for sc in scs], "dwa", dwa=[d for d in cfgs for _ in scs], **kw
+            )
+        else:
+            tracking = TrackingConfig() if gain is None else TrackingConfig(gain=gain)
+            res = drive_rollout(
+                [sc for _ in cs for sc in scs], "apf",
+                lam=np.array([np.inf if c.lam is None else c.lam for c in cs for _ in scs]),
+                field=[c.field(sc) for c in cs for sc in scs], tracking=tracking,
+                lookahead=np.array([c.lookahead for c in cs for _ in scs]), **kw,
+            )  # fmt: skip
+        per_step = (time.perf_counter() - t1) / max(int(res.steps.sum()), 1) * 1e6
+        for j, k in enumerate(members):
+            rollouts[k], firsts[k], step_us[k] = res, j * S, per_step
+    worlds: list[list[dict[str, Any]]] = []
+    for c in range(len(ctrls)):
+        res, per = rollouts[c], []
+        for w, sc in enumerate(scs):
+            i = firsts[c] + w
+            outcome, t, end = run_outcome(res.path(i), sc, robot, protocol)
+            L, _what = lengths[w]
+            F = float(res.fitness[i])
+            per.append(
+                {
+                    "world": sc.name,
+                    "outcome": outcome,
+                    "time": round(t, 6),
+                    "score": float(barn_score(outcome == "succeeded", t, L)),
+                    "length": float(res.length[i]),
+                    "L_opt": L,
+                    "min_clearance": float(res.min_clearance[i]),
+                    "F": F if math.isfinite(F) else None,
+                    "steps": int(res.steps[i]),
+                    "end": end,
+                    "reached_goal": bool(res.reached[i]),
+                    "decision_us": float(res.decision_time[i] * 1e6),
+                }
+            )
+        worlds.append(per)
+    run = DriveRun(
+        ctrls, scs, robot, protocol, rollouts[0], guides, worlds, time.perf_counter() - t0,
+        extra={"L_opt": [w for _, w in lengths], "step_us": step_us}, drive=drive, rollouts=rollouts,
+        firsts=firsts,
+    )  # fmt: skip
+    return run
 
 
 def _ci(values: list[float], seed: int = 0) -> list[float] | None:
@@ -513,6 +749,8 @@ def summarise(worlds: Sequence[dict[str, Any]]) -> dict[str, Any]:
         return float(np.mean(v)) if v else None
 
     out: dict[str, Any] = {k: count[o] / n for k, o in rates.items()}
+    if all("decision_us" in w for w in worlds):
+        out["decision_us"] = float(np.mean([w["decision_us"] for w in worlds]))
     out.update(
         mean_time=mean(times),
         mean_score=float(np.mean(scores)),
@@ -700,6 +938,8 @@ def barn_benchmark(
     command: str = "",
     headroom: float | None = None,
     dwa: bool = False,
+    diff_drive: bool = False,
+    drive: DiffDriveConfig | None = None,
 ) -> tuple[dict[str, Any], BarnRun]:
     """``vo-gym barn``: the default controllers and the tuned ones (``tuned``: ``vo-gym tune --json`` files)
     on ``scenarios``; returns the results (the JSON of :func:`write_results`) and the run (its paths).
@@ -710,35 +950,38 @@ def barn_benchmark(
     ``command``, ``seconds``; with ``headroom`` (a lam grid resolution), :func:`lambda_headroom` in each
     mode (``headroom``, with the tuned lam of each mode beside it), and with the gains (and lookahead) of each
     ``apf-vo-tuned-gains`` controller (its lam beside it); with ``dwa``, :func:`dwa_log` (``reference``).
+
+    Every row carries ``robot`` (``holonomic`` or ``diff-drive``), ``controller`` (``apf``, ``apf-vo`` or
+    ``dwa``) and ``step_us`` (its batched rollout's wall time per robot per step, microseconds). With
+    ``diff_drive``, the rows of the differential-drive robot (``drive``, BARN's Jackal at 20 Hz by default)
+    follow: :func:`default_drive_controllers` and the diff-drive files among ``tuned`` (``vo-gym tune --robot
+    diff-drive --json``), run by :func:`run_drive_benchmark`, with ``decision_us`` (the controller's compute
+    time per decision); ``diff_drive`` in the results holds that robot, its protocol and its wall time, and
+    the run returned holds that run as ``extra["drive_run"]`` (a :class:`DriveRun`).
     """
     t0 = time.perf_counter()
     scs = list(scenarios)
-    ctrls = default_controllers()
+    ctrls: list[Controller] = list(default_controllers())
+    dctrls: list[DriveController] = list(default_drive_controllers()) if diff_drive else []
+    drive = drive or DiffDriveConfig()
+    drobot = robot_config(drive, robot.radius, robot.margin)
     for path in tuned:
         c = read_tuned(path)
-        _check_tuned(c, robot, scs)
-        ctrls.append(c)
+        if isinstance(c, DriveController):
+            if not diff_drive:
+                raise ValueError(f"{c.source}: tuned for the diff-drive robot: add --diff-drive")
+            _check_tuned(c, drobot, scs)
+            dctrls.append(c)
+        else:
+            _check_tuned(c, robot, scs)
+            ctrls.append(c)
     protocol = protocol or Protocol()
     run = run_benchmark(scs, ctrls, robot, protocol)
-    rows = []
-    for c, per in zip(ctrls, run.worlds):
-        s = summarise(per)
-        rows.append(
-            {
-                "name": c.name,
-                "mode": c.mode,
-                "params": c.params(scs[0]),
-                "success": s.pop("success"),
-                "collision": s.pop("collision"),
-                "timeout": s.pop("timeout"),
-                "mean_time": s.pop("mean_time"),
-                "mean_score": s.pop("mean_score"),
-                **s,
-                "source": c.source,
-                "tuned_on": _tuned_label(c.tuned_on),
-                "worlds": per,
-            }
-        )
+    rows = [_row(c, per, scs, us) for c, per, us in zip(ctrls, run.worlds, run.extra["step_us"])]
+    drun = None
+    if dctrls:
+        drun = run_drive_benchmark(scs, dctrls, drive, protocol, radius=robot.radius, margin=robot.margin)
+        rows += [_row(c, per, scs, us) for c, per, us in zip(dctrls, drun.worlds, drun.extra["step_us"])]
     L_what = sorted(set(run.extra["L_opt"]))
     out: dict[str, Any] = {
         "speed_m_per_s": protocol.speed(robot),
@@ -773,10 +1016,42 @@ def barn_benchmark(
         ]
     if dwa:
         out["reference"] = dwa_log()
+    if drun is not None:
+        out["diff_drive"] = {
+            "speed_m_per_s": drive.max_speed,
+            "robot": {"shape": "disc", "diameter": robot.diameter, "margin": robot.margin, **drive.to_dict()},
+            "tracking": TrackingConfig().to_dict(),
+            "protocol": {**drun.protocol.to_dict(), "planner": "differential drive, BARN's Jackal limits"},
+            "benchmark_seconds": round(drun.seconds, 3),
+        }
     out["seconds"] = round(time.perf_counter() - t0, 3)
     if command:
         out["command"] = command
+    if drun is not None:
+        run.extra["drive_run"] = drun
     return out, run
+
+
+def _row(c: Controller, per: list[dict[str, Any]], scs: Sequence[Scenario], step_us: float) -> dict[str, Any]:
+    """A controller's entry of the results (see :func:`barn_benchmark`)."""
+    s = summarise(per)
+    return {
+        "name": c.name,
+        "mode": c.mode,
+        "robot": c.robot,
+        "controller": c.kind,
+        "params": c.params(scs[0]),
+        "success": s.pop("success"),
+        "collision": s.pop("collision"),
+        "timeout": s.pop("timeout"),
+        "mean_time": s.pop("mean_time"),
+        "mean_score": s.pop("mean_score"),
+        **s,
+        "step_us": step_us,
+        "source": c.source,
+        "tuned_on": _tuned_label(c.tuned_on),
+        "worlds": per,
+    }
 
 
 def _tuned_lam(ctrls: Sequence[Controller], mode: str) -> float | None:

@@ -185,7 +185,7 @@ class TuneResult:
         """
         b = self.best
         out: dict[str, Any] = {
-            "lambda": float(b.params["lam"]),
+            "lambda": float(b.params["lam"]) if "lam" in b.params else None,  # none for DWA
             "fitness": float(b.score),
             "paper_fitness": float(b.fitness),
             "alphapath": float(b.alphapath),

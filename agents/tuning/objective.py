@@ -49,7 +49,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -61,6 +61,9 @@ from vo_gym.core.algorithm2 import (
     penalised_fitness,
 )
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
+from vo_gym.core.diffdrive import DiffDriveConfig, TrackingConfig
+from vo_gym.core.drive import DriveResult, drive_rollout, robot_config
+from vo_gym.core.dwa import DWAConfig
 from vo_gym.core.generators import random_scenarios
 from vo_gym.core.paper import TEST_SCENARIO
 from vo_gym.core.planner import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, BatchResult, rollout_batch
@@ -69,6 +72,9 @@ from vo_gym.core.scenarios import MAX_SET_SIZE, SCENARIO_SETS, Scenario, get_sce
 __all__ = [
     "Param",
     "PARAMETERS",
+    "CONTROLLER_PARAMS",
+    "DWA_FIELDS",
+    "DriveObjective",
     "DEFAULT_PENALTY",
     "AGGREGATES",
     "GUIDES",
@@ -162,15 +168,43 @@ class Param:
 # What may be tuned. zeta is not offered: the step direction depends on the field only through
 # eta / zeta (F = zeta (q_g - q_r) + eta (sum f_i + f_vo / lam^3) up to the positive factor that the
 # normalisation removes), so tuning eta covers it.
+# "gain" is the differential-drive robot's tracking gain (TrackingConfig.gain, 1/s; DriveObjective's APF
+# only). The DWA's parameters (DriveObjective with controller="dwa") are DWAConfig's scoring weights
+# pdist_scale, gdist_scale, occdist_scale, speed_scale and its local_goal_distance (metres), around BARN's
+# values 0.75, 1, 0.1, 0 and 1 m.
 _SPECS: dict[str, dict[str, Any]] = {
     "lam": {"low": 0.0, "high": 1.0, "log": False, "x0": 0.5, "min": 0.0, "open": False},
     "eta": {"low": 0.1, "high": 10.0, "log": True, "x0": 1.0, "min": 0.0, "open": True},
     "rho0": {"low": 0.5, "high": 4.0, "log": False, "x0": 2.0, "min": 0.0, "open": True},
     "lookahead": {"low": 0.1, "high": 2.0, "log": False, "x0": DEFAULT_LOOKAHEAD, "min": 0.0, "open": True},
+    "gain": {"low": 0.5, "high": 10.0, "log": True, "x0": 3.0, "min": 0.0, "open": True},
+    "pdist": {"low": 0.05, "high": 5.0, "log": True, "x0": 0.75, "min": 0.0, "open": False},
+    "gdist": {"low": 0.05, "high": 5.0, "log": True, "x0": 1.0, "min": 0.0, "open": False},
+    "occdist": {"low": 0.001, "high": 1.0, "log": True, "x0": 0.1, "min": 0.0, "open": False},
+    "speed": {"low": 0.0, "high": 2.0, "log": False, "x0": 0.0, "min": 0.0, "open": False},
+    "local_goal": {"low": 0.3, "high": 3.0, "log": False, "x0": 1.0, "min": 0.0, "open": True},
+}
+
+#: The parameters each controller may tune: the APF's (lam first; ``gain`` for the differential-drive
+#: robot only) and the DWA's.
+CONTROLLER_PARAMS: dict[str, tuple[str, ...]] = {
+    "apf": ("lam", "eta", "rho0", "lookahead", "gain"),
+    "dwa": ("pdist", "gdist", "occdist", "speed", "local_goal"),
+}
+
+#: The DWA's parameters as :class:`vo_gym.core.dwa.DWAConfig`'s fields.
+DWA_FIELDS: dict[str, str] = {
+    "pdist": "pdist_scale",
+    "gdist": "gdist_scale",
+    "occdist": "occdist_scale",
+    "speed": "speed_scale",
+    "local_goal": "local_goal_distance",
 }
 
 #: The tunable parameters with their default bounds: lam in [0, 1] (the paper's range), eta in
-#: [0.1, 10] on a log scale, rho0 in [0.5, 4] m, lookahead in [0.1, 2] m (along a global path).
+#: [0.1, 10] on a log scale, rho0 in [0.5, 4] m, lookahead in [0.1, 2] m (along a global path); for the
+#: differential-drive robot the tracking gain in [0.5, 10] 1/s (log) and DWA's pdist and gdist in
+#: [0.05, 5] (log), occdist in [0.001, 1] (log), speed in [0, 2], local_goal in [0.3, 3] m.
 PARAMETERS: dict[str, Param] = {
     k: Param(k, v["low"], v["high"], v["log"], v["x0"]) for k, v in _SPECS.items()
 }
@@ -197,14 +231,21 @@ def parse_bounds(items: Iterable[str] | None) -> dict[str, tuple[float, float]]:
 def parse_params(
     spec: str | Sequence[str] | Sequence[Param] | None = "lam",
     bounds: dict[str, tuple[float, float]] | None = None,
+    *,
+    controller: str = "apf",
 ) -> tuple[Param, ...]:
     """The parameters to tune, from ``"lam,eta,rho0,lookahead"`` (or a list of names or :class:`Param`).
 
-    ``lam`` must be among them; names may not repeat; ``bounds`` overrides default bounds.
+    ``controller="apf"`` (default): ``lam`` must be among them; ``controller="dwa"``: DWA's weights
+    (``"pdist,gdist,occdist"``, :data:`CONTROLLER_PARAMS`; ``None``, those three). Names may not repeat;
+    ``bounds`` overrides default bounds.
     """
+    if controller not in CONTROLLER_PARAMS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLER_PARAMS)}, got {controller!r}")
+    allowed = CONTROLLER_PARAMS[controller]
     bounds = dict(bounds or {})
     if spec is None:
-        spec = "lam"
+        spec = "lam" if controller == "apf" else "pdist,gdist,occdist"
     if isinstance(spec, str):
         names: list[Any] = [s.strip() for s in spec.split(",")]
     else:
@@ -228,7 +269,13 @@ def parse_params(
     got = [p.name for p in params]
     if len(set(got)) != len(got):
         raise ValueError(f"params must not repeat a name, got {got}")
-    if "lam" not in got:
+    foreign = [n for n in got if n not in allowed]
+    if foreign:
+        raise ValueError(
+            f"params {foreign} are not parameters of controller {controller!r}; expected some of "
+            f"{', '.join(allowed)}"
+        )
+    if controller == "apf" and "lam" not in got:
         raise ValueError(f"params must include lam (the robot size factor), got {got}")
     if bounds:
         raise ValueError(f"--bounds given for {sorted(bounds)}, which are not among the tuned params {got}")
@@ -452,7 +499,12 @@ class Objective:
         object.__setattr__(self, "scenarios", scs)
         if not isinstance(self.robot, RobotConfig):
             raise ValueError(f"robot must be a RobotConfig, got {self.robot!r}")
-        object.__setattr__(self, "params", parse_params(self.params))
+        object.__setattr__(self, "params", parse_params(self.params, controller=self.controller_name))
+        if "gain" in self.names and not self.diff_drive:
+            raise ValueError(
+                "the tracking gain is a parameter of the differential-drive robot (DriveObjective); the "
+                "paper's holonomic robot has none"
+            )
         if not isinstance(self.fitness, FitnessConfig):
             raise ValueError(f"fitness must be a FitnessConfig, got {self.fitness!r}")
         if not isinstance(self.planner, PlannerConfig):
@@ -477,6 +529,14 @@ class Objective:
             )
         for sc in scs:
             check_start_clear(sc, self.robot)
+
+    #: The paper's holonomic robot under the APF (:class:`DriveObjective` is the differential-drive robot).
+    diff_drive: ClassVar[bool] = False
+
+    @property
+    def controller_name(self) -> str:
+        """``"apf"`` (the paper's planner) or, for a :class:`DriveObjective`, its controller."""
+        return "apf"
 
     @property
     def mode(self) -> str:
@@ -550,25 +610,32 @@ class Objective:
         base = self.field if self.field is not None else sc.field_config
         return base.replace(**changes) if changes else base
 
+    def _row_fields(self, X: np.ndarray) -> Any:
+        """The gains of the rows of a rollout of ``X`` (row ``s * B + b``): ``self.field`` (``None``: each
+        scenario's own) when no gain is tuned, else one :class:`FieldConfig` per row."""
+        changes = self._changes(X)
+        if changes is None:
+            return self.field
+        distinct, inverse = changes
+        field = []
+        for sc in self.scenarios:
+            per = [self._field_for(sc, c) for c in distinct]
+            field.extend(per[k] for k in inverse.tolist())
+        return field
+
+    def _row_lookahead(self, X: np.ndarray) -> Any:
+        """The rows' lookahead: tuned (one per row) or ``self.lookahead``."""
+        if "lookahead" in self.names:
+            return np.tile(X[:, self.names.index("lookahead")], len(self.scenarios))
+        return self.lookahead
+
     def rollouts(self, X: np.ndarray, *, record_paths: bool = False) -> BatchResult:
         """The core rollout behind :meth:`evaluate`, one :func:`~vo_gym.core.planner.rollout_batch` call:
         candidate ``b`` on scenario ``s`` is row ``s * B + b`` (``B = len(X)``)."""
         X = self.check_candidates(X)
-        B = len(X)
-        scs = self.scenarios
-        changes = self._changes(X)
-        if changes is None:
-            field: Any = self.field  # None: each scenario's own gains
-        else:
-            distinct, inverse = changes
-            field = []
-            for sc in scs:
-                per = [self._field_for(sc, c) for c in distinct]
-                field.extend(per[k] for k in inverse.tolist())
-        if "lookahead" in self.names:
-            look: Any = np.tile(X[:, self.names.index("lookahead")], len(scs))
-        else:
-            look = self.lookahead
+        B, scs = len(X), self.scenarios
+        field = self._row_fields(X)
+        look = self._row_lookahead(X)
         return rollout_batch(
             [sc for sc in scs for _ in range(B)],
             self.robot,
@@ -592,16 +659,21 @@ class Objective:
         for k in ("reached", "collided", "ok"):
             mats[k] = np.zeros((S, B), dtype=bool)
         per_call = max(1, MAX_ROWS_PER_CALL // S)
-        for lo in range(0, B, per_call):
-            hi = min(B, lo + per_call)
-            res = self.rollouts(X[lo:hi], record_paths=False)
-            shape = (S, hi - lo)
-            mats["fitness"][:, lo:hi] = res.fitness.reshape(shape)
-            mats["score"][:, lo:hi] = penalised_fitness(res, self.penalty, self.collisions).reshape(shape)
-            mats["ok"][:, lo:hi] = acceptable(res, self.collisions).reshape(shape)
+        for cols in self._calls(X, per_call):
+            res = self.rollouts(X[cols], record_paths=False)
+            shape = (S, cols.size)
+            mats["fitness"][:, cols] = res.fitness.reshape(shape)
+            mats["score"][:, cols] = penalised_fitness(res, self.penalty, self.collisions).reshape(shape)
+            mats["ok"][:, cols] = acceptable(res, self.collisions).reshape(shape)
             for k in ("alphapath", "d", "min_safe", "reached", "collided"):
-                mats[k][:, lo:hi] = getattr(res, k).reshape(shape)
+                mats[k][:, cols] = getattr(res, k).reshape(shape)
         return self._aggregate(X, mats)
+
+    def _calls(self, X: np.ndarray, per_call: int) -> list[np.ndarray]:
+        """The candidates of each rollout call of :meth:`evaluate` (their positions in ``X``): chunks of at
+        most ``per_call``."""
+        B = len(X)
+        return [np.arange(lo, min(B, lo + per_call)) for lo in range(0, B, per_call)]
 
     def _aggregate(self, X: np.ndarray, m: dict[str, np.ndarray]) -> Evaluations:
         reached = m["reached"]
@@ -690,6 +762,146 @@ class Objective:
             self.lookahead,
             self.search,
         )
+
+
+_DEFAULT_PARAMS = Objective.__dataclass_fields__["params"].default
+
+
+@dataclass(frozen=True, eq=False)
+class DriveObjective(Objective):
+    """:class:`Objective` for the differential-drive robot (:mod:`vo_gym.core.diffdrive`) under a controller,
+    ``"apf"`` (the field and the tracking law) or ``"dwa"`` (:func:`vo_gym.core.dwa.dwa_command`): the same
+    scenarios, modes, failure score and aggregation, each evaluation one call of
+    :func:`vo_gym.core.drive.drive_rollout` (candidate ``b`` on scenario ``s`` at row ``s * B + b``), so
+    that every tuner tunes both planners through the same interface with the same care.
+
+    Attributes (besides :class:`Objective`'s):
+        controller: ``"apf"`` (the tuned ``params`` among ``lam, eta, rho0, lookahead, gain``; lam first)
+            or ``"dwa"`` (among ``pdist, gdist, occdist, speed, local_goal``: :data:`DWA_FIELDS`; default
+            ``pdist, gdist, occdist``).
+        drive: the limits and the period (BARN's Jackal at 20 Hz by default).
+        tracking: (APF) the tracking law; a tuned ``gain`` replaces its ``gain`` (each distinct gain is
+            one rollout call).
+        dwa: (DWA) the configuration the tuned weights change (default
+            ``DWAConfig.for_robot(drive, robot_radius=radius)``: BARN's weights).
+        time_limit: the budget in seconds (``None``: the rollout's rule, ten times the start-goal distance
+            at full speed); goal_radius: metres (``None``: the rollout's default per controller).
+
+    ``robot`` gives the disc (its radius) and the margin; its ``step`` is replaced by the distance of one
+    period at full speed (:func:`vo_gym.core.drive.robot_config`), what the fitness's band reads.
+    """
+
+    controller: str = "apf"
+    drive: DiffDriveConfig = dc_field(default_factory=DiffDriveConfig)
+    tracking: TrackingConfig = dc_field(default_factory=TrackingConfig)
+    dwa: DWAConfig | None = None
+    time_limit: float | None = None
+    goal_radius: float | None = None
+
+    diff_drive: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLER_PARAMS:
+            raise ValueError(
+                f"controller must be one of {', '.join(CONTROLLER_PARAMS)}, got {self.controller!r}"
+            )
+        if not isinstance(self.drive, DiffDriveConfig):
+            raise ValueError(f"drive must be a DiffDriveConfig, got {self.drive!r}")
+        if not isinstance(self.tracking, TrackingConfig):
+            raise ValueError(f"tracking must be a TrackingConfig, got {self.tracking!r}")
+        if not isinstance(self.robot, RobotConfig):
+            raise ValueError(f"robot must be a RobotConfig, got {self.robot!r}")
+        object.__setattr__(self, "robot", robot_config(self.drive, self.robot.radius, self.robot.margin))
+        if self.controller == "dwa":
+            if self.params is _DEFAULT_PARAMS:
+                object.__setattr__(self, "params", "pdist,gdist,occdist")
+            if self.field is not None:
+                raise ValueError("field applies to controller='apf' only, got a field with controller='dwa'")
+            if self.dwa is None:
+                object.__setattr__(
+                    self, "dwa", DWAConfig.for_robot(self.drive, robot_radius=self.robot.radius)
+                )
+            elif not isinstance(self.dwa, DWAConfig):
+                raise ValueError(f"dwa must be a DWAConfig or None, got {self.dwa!r}")
+        elif self.dwa is not None:
+            raise ValueError("dwa applies to controller='dwa' only, got a dwa configuration with 'apf'")
+        if self.time_limit is not None:
+            object.__setattr__(self, "time_limit", check_real("time_limit", self.time_limit, positive=True))
+        if self.goal_radius is not None:
+            object.__setattr__(
+                self, "goal_radius", check_real("goal_radius", self.goal_radius, positive=True)
+            )
+        super().__post_init__()
+
+    @property
+    def controller_name(self) -> str:
+        return self.controller
+
+    def _gain_of(self, X: np.ndarray) -> TrackingConfig:
+        """The tracking law of the rows of ``X``: one gain for every candidate (a rollout holds one)."""
+        if "gain" not in self.names:
+            return self.tracking
+        gains = np.unique(X[:, self.names.index("gain")])
+        if gains.size != 1:
+            raise ValueError(f"one rollout holds one tracking gain, got {gains.size} distinct gains")
+        return self.tracking.replace(gain=float(gains[0]))
+
+    def _calls(self, X: np.ndarray, per_call: int) -> list[np.ndarray]:
+        """Chunks of at most ``per_call`` candidates, one tracking gain each."""
+        if "gain" not in self.names:
+            return super()._calls(X, per_call)
+        col = X[:, self.names.index("gain")]
+        out = []
+        for g in np.unique(col):
+            idx = np.flatnonzero(col == g)
+            out.extend(idx[lo : lo + per_call] for lo in range(0, idx.size, per_call))
+        return out
+
+    def dwa_configs(self, X: np.ndarray) -> list[DWAConfig]:
+        """(DWA) Each candidate's configuration: :attr:`dwa` with the tuned fields replaced."""
+        X = self.check_candidates(X)
+        return [
+            self.dwa.replace(**{DWA_FIELDS[n]: float(v) for n, v in zip(self.names, x)})  # type: ignore[union-attr]
+            for x in X
+        ]
+
+    def rollouts(self, X: np.ndarray, *, record_paths: bool = False) -> DriveResult:  # type: ignore[override]
+        """One :func:`~vo_gym.core.drive.drive_rollout` call: candidate ``b`` on scenario ``s`` is row
+        ``s * B + b`` (``B = len(X)``; the candidates share one tracking gain)."""
+        X = self.check_candidates(X)
+        B, scs = len(X), self.scenarios
+        kw: dict[str, Any] = dict(
+            robot=self.drive, radius=self.robot.radius, margin=self.robot.margin, fitness=self.fitness,
+            planner=self.planner, record_paths=record_paths, guide=self.guide, search=self.search,
+            time_limit=self.time_limit, goal_radius=self.goal_radius,
+        )  # fmt: skip
+        rows = [sc for sc in scs for _ in range(B)]
+        if self.controller == "dwa":
+            cands = self.dwa_configs(X)
+            return drive_rollout(rows, "dwa", dwa=[cands[b] for _ in scs for b in range(B)], **kw)
+        return drive_rollout(
+            rows, "apf", lam=np.tile(X[:, 0], len(scs)), field=self._row_fields(X), tracking=self._gain_of(X),
+            lookahead=self._row_lookahead(X), **kw,
+        )  # fmt: skip
+
+    def describe(self) -> dict[str, Any]:
+        out = super().describe()
+        out.update(
+            robot_model="diff-drive",
+            controller=self.controller,
+            drive=self.drive.to_dict(),
+            time_limit=self.time_limit,
+            goal_radius=self.goal_radius,
+        )
+        if self.controller == "dwa":
+            out["dwa"] = self.dwa.to_dict()  # type: ignore[union-attr]
+        else:
+            out["tracking"] = self.tracking.to_dict()
+        return out
+
+    def with_robot(self, robot: RobotConfig) -> DriveObjective:
+        """The same objective for another disc (its radius and margin; the step stays the period's)."""
+        return dataclasses.replace(self, robot=robot)
 
 
 def lambda_report(

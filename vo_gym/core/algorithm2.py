@@ -69,10 +69,13 @@ def acceptable(res: RolloutResult | BatchResult, collisions: str = "fail") -> np
 
 
 def _constants(res: RolloutResult | BatchResult, rows: np.ndarray):
-    """The goal, start-goal distance and robot radius of ``rows`` (one each for a :class:`RolloutResult`)."""
-    if isinstance(res, BatchResult):
-        return res.goal[rows], res.distance[rows], res.radius[rows]
-    return res.scenario.goal, res.scenario.distance, res.robot.radius
+    """The goal, start-goal distance and robot radius of ``rows`` (one each for a :class:`RolloutResult`;
+    per row for a :class:`~vo_gym.core.planner.BatchResult` or a rollout of the differential-drive robot,
+    :class:`vo_gym.core.drive.DriveResult`, whose radius is one for every row)."""
+    if isinstance(res, RolloutResult):
+        return res.scenario.goal, res.scenario.distance, res.robot.radius
+    radius = np.broadcast_to(np.asarray(res.radius, dtype=np.float64), (len(res),))
+    return res.goal[rows], res.distance[rows], radius[rows]
 
 
 def remaining_distance(res: RolloutResult | BatchResult) -> np.ndarray:
@@ -86,7 +89,7 @@ def remaining_distance(res: RolloutResult | BatchResult) -> np.ndarray:
     if lost.size:
         final = getattr(res, "end", None)  # the planner's final points, known without the paths
         if final is not None:
-            last = np.asarray(final)[lost]
+            last = np.asarray(final)[lost][:, :2]  # a DriveResult's end is the state (x, y, theta, v, w)
         else:
             last = res.points[res.offsets[lost + 1] - 1]
         out[lost] = np.hypot(*(last - _constants(res, lost)[0]).T)

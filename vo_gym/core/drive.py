@@ -192,6 +192,12 @@ class DriveResult:
         return self.steps + 1
 
     @property
+    def distance(self) -> np.ndarray:
+        """Each row's distance from its start to its goal, metres (what the tuners' failure score,
+        :func:`vo_gym.core.algorithm2.penalised_fitness`, divides the remaining distance by)."""
+        return np.hypot(self.goal[:, 0] - self.start[:, X], self.goal[:, 1] - self.start[:, Y])
+
+    @property
     def min_clearance(self) -> np.ndarray:
         """``min rho - radius`` over the path's points, metres."""
         return self.min_rho - self.radius

@@ -20,6 +20,7 @@ from typing import Any
 from vo_gym.agents.tuning.base import get_tuner
 from vo_gym.agents.tuning.objective import (
     DEFAULT_PENALTY,
+    DriveObjective,
     Objective,
     build_scenarios,
     parse_bounds,
@@ -33,6 +34,7 @@ from vo_gym.app.commands import (
     progress_from_args,
 )
 from vo_gym.core.config import FitnessConfig, RobotConfig
+from vo_gym.core.diffdrive import DiffDriveConfig
 from vo_gym.core.io import check_new_files
 from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.planner import DEFAULT_LOOKAHEAD, reroll, rollout
@@ -203,7 +205,9 @@ def add_tuner_arguments(p: argparse.ArgumentParser, *, storage: bool = True) -> 
         default="lam",
         metavar="lam[,eta][,rho0][,lookahead]",
         help="parameters to tune (default lam); eta and rho0 change the potential field, lookahead the point "
-        "followed along the global path (with --guide global-path)",
+        "followed along the global path (with --guide global-path); with --robot diff-drive also gain (the "
+        "tracking law's), and with --controller dwa DWA's weights pdist,gdist,occdist (its default) and "
+        "speed, local_goal",
     )
     g.add_argument(
         "--bounds",
@@ -268,13 +272,80 @@ def _objective_scenarios(args: argparse.Namespace, robot: RobotConfig):
     )
 
 
+#: ``--robot``: the paper's holonomic constant-step robot, or the differential-drive robot (BARN's Jackal)
+ROBOT_MODELS = ("holonomic", "diff-drive")
+#: ``--controller``: the APF (with the virtual obstacle) or the Dynamic Window Approach (diff-drive only)
+CONTROLLER_CHOICES = ("apf", "dwa")
+#: the disc and margin of the differential-drive robot by default: BARN's Jackal (its body's width)
+DRIVE_DIAMETER, DRIVE_MARGIN = 0.43, 0.05
+
+
+def add_drive_arguments(p: argparse.ArgumentParser) -> None:
+    """``--robot --controller --time-limit``: the differential-drive robot and its controller."""
+    g = p.add_argument_group("robot model and controller")
+    g.add_argument(
+        "--robot",
+        default="holonomic",
+        metavar="|".join(ROBOT_MODELS),
+        help="holonomic: the paper's constant-step robot (default; needs --diameter --margin --step); "
+        f"diff-drive: BARN's Jackal (0.5 m/s, 1.57 rad/s, 20 Hz; --diameter default {DRIVE_DIAMETER}, "
+        f"--margin {DRIVE_MARGIN})",
+    )
+    g.add_argument(
+        "--controller",
+        default="apf",
+        metavar="|".join(CONTROLLER_CHOICES),
+        help="apf: the potential field with the virtual obstacle (params lam,eta,rho0,lookahead,gain); dwa: "
+        "the Dynamic Window Approach (diff-drive only; params pdist,gdist,occdist,speed,local_goal)",
+    )
+    g.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="diff-drive: the budget of a run, seconds (default ten times the start-goal distance at full "
+        "speed; BARN's is 100)",
+    )
+
+
+def drive_from_args(args: argparse.Namespace) -> tuple[str, str]:
+    """``(robot model, controller)`` of ``--robot --controller``, checked: DWA drives the diff-drive robot
+    only; the holonomic robot needs ``--diameter --margin --step``, the diff-drive robot takes no step."""
+    model = getattr(args, "robot", "holonomic")
+    ctrl = getattr(args, "controller", "apf")
+    if model not in ROBOT_MODELS:
+        raise ValueError(f"--robot must be one of {', '.join(ROBOT_MODELS)}, got {model!r}")
+    if ctrl not in CONTROLLER_CHOICES:
+        raise ValueError(f"--controller must be one of {', '.join(CONTROLLER_CHOICES)}, got {ctrl!r}")
+    if ctrl == "dwa" and model != "diff-drive":
+        raise ValueError(
+            "--controller dwa drives the differential-drive robot: add --robot diff-drive (the paper's "
+            "holonomic robot has no velocities to sample)"
+        )
+    tl = getattr(args, "time_limit", None)
+    if model == "diff-drive":
+        if getattr(args, "step", None) is not None:
+            raise ValueError(
+                "--step is the holonomic robot's: the diff-drive robot covers max speed x period per period "
+                f"(0.025 m), got --step {args.step}"
+            )
+        if tl is not None and not (math.isfinite(tl) and tl > 0):
+            raise ValueError(f"--time-limit must be a finite number > 0 (seconds), got {tl}")
+    else:
+        if tl is not None:
+            raise ValueError(f"--time-limit is for --robot diff-drive, got --time-limit {tl}")
+        missing = [f"--{k}" for k in ("diameter", "margin", "step") if getattr(args, k, 0.0) is None]
+        if missing:
+            raise ValueError(f"the holonomic robot needs {', '.join(missing)} (metres)")
+    return model, ctrl
+
+
 def objective_from_args(args: argparse.Namespace, robot: RobotConfig):
-    params = parse_params(args.params, parse_bounds(args.bounds))
+    model, ctrl = drive_from_args(args)
+    params = parse_params(None if ctrl == "dwa" and args.params == "lam" else args.params,
+                          parse_bounds(args.bounds), controller=ctrl)  # fmt: skip
     guide, lookahead = guide_from_args(args)
-    return Objective(
-        _objective_scenarios(args, robot),
-        robot,
-        params,
+    common: dict[str, Any] = dict(
         fitness=FitnessConfig(w1=args.w1, w2=args.w2),
         aggregate=args.aggregate,
         penalty=DEFAULT_PENALTY if args.penalty is None else args.penalty,
@@ -282,6 +353,17 @@ def objective_from_args(args: argparse.Namespace, robot: RobotConfig):
         guide=guide,
         lookahead=lookahead,
     )
+    scenarios = _objective_scenarios(args, robot)
+    every = getattr(args, "every", None)
+    if every is not None:
+        if every < 1:
+            raise ValueError(f"--every must be a whole number >= 1, got {every}")
+        scenarios = scenarios[::every]
+    if model == "diff-drive":
+        return DriveObjective(
+            scenarios, robot, params, controller=ctrl, time_limit=getattr(args, "time_limit", None), **common
+        )
+    return Objective(scenarios, robot, params, **common)
 
 
 def tuner_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -323,8 +405,22 @@ scenario or a set of scenarios."""
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "tune", run, help=HELP, description=DESCRIPTION)
-    add_robot_arguments(p)
+    for name, what in (("diameter", "robot diameter"), ("margin", "safety margin"), ("step", "step size")):
+        p.add_argument(
+            f"--{name}",
+            type=float,
+            default=None,
+            help=f"{what}, metres (the holonomic robot needs all three)",
+        )
+    add_drive_arguments(p)
     add_objective_arguments(p)
+    p.add_argument(
+        "--every",
+        type=int,
+        default=None,
+        metavar="K",
+        help="tune on every K-th scenario of the set only (e.g. 50 of barn-train's 250 worlds with 5)",
+    )
     add_tuner_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
@@ -340,9 +436,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _fmt(result: dict) -> str:
-    lines = [f"lambda*    {result['lambda']:.4g}"]
     tuned = result.get("tuned", ())
-    for k in ("eta", "rho0", "lookahead"):
+    lines = [f"lambda*    {result['lambda']:.4g}"] if result.get("lambda") is not None else []
+    if result.get("robot") == "diff-drive":
+        lines.append(f"robot      diff-drive, {result['controller']}")
+    for k in ("eta", "rho0", "lookahead", "gain", "pdist", "gdist", "occdist", "speed", "local_goal"):
         if k in result:
             lines.append(f"{k + ('*' if k in tuned else ''):<10} {result[k]:.4g}")
     if result.get("mode", "direct") != "direct":  # the paper's mode, straight to the goal, goes unsaid
@@ -390,8 +488,17 @@ def check_outputs(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     opts = tuner_options(args)
-    robot = robot_from_args(args)
+    model, ctrl = drive_from_args(args)
+    if model == "diff-drive":
+        args.diameter = DRIVE_DIAMETER if args.diameter is None else args.diameter
+        args.margin = DRIVE_MARGIN if args.margin is None else args.margin
+        args.step = DiffDriveConfig().max_speed * DiffDriveConfig().period
+        robot = robot_from_args(args)
+        args.step = None
+    else:
+        robot = robot_from_args(args)
     objective = objective_from_args(args, robot)
+    robot = objective.robot
     check_outputs(args)
     tuner = get_tuner(args.method, **opts)
     res = tuner.tune(objective, args.budget)
@@ -421,6 +528,14 @@ def run(args: argparse.Namespace) -> int:
         n_scenarios=len(objective.scenarios),
         aggregate=objective.aggregate,
     )
+    if model == "diff-drive":
+        result.update(robot="diff-drive", controller=ctrl, period=objective.drive.period,
+                      time_limit=objective.time_limit, drive=objective.drive.to_dict())  # fmt: skip
+        if ctrl == "dwa":
+            result.pop("lookahead", None)  # the APF's; DWA's local goal is its local_goal_distance
+            result["dwa"] = objective.dwa_configs(objective.as_array(res.best_params).reshape(1, -1))[
+                0
+            ].to_dict()
     if len(objective.scenarios) > 1:
         result["scenarios"] = [sc.name for sc in objective.scenarios]
     if res.extra.get("storage"):
@@ -450,7 +565,7 @@ def _plot(res, path: str) -> None:
     obj = res.objective
     if res.method == "nsga2":
         plot_pareto(res, path)
-    elif res.method == "grid" and obj.dim == 1 and len(obj.scenarios) == 1:
+    elif res.method == "grid" and obj.dim == 1 and len(obj.scenarios) == 1 and not obj.diff_drive:
         # the scores of the whole grid, the path of the best lam only
         ro = rollout(
             obj.scenarios[0],
