@@ -21,6 +21,14 @@ __all__ = [
     "table_rows",
     "table_text",
     "table_markdown",
+    "drive_settings_line",
+    "drive_table_rows",
+    "drive_table_markdown",
+    "disagreements",
+    "disagreements_markdown",
+    "disagreement_pairs",
+    "results_markdown",
+    "plot_disagreements",
     "headroom_markdown",
     "failures_markdown",
     "plot_paths",
@@ -40,6 +48,10 @@ _HEAD = (
 )
 
 
+#: The columns of the differential-drive robot's table: the holonomic table's and the compute times.
+_DRIVE_HEAD = _HEAD + ("µs/decision", "µs/step")
+
+
 def settings_line(results: dict[str, Any]) -> str:
     """One sentence with the robot, speed and protocol of ``results``."""
     r, p = results["robot"], results["protocol"]
@@ -54,6 +66,27 @@ def settings_line(results: dict[str, Any]) -> str:
     )
 
 
+def drive_settings_line(results: dict[str, Any]) -> str:
+    """One sentence with the differential-drive robot, its limits and protocol of ``results``."""
+    d = results["diff_drive"]
+    r, p = d["robot"], d["protocol"]
+    n = len(results["controllers"][0]["worlds"]) if results["controllers"] else 0
+    return (
+        f"{n} worlds ({results['scenarios']}); the differential-drive robot (BARN's Jackal) a disc of "
+        f"{r['diameter']:g} m, margin {r['margin']:g} m, at most {r['max_speed']:g} m/s and "
+        f"{r['max_turn_rate']:g} rad/s, accelerations {r['accel']:g} m/s^2 and {r['turn_accel']:g} rad/s^2, "
+        f"one command per {p['period']:g} s ({1 / p['period']:g} Hz); success within "
+        f"{p['success_radius']:g} m of the goal before {p['time_limit']:g} s (periods x {p['period']:g} s) "
+        "without a contact; "
+        f"L_opt: {results['L_opt']}; µs/decision: the controller's compute time per robot per period, "
+        "µs/step: the whole batched rollout's; [95 % intervals: Wilson for rates, bootstrap for means]"
+    )
+
+
+def _robot_rows(results: dict[str, Any], robot: str) -> list[dict[str, Any]]:
+    return [c for c in results["controllers"] if c.get("robot", "holonomic") == robot]
+
+
 def _num(x: Any, fmt: str) -> str:
     return "-" if x is None else format(x, fmt)
 
@@ -64,25 +97,34 @@ def _with_ci(x: Any, ci: Sequence[float] | None, fmt: str) -> str:
     return f"{x:{fmt}}" + (f" [{ci[0]:{fmt}}, {ci[1]:{fmt}}]" if ci else "")
 
 
+def _cells(c: dict[str, Any]) -> list[str]:
+    ci = c.get("ci", {})
+    return [
+        c["name"],
+        c["mode"],
+        _with_ci(c["success"], ci.get("success"), ".2f"),
+        _with_ci(c["collision"], ci.get("collision"), ".2f"),
+        _with_ci(c["timeout"], ci.get("timeout"), ".2f"),
+        _with_ci(c["mean_time"], ci.get("mean_time"), ".1f"),
+        _with_ci(c["mean_score"], ci.get("mean_score"), ".3f"),
+        _num(c.get("length_ratio"), ".3f"),
+        _num(c.get("min_clearance"), ".3f"),
+        _num(c.get("F"), ".4f"),
+    ]
+
+
+def drive_table_rows(results: dict[str, Any]) -> list[list[str]]:
+    """The cells of the differential-drive robot's table (:data:`_DRIVE_HEAD`), one list per controller."""
+    return [
+        _cells(c) + [_num(c.get("decision_us"), ".0f"), _num(c.get("step_us"), ".0f")]
+        for c in _robot_rows(results, "diff-drive")
+    ]
+
+
 def table_rows(results: dict[str, Any]) -> list[list[str]]:
-    """The table's cells, one list per controller (and BARN's DWA when the results hold it)."""
-    rows = []
-    for c in results["controllers"]:
-        ci = c.get("ci", {})
-        rows.append(
-            [
-                c["name"],
-                c["mode"],
-                _with_ci(c["success"], ci.get("success"), ".2f"),
-                _with_ci(c["collision"], ci.get("collision"), ".2f"),
-                _with_ci(c["timeout"], ci.get("timeout"), ".2f"),
-                _with_ci(c["mean_time"], ci.get("mean_time"), ".1f"),
-                _with_ci(c["mean_score"], ci.get("mean_score"), ".3f"),
-                _num(c.get("length_ratio"), ".3f"),
-                _num(c.get("min_clearance"), ".3f"),
-                _num(c.get("F"), ".4f"),
-            ]
-        )
+    """The table's cells, one list per controller of the holonomic robot (and BARN's DWA when the results
+    hold it)."""
+    rows = [_cells(c) for c in _robot_rows(results, "holonomic")]
     ref = results.get("reference")
     if ref:
         for label, d in (("BARN DWA, its log", ref), ("BARN DWA, published", ref["published"])):
@@ -93,22 +135,36 @@ def table_rows(results: dict[str, Any]) -> list[list[str]]:
     return rows
 
 
+def _aligned(head: Sequence[str], body: list[list[str]]) -> list[str]:
+    rows = [list(head)] + body
+    widths = [max(len(r[k]) for r in rows) for k in range(len(head))]
+    return [
+        "  ".join(cell.ljust(w) if k < 2 else cell.rjust(w) for k, (cell, w) in enumerate(zip(r, widths)))
+        for r in rows
+    ]
+
+
 def table_text(results: dict[str, Any]) -> str:
-    """The table as aligned text, headed by :func:`settings_line`."""
-    rows = [list(_HEAD)] + table_rows(results)
-    widths = [max(len(r[k]) for r in rows) for k in range(len(_HEAD))]
-    lines = [settings_line(results)]
-    for r in rows:
-        lines.append(
-            "  ".join(cell.ljust(w) if k < 2 else cell.rjust(w) for k, (cell, w) in enumerate(zip(r, widths)))
-        )
+    """The table as aligned text, headed by :func:`settings_line` (and the diff-drive robot's table, headed
+    by :func:`drive_settings_line`, when the results hold it)."""
+    lines = [settings_line(results)] + _aligned(_HEAD, table_rows(results))
+    if "diff_drive" in results:
+        lines += ["", drive_settings_line(results)] + _aligned(_DRIVE_HEAD, drive_table_rows(results))
     return "\n".join(lines)
 
 
 def table_markdown(results: dict[str, Any]) -> str:
-    """The table in Markdown, with :func:`settings_line` above it."""
+    """The table in Markdown, with :func:`settings_line` above it (the holonomic robot's rows)."""
     lines = [settings_line(results), "", "| " + " | ".join(_HEAD) + " |", "|" + "---|" * len(_HEAD)]
     lines += ["| " + " | ".join(r) + " |" for r in table_rows(results)]
+    return "\n".join(lines)
+
+
+def drive_table_markdown(results: dict[str, Any]) -> str:
+    """The differential-drive robot's table in Markdown, with :func:`drive_settings_line` above it."""
+    lines = [drive_settings_line(results), "", "| " + " | ".join(_DRIVE_HEAD) + " |",
+             "|" + "---|" * len(_DRIVE_HEAD)]  # fmt: skip
+    lines += ["| " + " | ".join(r) + " |" for r in drive_table_rows(results)]
     return "\n".join(lines)
 
 
@@ -159,7 +215,8 @@ def failures_markdown(results: dict[str, Any]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in results["controllers"]:
         by = {o: [w["world"] for w in c["worlds"] if w["outcome"] == o] for o in ("collided", "timeout")}
-        cells = [c["name"], c["mode"], _names(by["collided"]), _names(by["timeout"])]
+        name = c["name"] + (" (diff-drive)" if c.get("robot") == "diff-drive" else "")
+        cells = [name, c["mode"], _names(by["collided"]), _names(by["timeout"])]
         if dwa:
             failed = set(by["collided"]) | set(by["timeout"])
             bad = [dwa[w["world"]] for w in c["worlds"] if w["world"] in failed and w["world"] in dwa]
@@ -172,21 +229,71 @@ def failures_markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def disagreements(results: dict[str, Any], a: tuple[str, str], b: tuple[str, str]) -> dict[str, list[str]]:
+    """The worlds where one of two diff-drive rows (``(name, mode)`` each) succeeds and the other does not:
+    ``{"a_only": [...], "b_only": [...]}`` (world names, in the results' order)."""
+    rows = {(c["name"], c["mode"]): c for c in _robot_rows(results, "diff-drive")}
+    for key in (a, b):
+        if key not in rows:
+            raise ValueError(
+                f"no diff-drive row {key[0]} ({key[1]}) in the results; expected one of {list(rows)}"
+            )
+    ok_a = [w["outcome"] == "succeeded" for w in rows[a]["worlds"]]
+    ok_b = [w["outcome"] == "succeeded" for w in rows[b]["worlds"]]
+    names = [w["world"] for w in rows[a]["worlds"]]
+    return {
+        "a_only": [n for n, x, y in zip(names, ok_a, ok_b) if x and not y],
+        "b_only": [n for n, x, y in zip(names, ok_a, ok_b) if y and not x],
+    }
+
+
+def disagreements_markdown(
+    results: dict[str, Any], pairs: Sequence[tuple[tuple[str, str], tuple[str, str]]]
+) -> str:
+    """Per pair of diff-drive rows, the worlds where only the first succeeds and where only the second does
+    (:func:`disagreements`), with the other's outcome there."""
+    lines = ["| A | B | only A succeeds | only B succeeds |", "|---|---|---|---|"]
+    rows = {(c["name"], c["mode"]): c for c in _robot_rows(results, "diff-drive")}
+
+    def what(key: tuple[str, str], worlds: list[str]) -> str:
+        out = {w["world"]: w["outcome"] for w in rows[key]["worlds"]}
+        return ", ".join(f"{n} ({out[n]})" for n in worlds) if worlds else "-"
+
+    for a, b in pairs:
+        d = disagreements(results, a, b)
+        lines.append(
+            f"| {a[0]} ({a[1]}) | {b[0]} ({b[1]}) | {len(d['a_only'])}: {what(b, d['a_only'])} | "
+            f"{len(d['b_only'])}: {what(a, d['b_only'])} |"
+        )
+    return "\n".join(lines)
+
+
 #: Colours of the controllers in the figure (the rest take matplotlib's cycle).
 _COLOURS = {
     "classic-apf": "tab:red",
     "apf-vo-paper": "tab:blue",
     "apf-vo-tuned": "tab:green",
     "apf-vo-tuned-gains": "tab:purple",
+    "dwa-barn": "tab:orange",
+    "dwa-tuned": "tab:brown",
 }
 
 
-def plot_paths(run: BarnRun, path: str | Path, *, worlds: Sequence[int] | None = None, cols: int = 3) -> Path:
+def plot_paths(
+    run: BarnRun,
+    path: str | Path,
+    *,
+    worlds: Sequence[int] | None = None,
+    cols: int = 3,
+    controllers: Sequence[int] | None = None,
+    title: str | None = None,
+) -> Path:
     """Draw the paths of every controller over some of the worlds of ``run`` (``worlds``: their positions in
     ``run.scenarios``; default the first six): the cylinders, each world's global path, start and goal with
     the success radius, each controller's run (solid along the global path, dotted straight to the goal)
     until it ended: at the success radius, in a cross at its first contact, in a circle at the time limit
-    (or where the planner gave up)."""
+    (or where the planner gave up). ``controllers``: the positions of the controllers drawn (default all);
+    ``title`` replaces the figure's title."""
     plt = require_matplotlib()
     from matplotlib.collections import PatchCollection
     from matplotlib.patches import Circle
@@ -197,6 +304,11 @@ def plot_paths(run: BarnRun, path: str | Path, *, worlds: Sequence[int] | None =
     for w in ws:
         if not 0 <= w < len(run.scenarios):
             raise ValueError(f"world position {w} is not among the {len(run.scenarios)} worlds of the run")
+    drawn = list(range(len(run.controllers))) if controllers is None else list(controllers)
+    if not drawn or not all(0 <= c < len(run.controllers) for c in drawn):
+        raise ValueError(
+            f"controllers must be positions among the {len(run.controllers)} of the run, got {drawn}"
+        )
     rows = -(-len(ws) // cols)
     fig, axes = plt.subplots(
         rows, min(cols, len(ws)), figsize=(3.0 * min(cols, len(ws)), 5.2 * rows), squeeze=False
@@ -215,15 +327,14 @@ def plot_paths(run: BarnRun, path: str | Path, *, worlds: Sequence[int] | None =
         ax.add_patch(Circle(sc.goal, run.protocol.success_radius, fill=False, ls=":", color="k", lw=0.8))
         ax.plot(*sc.start, "k^", ms=6)
         ax.plot(*sc.goal, "k*", ms=9)
-        for c, ctrl in enumerate(run.controllers):
+        for c in drawn:
+            ctrl = run.controllers[c]
             rec = run.worlds[c][w]
             pts = run.path(c, w)[: rec["end"] + 1]  # the run: until it succeeded, collided or timed out
             colour = _COLOURS.get(ctrl.name)
             style = "-" if ctrl.guided else ":"
             # earlier rows wider, so that a path drawn over an equal one still shows at its edges
-            width = (1.2 if ctrl.guided else 1.5) + 1.2 * (len(run.controllers) - 1 - c) / len(
-                run.controllers
-            )
+            width = (1.2 if ctrl.guided else 1.5) + 1.2 * (len(drawn) - 1 - drawn.index(c)) / len(drawn)
             (h,) = ax.plot(pts[:, 0], pts[:, 1], style, color=colour, lw=width)
             handles.setdefault(ctrl.label, h)
             end = pts[-1]
@@ -234,9 +345,7 @@ def plot_paths(run: BarnRun, path: str | Path, *, worlds: Sequence[int] | None =
         ax.set_title(sc.name, fontsize=10)
         ax.set_aspect("equal")
         # the region the robots drove through (the paths, the global path, the goal's circle), 0.6 m around
-        pts = np.vstack(
-            [run.path(c, w)[: run.worlds[c][w]["end"] + 1] for c in range(len(run.controllers))] + [g.points]
-        )
+        pts = np.vstack([run.path(c, w)[: run.worlds[c][w]["end"] + 1] for c in drawn] + [g.points])
         r = run.protocol.success_radius
         lo = np.minimum(pts.min(axis=0), sc.goal - r) - 0.6
         hi = np.maximum(pts.max(axis=0), sc.goal + r) + 0.6
@@ -245,8 +354,9 @@ def plot_paths(run: BarnRun, path: str | Path, *, worlds: Sequence[int] | None =
         ax.tick_params(labelsize=7)
     fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(
-        f"runs on {len(ws)} worlds (x: collided, o: timeout; dotted: straight to the goal, solid: along the "
-        "global path)",
+        title
+        or f"runs on {len(ws)} worlds (x: collided, o: timeout; dotted: straight to the goal, solid: along "
+        "the global path)",
         fontsize=10,
     )
     fig.tight_layout(rect=(0, 0.08, 1, 0.97))
@@ -254,3 +364,48 @@ def plot_paths(run: BarnRun, path: str | Path, *, worlds: Sequence[int] | None =
         return save_figure(fig, path)
     finally:
         plt.close(fig)
+
+
+def disagreement_pairs(results: dict[str, Any]) -> list[tuple[tuple[str, str], tuple[str, str]]]:
+    """The pairs compared by :func:`disagreements_markdown` in ``vo-gym barn --diff-drive``: each diff-drive
+    APF+VO row along the global path against each DWA row."""
+    rows = _robot_rows(results, "diff-drive")
+    apf = [(c["name"], c["mode"]) for c in rows if c["controller"] == "apf-vo" and c["mode"] == "global-path"]
+    dwa = [(c["name"], c["mode"]) for c in rows if c["controller"] == "dwa"]
+    return [(a, b) for a in apf for b in dwa]
+
+
+def results_markdown(results: dict[str, Any]) -> str:
+    """What ``vo-gym barn --markdown`` writes: the table, the failures (the headroom), and with the
+    differential-drive robot its table and where APF+VO and DWA disagree."""
+    text = table_markdown(results) + "\n\n" + failures_markdown(results) + "\n"
+    if "headroom" in results:
+        text += "\n" + headroom_markdown(results) + "\n"
+    if "diff_drive" in results:
+        text += "\n" + drive_table_markdown(results) + "\n"
+        pairs = disagreement_pairs(results)
+        if pairs:
+            text += "\n" + disagreements_markdown(results, pairs) + "\n"
+    return text
+
+
+def plot_disagreements(results: dict[str, Any], run: BarnRun, path: str | Path, *, most: int = 9) -> Path:
+    """The paths of the diff-drive APF+VO rows along the global path and of the DWA rows on the worlds where
+    any of them succeeds and another fails (at most ``most``; a note in the title when there are more, or
+    none: then the first world is drawn)."""
+    keys = disagreement_pairs(results)
+    names = [(c.name, c.mode) for c in run.controllers]
+    drawn = sorted({names.index(k) for pair in keys for k in pair})
+    if not drawn:
+        raise ValueError("the figure of disagreements needs diff-drive APF+VO and DWA rows, got none")
+    ok = np.array([[w["outcome"] == "succeeded" for w in run.worlds[c]] for c in drawn])
+    split = np.flatnonzero(ok.any(axis=0) & ~ok.all(axis=0))
+    ws = split[:most].tolist() or [0]
+    note = f" ({split.size} worlds, the first {most} drawn)" if split.size > most else ""
+    title = (
+        f"the diff-drive robot where APF+VO and DWA disagree: {split.size} of {len(run.scenarios)} worlds"
+        f"{note} (x: collided, o: timeout)"
+        if split.size
+        else "APF+VO and DWA agree on every world (the first drawn)"
+    )
+    return plot_paths(run, path, worlds=ws, controllers=drawn, title=title)

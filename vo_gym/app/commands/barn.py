@@ -22,10 +22,10 @@ from vo_gym.agents.benchmarks.barn import (
     write_results,
 )
 from vo_gym.agents.benchmarks.report import (
-    failures_markdown,
     headroom_markdown,
+    plot_disagreements,
     plot_paths,
-    table_markdown,
+    results_markdown,
     table_text,
 )
 from vo_gym.app.commands import add_command
@@ -34,11 +34,12 @@ from vo_gym.core.barn import BARN_SUCCESS_RADIUS, BARN_TEST_WORLDS, BARN_TIME_LI
 from vo_gym.core.io import write_text_atomic
 
 #: the line of ``vo-gym -h`` and the head of ``vo-gym barn -h``
-HELP = "BARN's table: the APF controllers on BARN's test worlds (or any set) under BARN's protocol"
+HELP = "BARN's table: the APF controllers (and DWA, --diff-drive) on BARN's test worlds (or any set)"
 DESCRIPTION = """Run the classic APF and APF with the virtual obstacle (the paper's lam, and lam tuned on
 other worlds: --tuned) straight to the goal and along the global path over BARN's test worlds, and print
 BARN's table: success, collision and timeout rates, mean time, mean score, path length over L_opt,
-clearance, F."""
+clearance, F; with --diff-drive, the same for the differential-drive robot under the classic APF, APF+VO
+and DWA, with each controller's compute time per step."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -96,6 +97,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument(
         "--dwa", action="store_true", help="add BARN's own DWA log (Gazebo) beside the table (barn-test only)"
     )
+    g.add_argument(
+        "--diff-drive",
+        action="store_true",
+        help="add the differential-drive robot (BARN's Jackal limits, 20 Hz) under the classic APF, APF with "
+        "the virtual obstacle (the paper's lam; --tuned files of vo-gym tune --robot diff-drive) and DWA "
+        "(BARN's parameters; a --tuned file of vo-gym tune --controller dwa), in a second table",
+    )
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="print the results as one JSON object")
     g.add_argument("--out", metavar="FILE.json", help="write the results (docs/results/barn.json)")
@@ -107,6 +115,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--figure-worlds",
         metavar="NAME,...",
         help="the worlds of the figure, by name (default the first six)",
+    )
+    g.add_argument(
+        "--figure-disagree",
+        metavar="FILE.png",
+        help="(--diff-drive) a figure of the diff-drive APF+VO and DWA rows along the global path on the "
+        "worlds where one succeeds and another fails (at most nine)",
     )
 
 
@@ -127,7 +141,9 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--tuned", t]
     if args.dwa:
         words.append("--dwa")
-    for opt in ("out", "markdown", "figure", "figure_worlds"):
+    if args.diff_drive:
+        words.append("--diff-drive")
+    for opt in ("out", "markdown", "figure", "figure_worlds", "figure_disagree"):
         if getattr(args, opt):
             words += [f"--{opt.replace('_', '-')}", getattr(args, opt)]
     return shlex.join(words)
@@ -137,10 +153,17 @@ def run(args: argparse.Namespace) -> int:
     robot = robot_from_args(args)
     if args.headroom is not None and not 0 < args.headroom <= 1:
         raise ValueError(f"--headroom must be a lam grid resolution in (0, 1], got {args.headroom}")
-    for opt, suffix in (("out", ".json"), ("markdown", ".md"), ("figure", ".png")):
+    if args.figure_disagree and not args.diff_drive:
+        raise ValueError("--figure-disagree draws the diff-drive rows: add --diff-drive")
+    for opt, suffix in (
+        ("out", ".json"),
+        ("markdown", ".md"),
+        ("figure", ".png"),
+        ("figure_disagree", ".png"),
+    ):
         v = getattr(args, opt)
         if v is not None and not v.lower().endswith(suffix):
-            raise ValueError(f"--{opt} must name a {suffix} file, got {v!r}")
+            raise ValueError(f"--{opt.replace('_', '-')} must name a {suffix} file, got {v!r}")
     specs = args.scenario or ["barn-test"]
     args.scenario = specs
     scenarios = list(scenarios_from_args(args, robot))
@@ -177,6 +200,7 @@ def run(args: argparse.Namespace) -> int:
         command=_command(args),
         headroom=args.headroom,
         dwa=args.dwa,
+        diff_drive=args.diff_drive,
     )
     # printed before anything is written, so that a failing write loses nothing
     if args.json:
@@ -186,21 +210,23 @@ def run(args: argparse.Namespace) -> int:
         if "headroom" in results:
             print()
             print(headroom_markdown(results))
+        dd = results.get("diff_drive")
         print(
-            f"seconds    {results['benchmark_seconds']:.2f} (the runs), {results['seconds']:.2f} (in all)",
+            f"seconds    {results['benchmark_seconds']:.2f} (the runs)"
+            + (f", {dd['benchmark_seconds']:.2f} (the diff-drive runs)" if dd else "")
+            + f", {results['seconds']:.2f} (in all)",
             flush=True,
         )
     if args.out:
         write_results(results, args.out)
     if args.markdown:
-        text = table_markdown(results) + "\n\n" + failures_markdown(results) + "\n"
-        if "headroom" in results:
-            text += "\n" + headroom_markdown(results) + "\n"
-        write_text_atomic(args.markdown, text)
+        write_text_atomic(args.markdown, results_markdown(results))
     if args.figure:
         plot_paths(bench, args.figure, worlds=figure_worlds)
+    if args.figure_disagree:
+        plot_disagreements(results, bench.extra["drive_run"], args.figure_disagree)
     if not args.json:
-        for opt in ("out", "markdown", "figure"):
+        for opt in ("out", "markdown", "figure", "figure_disagree"):
             if getattr(args, opt):
                 print(f"wrote      {getattr(args, opt)}")
     return 0

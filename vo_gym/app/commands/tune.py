@@ -202,7 +202,7 @@ def add_tuner_arguments(p: argparse.ArgumentParser, *, storage: bool = True) -> 
     g.add_argument("--seed", type=int, default=0, help="the tuner's seed (default 0)")
     g.add_argument(
         "--params",
-        default="lam",
+        default=None,
         metavar="lam[,eta][,rho0][,lookahead]",
         help="parameters to tune (default lam); eta and rho0 change the potential field, lookahead the point "
         "followed along the global path (with --guide global-path); with --robot diff-drive also gain (the "
@@ -342,8 +342,7 @@ def drive_from_args(args: argparse.Namespace) -> tuple[str, str]:
 
 def objective_from_args(args: argparse.Namespace, robot: RobotConfig):
     model, ctrl = drive_from_args(args)
-    params = parse_params(None if ctrl == "dwa" and args.params == "lam" else args.params,
-                          parse_bounds(args.bounds), controller=ctrl)  # fmt: skip
+    params = parse_params(args.params, parse_bounds(args.bounds), controller=ctrl)
     guide, lookahead = guide_from_args(args)
     common: dict[str, Any] = dict(
         fitness=FitnessConfig(w1=args.w1, w2=args.w2),
