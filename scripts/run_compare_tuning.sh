@@ -1,6 +1,7 @@
 #!/bin/sh
 # The diff-drive tunings of docs/barn.md ("Tuning both planners"), one after the other: CMA-ES (seed 0), 24
-# evaluations each, on every 5th world of barn-train (50 worlds), BARN's time limit of 100 s.
+# evaluations each, on every 5th world of barn-train (50 worlds), BARN's time limit of 100 s. Each prints
+# its JSON, saved in docs/results/barn/, and its wall time.
 set -e
 PY=${PY:-.venv/bin/python}
 OUT=docs/results/barn
@@ -13,6 +14,6 @@ run() {
   mv "$OUT/$name.json.tmp" "$OUT/$name.json"
   echo "== $name: $(( $(date +%s) - start )) s"
 }
-run dd-tuned-apf-global-path --guide global-path --params lam,eta,rho0,lookahead
-run dd-tuned-apf-direct --params lam,eta,rho0
+[ "$1" = "--rest" ] || run dd-tuned-apf-global-path --guide global-path --params lam,eta,rho0,lookahead
 run dd-tuned-dwa-global-path --controller dwa --guide global-path --params pdist,gdist,occdist
+run dd-tuned-apf-direct --params lam,eta,rho0
