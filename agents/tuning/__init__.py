@@ -1,7 +1,8 @@
 """Tuning the robot size factor λ (and the field gains η, ρ0) offline: the objective, the tuners, the λ table.
 
 - :mod:`~vo_gym.agents.tuning.objective`: :class:`Objective`, the paper's fitness over a scenario set
-  for a robot, with the tuned parameters and their bounds (:class:`Param`), by mean or worst case;
+  for a robot, with the tuned parameters and their bounds (:class:`Param`), by mean or worst case, and
+  :class:`DriveObjective`, the same for the differential-drive robot under the APF or DWA;
 - :mod:`~vo_gym.agents.tuning.base`: the tuner interface (:class:`Tuner`, :class:`TuneResult`,
   :class:`Trial`, :class:`Recorder`) and :func:`get_tuner`;
 - one module per tuner: :mod:`~vo_gym.agents.tuning.grid` (the paper's Algorithm 2, ``grid``),
@@ -37,6 +38,7 @@ from vo_gym.agents.tuning.journal import read_rows
 from vo_gym.agents.tuning.nsga2 import NSGA2Tuner, pareto_front
 from vo_gym.agents.tuning.objective import (
     PARAMETERS,
+    DriveObjective,
     Evaluations,
     Objective,
     Param,
@@ -51,6 +53,7 @@ from vo_gym.agents.tuning.tpe import TPETuner
 
 __all__ = [
     "Objective",
+    "DriveObjective",
     "Evaluations",
     "Param",
     "PARAMETERS",

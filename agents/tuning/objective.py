@@ -34,6 +34,12 @@ Collisions. By default (``collisions="fail"``) a path that overlaps an obstacle 
 through an obstacle. ``collisions="allow"`` is the paper's collision-blind objective: F alone. The
 paper's F (``fitness``) is the same either way.
 
+The differential-drive robot. :class:`DriveObjective` is the same objective for the wheeled robot of
+:mod:`vo_gym.core.diffdrive` under a controller, ``"apf"`` (``lam`` with the gains, the lookahead and the
+tracking law's ``gain``) or ``"dwa"`` (DWA's weights, :data:`DWA_FIELDS`), each evaluation one call of
+:func:`vo_gym.core.drive.drive_rollout`; the failure score, the aggregation and the tuners are the same,
+so that both planners are tuned with the same care.
+
 Also here: :func:`lambda_report`, the measurements behind ``vo-gym check-lambda``.
 """
 
