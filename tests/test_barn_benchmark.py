@@ -163,6 +163,8 @@ WORLD_KEYS = {"world", "outcome", "time", "score", "length", "L_opt", "min_clear
 CONTROLLER_KEYS = {
     "name",
     "mode",
+    "robot",
+    "controller",
     "params",
     "success",
     "collision",
@@ -330,26 +332,36 @@ def test_the_barn_command_on_barn_test_with_dwa_and_headroom(capsys, tmp_path):
 
 
 def test_the_shipped_results_and_docs_barn_agree(repo_root):
-    from vo_gym.agents.benchmarks.report import failures_markdown, headroom_markdown
+    from vo_gym.agents.benchmarks.report import (
+        disagreement_pairs,
+        disagreements_markdown,
+        drive_table_markdown,
+        failures_markdown,
+        headroom_markdown,
+        results_markdown,
+    )
 
     data = json.loads((repo_root / "docs/results/barn.json").read_text())
     maps = json.loads((repo_root / "docs/results/barn-maps.json").read_text())
     assert data["speed_m_per_s"] == 0.5 and data["robot_diameter"] == 0.43
-    names = [(c["name"], c["mode"]) for c in data["controllers"]]
+    names = [(c["robot"], c["name"], c["mode"]) for c in data["controllers"]]
     for name in ("classic-apf", "apf-vo-paper", "apf-vo-tuned", "apf-vo-tuned-gains"):
-        assert (name, "direct") in names and (name, "global-path") in names
+        assert ("holonomic", name, "direct") in names and ("holonomic", name, "global-path") in names
+    for name in ("classic-apf", "apf-vo-paper", "apf-vo-tuned-gains"):  # the diff-drive Jackal
+        assert ("diff-drive", name, "direct") in names and ("diff-drive", name, "global-path") in names
+    for name in ("dwa-barn", "dwa-tuned"):
+        assert ("diff-drive", name, "global-path") in names
+    assert data["diff_drive"]["protocol"]["period"] == 0.05
     for c in data["controllers"]:
-        assert CONTROLLER_KEYS <= set(c)
+        assert CONTROLLER_KEYS <= set(c) and c["controller"] in ("apf", "apf-vo", "dwa")
         assert [w["world"] for w in c["worlds"]] == [f"barn:{i}" for i in BARN_TEST_WORLDS]
-        if c["name"].startswith("apf-vo-tuned"):
-            assert c["tuned_on"] == "barn-train (250 worlds)"  # never the test worlds
+        if c["name"].startswith("apf-vo-tuned") or c["name"] == "dwa-tuned":  # never the test worlds
+            want = "barn-train (250 worlds)" if c["robot"] == "holonomic" else "barn-train, every 5th world"
+            assert c["tuned_on"].startswith(want)
     page = (repo_root / "docs/barn.md").read_text()
-    for block in (table_markdown(data), failures_markdown(data), headroom_markdown(data)):
-        assert block in page
-    for block in (table_markdown(maps), failures_markdown(maps)):
+    blocks = [table_markdown(data), failures_markdown(data), headroom_markdown(data),
+              drive_table_markdown(data), disagreements_markdown(data, disagreement_pairs(data))]  # fmt: skip
+    for block in blocks + [table_markdown(maps), failures_markdown(maps), drive_table_markdown(maps)]:
         assert block in page
     assert data["command"] in page and maps["command"] in page
-    generated = (
-        table_markdown(data) + "\n\n" + failures_markdown(data) + "\n\n" + headroom_markdown(data) + "\n"
-    )
-    assert (repo_root / "docs/results/barn.md").read_text() == generated
+    assert (repo_root / "docs/results/barn.md").read_text() == results_markdown(data)

@@ -1070,6 +1070,9 @@ def _tuned_label(names: tuple[str, ...]) -> str:
     for label, worlds in (("barn-train", BARN_TRAIN_WORLDS), ("barn-test", BARN_TEST_WORLDS)):
         if list(names) == [f"barn:{i}" for i in worlds]:
             return f"{label} ({len(worlds)} worlds)"
+        for k in range(2, len(worlds)):  # every k-th world of the set (vo-gym tune --every k)
+            if len(names) > 1 and list(names) == [f"barn:{i}" for i in list(worlds)[::k]]:
+                return f"{label}, every {k}th world ({len(names)} worlds)"
     return ", ".join(names) if len(names) <= 4 else f"{names[0]} + {len(names) - 1} more"
 
 
