@@ -76,6 +76,12 @@ def test_the_objectives_scores_are_the_rollouts(controller):
     assert obj.robot.step == 0.025 and obj.mode == "direct"
 
 
+def test_equal_gains_on_different_worlds_are_one_group_of_the_rollout():
+    obj = DriveObjective((POST, WALLED), DISC, "lam,eta", time_limit=5.0)
+    res = obj.rollouts(np.array([[0.5, 1.0], [0.2, 1.0], [0.5, 2.0]]))
+    assert [f.eta for f in res.distinct_fields] == [1.0, 2.0]  # two gains, whichever the world
+
+
 def test_the_failure_score_of_a_drive_rollout_is_the_planners_rule():
     # a budget of 2 s: the robot stops 1 m along a 3 m line, 2 m short of the goal
     r = drive_rollout(Scenario(name="free", start=(0.0, 0.0), goal=(3.0, 0.0)), "apf", time_limit=2.0)

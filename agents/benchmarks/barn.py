@@ -678,10 +678,13 @@ def run_drive_benchmark(
             )
         else:
             tracking = TrackingConfig() if gain is None else TrackingConfig(gain=gain)
+            # equal gains as one object: the rollout groups its rows by the field's configuration
+            same: dict[FieldConfig, FieldConfig] = {}
+            fields = [same.setdefault(f, f) for f in (c.field(sc) for c in cs for sc in scs)]
             res = drive_rollout(
                 [sc for _ in cs for sc in scs], "apf",
                 lam=np.array([np.inf if c.lam is None else c.lam for c in cs for _ in scs]),
-                field=[c.field(sc) for c in cs for sc in scs], tracking=tracking,
+                field=fields, tracking=tracking,
                 lookahead=np.array([c.lookahead for c in cs for _ in scs]), **kw,
             )  # fmt: skip
         per_step = (time.perf_counter() - t1) / max(int(res.steps.sum()), 1) * 1e6

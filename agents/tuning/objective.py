@@ -624,8 +624,9 @@ class Objective:
             return self.field
         distinct, inverse = changes
         field = []
+        same: dict[FieldConfig, FieldConfig] = {}  # equal gains as one object: rollouts group rows by it
         for sc in self.scenarios:
-            per = [self._field_for(sc, c) for c in distinct]
+            per = [same.setdefault(f, f) for f in (self._field_for(sc, c) for c in distinct)]
             field.extend(per[k] for k in inverse.tolist())
         return field
 
