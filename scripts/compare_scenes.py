@@ -2,15 +2,15 @@
 and moving scenes"): the native vector env of ``vo_gym/VirtualObstacle-v0`` (``robot_model="diff-drive"``,
 BARN's Jackal limits at 20 Hz, a disc of 0.43 m) over held-out seeds, one episode per seed, for each of
 the classic APF, APF with the virtual obstacle at the paper's lam (and the lam and gains tuned on
-barn-train, ``--tuned``), DWA with BARN's parameters (and tuned), straight to the goal and, on the static
-``random`` scenes, along the global path. Moving obstacles need the pymunk world, which the env has.
+barn-train, ``--tuned``), DWA with BARN's parameters (and tuned), straight to the goal (see :func:`rows`).
+Moving obstacles need the pymunk world, which the env has.
 
 Prints, per scene kind and row, the success, collision and timeout rates (Wilson 95 % intervals), the mean
 time of the successful episodes (seconds: periods x 0.05 s), their mean F, and the env's steps/s; writes
 the JSON (``--out``, atomically).
 
     python scripts/compare_scenes.py --episodes 200 --seed 100000 \\
-        --tuned docs/results/barn/dd-tuned-apf-global-path.json \\
+        --tuned docs/results/barn/dd-tuned-apf-direct.json \\
         --tuned docs/results/barn/dd-tuned-dwa-global-path.json --out docs/results/compare-scenes.json
 """
 
@@ -33,37 +33,34 @@ from vo_gym.core.paper import PAPER_LAMBDA
 
 #: the success radius on generated scenes: nav2's goal tolerance, as on the maps (docs/barn.md)
 GOAL_RADIUS = 0.25
-#: the disc: BARN's Jackal, its body's width
-DIAMETER = 0.43
+#: the disc: BARN's Jackal, its body's width, and the margin of BARN's table
+DIAMETER, MARGIN = 0.43, 0.05
 
 
 def rows(tuned: list[DriveController]) -> list[dict[str, Any]]:
-    """The rows: name, controller kind, mode and the env's options."""
+    """The rows: name, controller kind, mode and the env's options. Every row goes straight to the goal
+    (DWA with the goal as its local goal and the straight line as its path): the env refuses a reset whose
+    global path does not exist, and random scenes for a 0.43 m disc include such seeds; moving obstacles
+    have none. The tuned APF is the one tuned straight to the goal; DWA's weights were tuned along the
+    global path (the only DWA tuning)."""
     out = [
-        {"name": "classic-apf", "controller": "apf", "mode": "direct", "env": {"virtual_obstacle": False}},
-        {"name": "apf-vo-paper", "controller": "apf-vo", "mode": "direct", "env": {"lam": PAPER_LAMBDA}},
-        {"name": "apf-vo-paper", "controller": "apf-vo", "mode": "global-path", "env": {"lam": PAPER_LAMBDA}},
-        {"name": "dwa-barn", "controller": "dwa", "mode": "direct", "env": {"controller": "dwa"}},
-        {"name": "dwa-barn", "controller": "dwa", "mode": "global-path", "env": {"controller": "dwa"}},
+        {"name": "classic-apf", "controller": "apf", "env": {"virtual_obstacle": False}},
+        {"name": "apf-vo-paper", "controller": "apf-vo", "env": {"lam": PAPER_LAMBDA}},
+        {"name": "dwa-barn", "controller": "dwa", "env": {"controller": "dwa"}},
     ]
     for c in tuned:
         if c.controller == "dwa":
-            env = {"controller": "dwa", "dwa": dict(c.dwa)}
-            out += [
-                {"name": c.name, "controller": "dwa", "mode": m, "env": env}
-                for m in ("direct", "global-path")
-            ]
-        else:
+            out.append(
+                {"name": c.name, "controller": "dwa", "env": {"controller": "dwa", "dwa": dict(c.dwa)}}
+            )
+        elif c.mode == "direct":
             field = {k: v for k, v in (("eta", c.eta), ("rho0", c.rho0)) if v is not None}
-            env = {"lam": c.lam, **({"field": field} if field else {})}
+            env: dict[str, Any] = {"lam": c.lam, **({"field": field} if field else {})}
             if c.gain is not None:
                 env["tracking"] = {"gain": c.gain}
-            modes = ("direct", "global-path")
-            out += [
-                {"name": c.name, "controller": "apf-vo", "mode": m,
-                 "env": {**env, **({"lookahead": c.lookahead} if m == "global-path" else {})}}
-                for m in modes
-            ]  # fmt: skip
+            out.append({"name": c.name, "controller": "apf-vo", "env": env})
+    for r in out:
+        r["mode"] = "direct"
     return out
 
 
@@ -71,11 +68,10 @@ def run_row(kind: str, row: dict[str, Any], episodes: int, seed: int) -> dict[st
     """One episode per seed ``seed .. seed + episodes - 1`` in the native vector env: the first episode of
     each robot, to its end."""
     kw = dict(row["env"])
-    if row["mode"] == "global-path":
-        kw["guide"] = "global-path"
     env = gym.make_vec(
         "vo_gym/VirtualObstacle-v0", num_envs=episodes, vectorization_mode="vector_entry_point",
-        scenario=kind, robot_model="diff-drive", diameter=DIAMETER, goal_radius=GOAL_RADIUS, **kw,
+        scenario=kind, robot_model="diff-drive", diameter=DIAMETER, margin=MARGIN, goal_radius=GOAL_RADIUS,
+        **kw,
     )  # fmt: skip
     t0 = time.perf_counter()
     env.reset(seed=seed)
@@ -146,8 +142,6 @@ def main() -> None:
     results = []
     for kind in args.scenes.split(","):
         for row in rows(tuned):
-            if kind == "moving" and row["mode"] == "global-path":
-                continue  # a global path needs static obstacles
             r = run_row(kind, row, args.episodes, args.seed)
             results.append(r)
             t = r["time"]["mean"] if r["time"] else float("nan")
@@ -161,9 +155,10 @@ def main() -> None:
     print(f"seconds {total:.1f}")
     if args.out:
         doc = {
-            "what": "the diff-drive robot (BARN's Jackal limits, 20 Hz, a disc of 0.43 m) in the native "
-            "vector env, one episode per held-out seed",
-            "goal_radius": GOAL_RADIUS, "diameter": DIAMETER, "tuned": args.tuned, "rows": results,
+            "what": "the diff-drive robot (BARN's Jackal limits, 20 Hz, a disc of 0.43 m, margin 0.05 m) in "
+            "the native vector env, one episode per held-out seed, straight to the goal",
+            "goal_radius": GOAL_RADIUS, "diameter": DIAMETER, "margin": MARGIN, "tuned": args.tuned,
+            "rows": results,
             "seconds": round(total, 1),
             "command": "python scripts/compare_scenes.py " + " ".join(
                 [f"--episodes {args.episodes}", f"--seed {args.seed}"] + [f"--tuned {p}" for p in args.tuned]

@@ -29,5 +29,5 @@ timed $PY -m vo_gym.app.cli barn --scenario map:depot --scenario map:turtlebot3_
   --figure-worlds 'map:depot#0,map:depot#1,map:depot#2,map:turtlebot3_world#0,map:turtlebot3_world#1,map:turtlebot3_world#2' \
   --figure-disagree docs/figures/barn-maps-disagree.png
 timed $PY scripts/compare_scenes.py --episodes 200 --seed 100000 \
-  --tuned $T/dd-tuned-apf-global-path.json --tuned $T/dd-tuned-dwa-global-path.json \
+  --tuned $T/dd-tuned-apf-direct.json --tuned $T/dd-tuned-dwa-global-path.json \
   --out docs/results/compare-scenes.json
