@@ -55,6 +55,8 @@ from vo_gym.agents.rl.config import (
     algo_class,
     apply_overrides,
     apply_wrappers,
+    config_names,
+    hyperparams_file,
     load_config,
     read_yaml,
     sb3_kwargs,
@@ -62,9 +64,10 @@ from vo_gym.agents.rl.config import (
     wrapper_spec,
 )
 from vo_gym.agents.rl.policy_files import POLICY_FILE, PickleRefused, latest_checkpoint, save_policy
+from vo_gym.agents.rl.schema import check_model_memory
 from vo_gym.agents.rl.vec_env import native_vec_env
 from vo_gym.core.extras import require
-from vo_gym.core.io import check_new_files, save_atomic, write_text_atomic
+from vo_gym.core.io import check_new_files, check_out, save_atomic, write_text_atomic
 from vo_gym.sim.wrappers import SuccessInfo
 
 __all__ = [
@@ -76,6 +79,8 @@ __all__ = [
     "versions",
     "command_line",
     "train_from_options",
+    "default_run_dir",
+    "resolve_run",
 ]
 
 
@@ -466,11 +471,20 @@ def train(
     temporary file outlives an interrupted save. ``progress_bar``: a bar on stderr with the steps, the
     steps per second and the latest evaluation's mean reward and success rate.
     """
+    out = check_out(out)
     yaml = require("yaml", "rl", "training", package="pyyaml")
     cfg = validate_config({**copy.deepcopy(DEFAULTS), **copy.deepcopy(dict(cfg))})
     algo_cls = algo_class(cfg["algo"])
     kwargs = sb3_kwargs(algo_cls, cfg["algo"], cfg["hyperparams"])  # fail before writing anything
-    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out must be a directory, got the file {str(out)!r}")
+    # the networks and the buffer for the env's spaces (one env tells them), before anything is written
+    # and before SB3 allocates them
+    probe = make_vec(cfg, n_envs=1, vec_env="native" if cfg["vec_env"] == "native" else "dummy")
+    try:
+        check_model_memory(cfg, probe.observation_space, probe.action_space, cfg["n_envs"])
+    finally:
+        probe.close()
     claim_run_dir(out, overwrite=overwrite)
     out.mkdir(parents=True, exist_ok=True)
     ckpt = latest_checkpoint(out) if resume else None
@@ -603,6 +617,56 @@ def train(
     )
 
 
+def default_run_dir(cfg: Mapping[str, Any], config: str | Path | None = None) -> Path:
+    """The run directory of ``vo-gym train`` without ``--out``: ``runs/<NAME>/<algo>-seed<seed>``, where
+    ``NAME`` is the configuration's (``--config VirtualObstacle-v0-moving`` or ``--config my-run.yml``:
+    ``VirtualObstacle-v0-moving``, ``my-run``), or without ``--config`` the env's (``VirtualObstacle-v0``).
+    Each configuration has its own folder: two configurations of one env never share a run."""
+    if config:
+        name = Path(str(config).split(":")[-1]).name
+        for suffix in (".yml", ".yaml"):
+            if name.lower().endswith(suffix):
+                name = name[: -len(suffix)]
+    else:
+        name = str(cfg["env_id"]).split(":")[-1].split("/")[-1]
+    if not name or name in (".", ".."):
+        raise ValueError(f"--config {str(config)!r} names no configuration to name its run folder after")
+    return Path("runs") / name / f"{cfg['algo']}-seed{cfg['seed']}"
+
+
+def resolve_run(
+    *,
+    env: str = "vo_gym/LambdaTuning-v0",
+    config: str | Path | None = None,
+    algo: str | None = None,
+    timesteps: int | None = None,
+    n_envs: int | None = None,
+    seed: int | None = None,
+    overrides: Sequence[str] = (),
+    out: str | Path | None = None,
+) -> tuple[dict[str, Any], Path]:
+    """The configuration and the run directory of :func:`train_from_options`'s arguments, as it would
+    train them (nothing is written)."""
+    if not config:
+        try:
+            hyperparams_file(env)
+        except ValueError:
+            raise ValueError(
+                f"--env {str(env)!r}: vo-gym ships no training configuration for this env (it ships "
+                f"{', '.join(config_names())}); to train on another env, write a configuration with its "
+                "env_id and pass --config FILE.yml"
+            ) from None
+    cfg = load_config(config or env)
+    if config and env != "vo_gym/LambdaTuning-v0" and cfg["env_id"] != env:
+        raise ValueError(f"--env {env!r} disagrees with env_id {cfg['env_id']!r} of --config {str(config)!r}")
+    items = list(overrides)
+    for key, value in (("algo", algo), ("total_timesteps", timesteps), ("n_envs", n_envs), ("seed", seed)):
+        if value is not None:
+            items.append(f"{key}={value}")
+    cfg = apply_overrides(cfg, items)
+    return cfg, check_out(out) if out is not None else default_run_dir(cfg, config)
+
+
 def train_from_options(
     *,
     env: str = "vo_gym/LambdaTuning-v0",
@@ -617,16 +681,16 @@ def train_from_options(
 ) -> TrainResult:
     """``vo-gym train`` as a function: the configuration of ``config`` (a name or a YAML file; default
     the shipped one of ``env``), the options and ``overrides`` (``key=value``) applied on top, trained in
-    ``out`` (default ``runs/<EnvName>/<algo>-seed<seed>``). ``train_kwargs`` go to :func:`train`."""
-    cfg = load_config(config or env)
-    if config and env != "vo_gym/LambdaTuning-v0" and cfg["env_id"] != env:
-        raise ValueError(f"--env {env!r} disagrees with env_id {cfg['env_id']!r} of --config {str(config)!r}")
-    items = list(overrides)
-    for key, value in (("algo", algo), ("total_timesteps", timesteps), ("n_envs", n_envs), ("seed", seed)):
-        if value is not None:
-            items.append(f"{key}={value}")
-    cfg = apply_overrides(cfg, items)
-    out = (
-        Path(out) if out else Path("runs") / cfg["env_id"].split("/")[-1] / f"{cfg['algo']}-seed{cfg['seed']}"
+    ``out`` (default :func:`default_run_dir`: ``runs/<config or EnvName>/<algo>-seed<seed>``;
+    :func:`resolve_run` gives both). ``train_kwargs`` go to :func:`train`."""
+    cfg, run_dir = resolve_run(
+        env=env,
+        config=config,
+        algo=algo,
+        timesteps=timesteps,
+        n_envs=n_envs,
+        seed=seed,
+        overrides=overrides,
+        out=out,
     )
-    return train(cfg, out, **train_kwargs)
+    return train(cfg, run_dir, **train_kwargs)

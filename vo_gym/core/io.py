@@ -12,6 +12,9 @@ before it computes anything, and is refused when one of them exists, unless it w
 them (``--overwrite``) or the file is its own (a run it resumes: the command says how it knows, e.g.
 the table's ``FILE.meta.json``). Output names are taken literally (:func:`stem_files`): ``lam_0.1``
 is the stem of ``lam_0.1.csv``, not of ``lam_0.csv``.
+
+An input file that a user names (a map, a world) is checked by :func:`check_input_file` before it is
+read: a folder or a missing file is refused in one line.
 """
 
 from __future__ import annotations
@@ -19,11 +22,14 @@ from __future__ import annotations
 import glob
 import os
 import tempfile
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
 __all__ = [
+    "check_out",
+    "check_writable",
     "write_atomic",
     "write_text_atomic",
     "save_atomic",
@@ -31,6 +37,7 @@ __all__ = [
     "check_new_files",
     "ExistingFileError",
     "stem_files",
+    "check_input_file",
 ]
 
 
@@ -43,6 +50,28 @@ def _current_umask() -> int:
 _UMASK = _current_umask()
 
 
+@contextmanager
+def _replacing(path: Path, suffix: str = "") -> Iterator[tuple[int, str]]:
+    """A temporary file ``.{name}.XXXX.tmp{suffix}`` beside ``path`` (the folder created if needed), as
+    ``(fd, name)``: it becomes ``path`` by a rename when the block ends, and is removed when the block
+    raises or is interrupted."""
+    if path.is_dir():
+        raise ValueError(f"path {str(path)!r} is a directory, expected a file name")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{suffix}", dir=path.parent)
+    try:
+        yield fd, tmp
+        os.replace(tmp, path)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        if isinstance(exc, OSError) and exc.filename is None:  # a full disk: name the file being written
+            exc.filename = str(path)
+        raise
+
+
 def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes | str) -> Path:
     """Write ``path`` atomically; ``content`` is text (UTF-8), bytes, or a function writing to a binary file.
 
@@ -50,11 +79,7 @@ def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes |
     no temporary file behind.
     """
     p = Path(path)
-    if p.is_dir():
-        raise ValueError(f"path {str(p)!r} is a directory, expected a file name")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
+    with _replacing(p) as (fd, tmp):
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the usual mode
         with os.fdopen(fd, "wb") as fh:
             if isinstance(content, str):
@@ -65,13 +90,30 @@ def write_atomic(path: str | Path, content: Callable[[BinaryIO], None] | bytes |
                 content(fh)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    return p
+
+
+def check_out(out: str | Path, name: str = "--out") -> Path:
+    """``out`` (an output path) as a ``Path``; an empty name is refused (``Path("")`` is the current
+    directory, where ``--out ""`` would write), in one line naming ``name``."""
+    if not isinstance(out, (str, os.PathLike)) or not str(os.fspath(out)).strip():
+        raise ValueError(f"{name} must name a file or directory, got {out!r}")
+    return Path(out)
+
+
+def check_writable(path: str | Path, name: str = "--out") -> Path:
+    """``path`` (a file to write, its folders created if missing) checked before the work that makes it:
+    not a directory, and its nearest existing folder a writable directory. One ``ValueError`` line."""
+    p = check_out(path, name)
+    if p.is_dir():
+        raise ValueError(f"{name} {str(p)!r} is a directory, expected a file name")
+    parent = p.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"{name} {str(p)!r}: {str(parent)!r} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {str(p)!r}: the directory {str(parent)!r} is not writable")
     return p
 
 
@@ -89,23 +131,12 @@ def save_atomic(path: str | Path, save: Callable[[str], None], *, suffix: str = 
     interrupted (Ctrl-C, the command line's SIGTERM).
     """
     p = Path(path)
-    if p.is_dir():
-        raise ValueError(f"path {str(p)!r} is a directory, expected a file name")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=f".tmp{suffix}", dir=p.parent)
-    os.close(fd)
-    try:
+    with _replacing(p, suffix) as (fd, tmp):
+        os.close(fd)
         save(tmp)
         os.chmod(tmp, 0o666 & ~_UMASK)  # as an ordinary file (mkstemp, and some writers, make it private)
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
     return p
 
 
@@ -185,3 +216,12 @@ def remove_stale_temporaries(directory: str | Path, names: Iterable[str]) -> lis
                 continue
             removed.append(tmp)
     return removed
+
+
+def check_input_file(path: Path, where: str, expected: str) -> None:
+    """Refuse in one line a ``path`` that is a directory (``expected``: what it should be) or that does not
+    exist; ``where`` names the file in the message (``f"map file {str(path)!r}"``)."""
+    if path.is_dir():
+        raise ValueError(f"{where} is a directory: expected {expected}")
+    if not path.is_file():
+        raise ValueError(f"{where} does not exist")

@@ -48,7 +48,8 @@ from typing import Any
 
 import numpy as np
 
-from vo_gym.core.scenarios import MAX_COORDINATE, Scenario
+from vo_gym.core.io import check_input_file
+from vo_gym.core.scenarios import MAX_COORDINATE, Scenario, check_circle_count
 
 __all__ = [
     "OccupancyMap",
@@ -217,7 +218,10 @@ def grid_obstacles(
         raise ValueError(f"mask must be a 2-D array, got shape {mask.shape}")
     labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
     interior = ndimage.binary_erosion(mask, structure=ndimage.generate_binary_structure(2, 1), border_value=1)
-    rows, cols = np.nonzero(mask & ~interior)
+    boundary = mask & ~interior
+    del interior
+    check_circle_count(int(np.count_nonzero(boundary)), "the obstacle grid (a circle per boundary cell)")
+    rows, cols = np.nonzero(boundary)
     h = float(resolution)
     centers = np.column_stack((origin[0] + (cols + 0.5) * h, origin[1] + (rows + 0.5) * h))
     return centers, np.full(len(rows), h / math.sqrt(2.0)), (labels[rows, cols] - 1).astype(np.int64)
@@ -249,31 +253,19 @@ def _number(where: str, data: Mapping, key: str) -> float:
 
 
 def _read_yaml(path: Path) -> dict:
-    import yaml
+    from vo_gym.core import datafiles
 
     where = f"map file {str(path)!r}"
-    if path.is_dir():
-        raise ValueError(f"{where} is a directory: expected a map_server .yaml file")
-    if not path.is_file():
-        raise ValueError(f"{where} does not exist")
+    check_input_file(path, where, "a map_server .yaml file")
     try:
-        with path.open("rb") as fh:
-            raw = fh.read(MAX_YAML_BYTES + 1)
-    except OSError as exc:
-        raise ValueError(f"cannot read {where}: {exc.strerror or exc}") from None
-    if len(raw) > MAX_YAML_BYTES:
+        raw = datafiles.read_bytes(path, "map file", max_bytes=MAX_YAML_BYTES)
+    except ValueError as exc:
+        if "larger than" not in str(exc):
+            raise
         raise ValueError(
             f"{where} is more than MAX_YAML_BYTES = {MAX_YAML_BYTES} bytes: not a map_server YAML"
-        )
-    try:
-        data = yaml.safe_load(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{where} is not UTF-8 text: {exc.reason} at byte {exc.start}") from None
-    except RecursionError:
-        raise ValueError(f"{where} is malformed: it is nested too deeply") from None
-    except (yaml.YAMLError, ValueError, OverflowError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ValueError(f"{where} is malformed YAML: {first}") from None
+        ) from None
+    data = datafiles.parse(raw, "yaml", where)
     if not isinstance(data, dict):
         raise ValueError(
             f"{where}: expected a mapping with image, resolution, origin, ..., got {type(data).__name__}"
@@ -305,8 +297,8 @@ def _parameters(path: Path, data: dict) -> dict[str, Any]:
     free = _number(where, data, "free_thresh")
     if not 0.0 <= free < occ <= 1.0:
         raise ValueError(
-            f"{where}: expected 0 <= free_thresh < occupied_thresh <= 1, got free_thresh {data['free_thresh']!r} "
-            f"and occupied_thresh {data['occupied_thresh']!r}"
+            f"{where}: expected 0 <= free_thresh < occupied_thresh <= 1, got free_thresh "
+            f"{data['free_thresh']!r} and occupied_thresh {data['occupied_thresh']!r}"
         )
     mode = data.get("mode", "trinary")
     if mode not in MAP_MODES:
@@ -343,7 +335,8 @@ def _read_image(path: Path, where: str) -> tuple[np.ndarray, np.ndarray | None, 
         w, h = im.size
         if w * h > MAX_MAP_CELLS:
             raise ValueError(
-                f"{where}: its image {name!r} is {w} x {h} = {w * h} cells, more than MAX_MAP_CELLS = {MAX_MAP_CELLS}"
+                f"{where}: its image {name!r} is {w} x {h} = {w * h} cells, more than MAX_MAP_CELLS = "
+                f"{MAX_MAP_CELLS}"
             )
         if w == 0 or h == 0:
             raise ValueError(f"{where}: its image {name!r} is empty ({w} x {h})")
@@ -455,7 +448,10 @@ def _obstacles(m: OccupancyMap, unknown_occupied: bool) -> dict[str, Any]:
         from scipy import ndimage
 
         mask = m.obstacle_mask(unknown_occupied)
-        centers, radii, groups = grid_obstacles(mask, m.resolution, m.origin)
+        try:
+            centers, radii, groups = grid_obstacles(mask, m.resolution, m.origin)
+        except ValueError as exc:
+            raise ValueError(f"map {m.name!r}: {exc}") from None
         # the circle model's distance from each cell centre to the nearest obstacle surface (the nearest
         # occupied cell is a boundary cell), with the map's rim counted as a wall (the scenario's bounds)
         padded = np.pad(~mask, 1, constant_values=False)
@@ -489,7 +485,8 @@ def _check_point(label: str, value: Any, m: OccupancyMap, obs: dict[str, Any]) -
     row, col = (int(v) for v in m.world_to_cell(q[0], q[1]))
     if obs["mask"][row, col]:
         raise ValueError(
-            f"{label} {q.tolist()} is inside an obstacle of the map {m.name!r} (its cell, row {row} col {col}, is one)"
+            f"{label} {q.tolist()} is inside an obstacle of the map {m.name!r} (its cell, row {row} "
+            f"col {col}, is one)"
         )
     if len(obs["radii"]):
         rho = np.hypot(*(obs["centers"] - q).T) - obs["radii"]
@@ -497,8 +494,8 @@ def _check_point(label: str, value: Any, m: OccupancyMap, obs: dict[str, Any]) -
         if rho[k] <= 0:
             r, c = (int(v) for v in m.world_to_cell(*obs["centers"][k]))
             raise ValueError(
-                f"{label} {q.tolist()} is inside an obstacle of the map {m.name!r} ({-rho[k]:.3g} m inside the "
-                f"circle of the obstacle cell row {r} col {c})"
+                f"{label} {q.tolist()} is inside an obstacle of the map {m.name!r} ({-rho[k]:.3g} m inside "
+                f"the circle of the obstacle cell row {r} col {c})"
             )
     return q
 
@@ -589,10 +586,11 @@ def map_scenario(
                     q_goal = other
                 break
         if q_start is None or q_goal is None:
+            missing, known = ("goal", "start") if q_goal is None else ("start", "goal")
             what = (
                 f"a start and a goal ({max_attempts} draws, seed {0 if seed is None else seed})"
                 if fixed is None
-                else f"a {'goal' if q_goal is None else 'start'} for the {'start' if q_goal is None else 'goal'} {fixed.tolist()}"
+                else f"a {missing} for the {known} {fixed.tolist()}"
             )
             raise ValueError(
                 f"map {m.name!r}: found no {what} with a clearance >= {min_clearance:g} m, at least "

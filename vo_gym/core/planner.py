@@ -207,8 +207,79 @@ def _path_points(record: list, offsets: np.ndarray, appended: np.ndarray, start,
     return z.view(np.float64).reshape(n, 2)
 
 
+class _RecordedRows:
+    """What every batched rollout's result shares (:class:`RolloutResult`, :class:`BatchResult` and
+    :class:`vo_gym.core.drive.DriveResult`): its rows, the points it recorded (``_record``) and where each
+    row's lie, its fitness terms.
+
+    Its subclasses are frozen dataclasses with the fields ``reached``, ``n_points``, ``alphapath``, ``d``,
+    ``fitness``, ``min_safe`` (a field or a property) and ``_record``.
+    """
+
+    def __len__(self) -> int:
+        return int(self.reached.shape[0])
+
+    @property
+    def has_paths(self) -> bool:
+        """Whether the points were recorded (``record_paths=True``)."""
+        return self._record is not None
+
+    @cached_property
+    def offsets(self) -> np.ndarray:
+        """Row ``i``'s points are ``points[offsets[i]:offsets[i + 1]]``; shape ``(len + 1,)``."""
+        if self._record is None:
+            raise ValueError("this rollout was made with record_paths=False: it holds no points")
+        offsets = np.zeros(len(self) + 1, dtype=np.int64)
+        np.cumsum(self.n_points, out=offsets[1:])
+        return offsets
+
+    @property
+    def terms(self) -> FitnessTerms:
+        return FitnessTerms(self.alphapath, self.d, self.fitness, self.min_safe, self.reached)
+
+    def _row(self, i: int) -> int:
+        """Row ``i`` (negative: from the end) as an index from 0; ``IndexError`` out of range."""
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"row {i} out of range for a result of {len(self)} rows")
+        return i % len(self)
+
+
+class _DistinctRows:
+    """The rows' scenarios and global paths of a result that holds them as the distinct ones and each row's
+    index (``distinct_scenarios``, ``scenario_index``; ``distinct_guides``, ``guide_index``: -1 or ``None``
+    for straight to the goal): :class:`BatchResult` and :class:`vo_gym.core.drive.DriveResult`."""
+
+    @cached_property
+    def guides(self) -> tuple:
+        """Each row's global path (``None``: straight to the goal)."""
+        if self.guide_index is None:
+            return (None,) * len(self)
+        return tuple(None if k < 0 else self.distinct_guides[k] for k in self.guide_index.tolist())
+
+    @cached_property
+    def scenarios(self) -> tuple[Scenario, ...]:
+        """Each row's scenario."""
+        return tuple(self.distinct_scenarios[u] for u in self.scenario_index.tolist())
+
+
+def _scored(o, d: np.ndarray, fit: FitnessConfig) -> dict[str, np.ndarray]:
+    """The fields of a result that its per-row outputs ``o`` give (the outcome, the length, the last point,
+    the fitness terms), with ``d`` the band term (3.6) per row."""
+    return {
+        "reached": o.reached,
+        "collided": o.collided,
+        "stuck": o.stuck,
+        "steps": o.steps,
+        "length": o.length,
+        "end": o.end,
+        "alphapath": o.alpha,
+        "d": d,
+        "fitness": np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),
+    }
+
+
 @dataclass(frozen=True, eq=False)
-class _PathRows:
+class _PathRows(_RecordedRows):
     """What :class:`RolloutResult` and :class:`BatchResult` share: the outcome arrays, the rows' points,
     terms and summaries.
 
@@ -235,23 +306,6 @@ class _PathRows:
     def _mode(self, i: int) -> str:
         raise NotImplementedError
 
-    def __len__(self) -> int:
-        return int(self.lam.shape[0])
-
-    @property
-    def has_paths(self) -> bool:
-        """Whether the points were recorded (``record_paths=True``)."""
-        return self._record is not None
-
-    @cached_property
-    def offsets(self) -> np.ndarray:
-        """Path ``i`` is ``points[offsets[i]:offsets[i + 1]]``; shape ``(B + 1,)``."""
-        if self._record is None:
-            raise ValueError("this rollout was made with record_paths=False: it holds no points")
-        offsets = np.zeros(len(self) + 1, dtype=np.int64)
-        np.cumsum(self.n_points, out=offsets[1:])
-        return offsets
-
     @cached_property
     def points(self) -> np.ndarray:
         """All points, path after path, shape ``(sum of n_points, 2)``.
@@ -264,15 +318,9 @@ class _PathRows:
             self._record, self.offsets, self.reached & (self.n_points > self.steps + 1), start, goal
         )
 
-    @property
-    def terms(self) -> FitnessTerms:
-        return FitnessTerms(self.alphapath, self.d, self.fitness, self.min_safe, self.reached)
-
     def path(self, i: int) -> np.ndarray:
         """The points of path ``i``, shape ``(n_i, 2)``."""
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"path index {i} out of range for a batch of {len(self)}")
-        i %= len(self)
+        i = self._row(i)
         return self.points[self.offsets[i] : self.offsets[i + 1]]
 
     def summary(self, i: int) -> dict[str, float | bool | int]:
@@ -424,10 +472,19 @@ class _WorkingSet:
         has_box: bool = False,
         guide: _GuideState | None = None,
     ) -> None:
+        self._start(start_x, start_y, c_field, c_vo, idx, n_obs, shared, per_row, par, has_box, guide)
+        self.has_radius = has_radius  # else rho is dist: no subtraction
+        self.geo = np.empty((0, idx.size))
+        self.obs_per_row = isinstance(obstacles, np.ndarray)
+        self.obs = obstacles  # (4, n, size) when per row: cx, cy, rad, reach
+        self.cx, self.cy, self.rad, self.reach = obstacles
+
+    def _start(self, x, y, c_field, c_vo, idx, n_obs, shared, per_row, par, has_box, guide) -> None:
+        """The state at the start ``(x, y)`` and the constants, shared and per row (both engines)."""
         self.guide = guide
         self.state = np.empty((len(self.STATE), idx.size))
-        self.state[0] = start_x
-        self.state[1] = start_y
+        self.state[0] = x
+        self.state[1] = y
         self.state[2] = c_field
         self.state[3] = c_vo
         self.state[4:8] = 0.0
@@ -437,13 +494,8 @@ class _WorkingSet:
         self.collided = np.zeros(idx.size, dtype=bool)
         self.near: np.ndarray | None = None  # positions of the rows near an obstacle (None: not known)
         self.n_obs = n_obs
-        self.has_radius = has_radius  # else rho is dist: no subtraction
-        self.geo = np.empty((0, idx.size))
         self.__dict__.update(shared)  # the shared constants (with "box" when no constant is per row)
         self.per_row, self.par, self.has_box = per_row, par, has_box  # par: (len(per_row), size)
-        self.obs_per_row = isinstance(obstacles, np.ndarray)
-        self.obs = obstacles  # (4, n, size) when per row: cx, cy, rad, reach
-        self.cx, self.cy, self.rad, self.reach = obstacles
         if par is not None:
             self._bind_par()
         self._bind_state()
@@ -554,7 +606,7 @@ def _reach_key(reach: float) -> float:
     return r if r >= reach else (k + 1) * _REACH_QUANTUM
 
 
-def _scenario_index(sc: Scenario, reach: float | None):
+def _scenario_index(sc: Scenario, reach: float | None, max_bytes: float | None = None):
     """``(order, ids, index)`` of ``sc``: its circles ordered by obstacle id (then their own order), each
     ordered circle's obstacle id, and the :class:`~vo_gym.core.spatial.CircleIndex` of the ordered circles
     for ``reach`` (``None``: one bucket holding every circle). Cached on the scenario object."""
@@ -587,7 +639,11 @@ def _scenario_index(sc: Scenario, reach: float | None):
             )  # fmt: skip
         else:
             indexes[rkey] = build_index(
-                sc.centers[order], sc.radii[order], rkey, points=np.vstack((sc.start, sc.goal))
+                sc.centers[order],
+                sc.radii[order],
+                rkey,
+                points=np.vstack((sc.start, sc.goal)),
+                max_bytes=max_bytes,
             )
     return order, ids, indexes[rkey]
 
@@ -601,7 +657,9 @@ class _Blocks:
     ``ox, oy, 1 / cell`` (floats) and ``nx, ny, base, co, n`` (ints).
     """
 
-    def __init__(self, scenarios: list[Scenario], reaches: list[float | None]) -> None:
+    def __init__(
+        self, scenarios: list[Scenario], reaches: list[float | None], max_bytes: float | None = None
+    ) -> None:
         from vo_gym.core.spatial import FAR
 
         cxs, cys, rads, gids, starts, stops, flats = [], [], [], [], [], [], []
@@ -611,7 +669,7 @@ class _Blocks:
         self.width = 0
         self.grouped = False
         for w, (sc, reach) in enumerate(zip(scenarios, reaches)):
-            order, ids, index = _scenario_index(sc, reach)
+            order, ids, index = _scenario_index(sc, reach, max_bytes)
             n = sc.n_obstacles
             cxs.append(sc.centers[order, 0])
             cys.append(sc.centers[order, 1])
@@ -811,24 +869,7 @@ class _BlockSet(_WorkingSet):
         has_box: bool = False,
         guide: _GuideState | None = None,
     ) -> None:
-        self.guide = guide
-        self.state = np.empty((len(self.STATE), idx.size))
-        self.state[0] = start_x
-        self.state[1] = start_y
-        self.state[2] = c_field
-        self.state[3] = c_vo
-        self.state[4:8] = 0.0
-        self.state[8] = np.inf
-        self.idx = idx
-        self.size = idx.size
-        self.collided = np.zeros(idx.size, dtype=bool)
-        self.near = None
-        self.n_obs = blocks.N
-        self.__dict__.update(shared)
-        self.per_row, self.par, self.has_box = per_row, par, has_box
-        if par is not None:
-            self._bind_par()
-        self._bind_state()
+        self._start(start_x, start_y, c_field, c_vo, idx, blocks.N, shared, per_row, par, has_box, guide)
         self.blocks = blocks
         self.world = world
         self.wf = blocks.world_f[world].T.copy()  # (3, m): ox, oy, 1 / cell
@@ -1023,6 +1064,28 @@ def _ar(n: int) -> np.ndarray:
     return a
 
 
+def _few_direction(ws: _WorkingSet, fc: FieldConfig, rho_floor: float, push: str):
+    """The field's direction at the rows of the few-circle working set ``ws`` (its geometry located):
+    :func:`vo_gym.core.forces.direction_xy` on every circle; :class:`_Rollout`'s and the
+    differential-drive rollout's (:mod:`vo_gym.core.drive`)."""
+    if ws.n_obs:
+        dist = ws.dist
+        if _min(dist, axis=None) > 0:
+            inv = 1.0 / dist
+        else:  # on an obstacle's centre: no direction, no push
+            with np.errstate(divide="ignore"):
+                inv = np.where(dist > 0, 1.0 / dist, 0.0)
+        ws.ex *= inv  # now the unit vectors from the obstacles to the robot
+        ws.ey *= inv
+        rho, ux, uy, rho_min = ws.rho, ws.ex, ws.ey, ws.rho_min
+    else:
+        rho = ux = uy = np.empty((0, ws.size))
+        rho_min = None
+    return direction_xy(
+        ws.fgx, ws.fgy, ws.frho, rho, ux, uy, ws.c_field, ws.c_vo, fc, rho_floor, rho_min=rho_min, push=push
+    )
+
+
 class _Rollout:
     """One rollout's constants and its loop, chunk after chunk (one robot on one scenario)."""
 
@@ -1168,33 +1231,7 @@ class _Rollout:
         _flag(ws.collided, ri, ws.goal_outside)
 
     def _direction(self, ws: _WorkingSet):
-        if self.n_obs:
-            dist = ws.dist
-            if _min(dist, axis=None) > 0:
-                inv = 1.0 / dist
-            else:  # on an obstacle's centre: no direction, no push
-                with np.errstate(divide="ignore"):
-                    inv = np.where(dist > 0, 1.0 / dist, 0.0)
-            ws.ex *= inv  # now the unit vectors from the obstacles to the robot
-            ws.ey *= inv
-            rho, ux, uy, rho_min = ws.rho, ws.ex, ws.ey, ws.rho_min
-        else:
-            rho = ux = uy = np.empty((0, ws.size))
-            rho_min = None
-        return direction_xy(
-            ws.fgx,
-            ws.fgy,
-            ws.frho,
-            rho,
-            ux,
-            uy,
-            ws.c_field,
-            ws.c_vo,
-            self.fc,
-            self.pc.rho_floor,
-            rho_min=rho_min,
-            push=self.reading.push,
-        )
+        return _few_direction(ws, self.fc, self.pc.rho_floor, self.reading.push)
 
     def _move(self, ws: _WorkingSet, dx: np.ndarray, dy: np.ndarray, t: int) -> None:
         """One constant step along ``(dx, dy)``: the turn term (3.7), the swept contact, the new point."""
@@ -1248,17 +1285,9 @@ class _Rollout:
             planner=self.pc,
             reading=self.reading,
             lam=lams,
-            reached=o.reached,
-            collided=o.collided,
-            stuck=o.stuck,
-            steps=o.steps,
-            length=o.length,
-            end=o.end,
             n_points=o.steps + 1 + o.appended,
             min_safe=min_safe,
-            alphapath=o.alpha,
-            d=np.asarray(d, dtype=np.float64) * np.ones(self.B),
-            fitness=np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),
+            **_scored(o, np.asarray(d, dtype=np.float64) * np.ones(self.B), fit),
         )
         object.__setattr__(res, "_record", self.record)
         return res
@@ -1421,7 +1450,7 @@ def rollout(
     extra = 0.0
     if _block_engine(sc, lim):
         reach = max(fc.rho0, robot.radius + robot.step) if sc.n_obstacles > lim.index_above else None
-        run.blocks = _Blocks([sc], [reach])
+        run.blocks = _Blocks([sc], [reach], lim.max_bytes)
         chunk = lim.block_chunk(run.blocks.width)
         extra = run.blocks.nbytes + _BLOCK_BYTES * run.blocks.width * min(B, chunk)
     lim.check(B, budget, record_paths, extra)
@@ -1466,7 +1495,7 @@ def reroll(res: RolloutResult, rows: np.ndarray | int) -> RolloutResult:
 
 
 @dataclass(frozen=True, eq=False)
-class BatchResult(_PathRows):
+class BatchResult(_DistinctRows, _PathRows):
     """The paths of :func:`rollout_batch`: row ``i`` is robot ``robots[i]`` with ``lam[i]`` on
     ``scenarios[i]``.
 
@@ -1505,18 +1534,6 @@ class BatchResult(_PathRows):
         return "direct" if self.guide_index is None or self.guide_index[i] < 0 else "global-path"
 
     @cached_property
-    def guides(self) -> tuple:
-        """Each row's global path (``None``: straight to the goal)."""
-        if self.guide_index is None:
-            return (None,) * len(self)
-        return tuple(None if k < 0 else self.distinct_guides[k] for k in self.guide_index.tolist())
-
-    @cached_property
-    def scenarios(self) -> tuple[Scenario, ...]:
-        """Each row's scenario."""
-        return tuple(self.distinct_scenarios[u] for u in self.scenario_index.tolist())
-
-    @cached_property
     def robots(self) -> tuple[RobotConfig, ...]:
         """Each row's robot."""
         return tuple(self.distinct_robots[u] for u in self.robot_index.tolist())
@@ -1547,7 +1564,7 @@ def _per_row(name: str, value, B: int, convert) -> tuple[list, np.ndarray]:
     if isinstance(value, (list, tuple)):
         if len(value) != B:
             raise ValueError(
-                f"{name} must be one item or a sequence of {B} (one per lam), got {len(value)} items"
+                f"{name} must be one item or a sequence of {B} (one per row), got {len(value)} items"
             )
         if all(v is value[0] for v in value):
             return [convert(value[0])], np.zeros(B, dtype=np.intp)
@@ -1562,6 +1579,22 @@ def _per_row(name: str, value, B: int, convert) -> tuple[list, np.ndarray]:
             inv[i] = k
         return items, inv
     return [convert(value)], np.zeros(B, dtype=np.intp)
+
+
+def _padded_circles(u_scs: list, members: np.ndarray, n: int, far: float) -> np.ndarray:
+    """The circles of each scenario ``u_scs[u]``, ``u`` in ``members``, as ``(3, n, len(u_scs))`` (x, y,
+    radius), padded with absent ones at ``(far, far)``, radius 0: from any point a path reaches they are
+    farther than rho0 (no repulsion) and than every real obstacle (never the nearest). The other
+    scenarios' columns: padding only."""
+    obs = np.zeros((3, n, len(u_scs)))
+    obs[0:2] = far
+    for u in members.tolist():
+        sc = u_scs[u]
+        k = sc.n_obstacles
+        obs[0, :k, u] = sc.centers[:, 0]
+        obs[1, :k, u] = sc.centers[:, 1]
+        obs[2, :k, u] = sc.radii
+    return obs
 
 
 def _goal_rho(u_scs: list, members: np.ndarray) -> np.ndarray:
@@ -1738,7 +1771,6 @@ def rollout_batch(
         else np.full(B, math.inf)
     )
     offset_safe = R + margin
-    U = len(u_scs)
     n_real_u = np.array([sc.n_obstacles for sc in u_scs], dtype=np.intp)
     bounds_u = np.array(
         [(-np.inf, -np.inf, np.inf, np.inf) if sc.bounds is None else sc.bounds for sc in u_scs]
@@ -1776,7 +1808,7 @@ def rollout_batch(
             max(fc.rho0, float(near[w])) if u_scs[u].n_obstacles > lim.index_above else None
             for w, u in enumerate(members.tolist())
         ]
-        blk = _Blocks([u_scs[u] for u in members.tolist()], reaches)
+        blk = _Blocks([u_scs[u] for u in members.tolist()], reaches, lim.max_bytes)
         blocks_of[g] = (blk, members, world)
         extra += blk.nbytes + _BLOCK_BYTES * blk.width * min(ids.size, lim.block_chunk(blk.width))
     if extra and need + extra > lim.max_bytes:
@@ -1808,17 +1840,7 @@ def rollout_batch(
             continue
         members = np.unique(sc_of[ids])
         n = int(n_real_u[members].max())
-        # the obstacles, padded with absent ones at (far, far), radius 0: from any point a path reaches they
-        # are farther than rho0 (no repulsion) and than every real obstacle (never the nearest)
-        far = 4.0 * (reach_max + fc.rho0) + 1.0
-        obs_u = np.zeros((3, n, U))
-        obs_u[0:2] = far
-        for u in members.tolist():
-            sc = u_scs[u]
-            k = sc.n_obstacles
-            obs_u[0, :k, u] = sc.centers[:, 0]
-            obs_u[1, :k, u] = sc.centers[:, 1]
-            obs_u[2, :k, u] = sc.radii
+        obs_u = _padded_circles(u_scs, members, n, 4.0 * (reach_max + fc.rho0) + 1.0)
         Rg, mg, bg = R[ids], margin[ids], band[ids]
         one = members.size == 1 and bool(np.all(Rg == Rg[0]))  # the same obstacles for every row: shared
         cols = members[:1] if one else sc_of[ids]
@@ -1877,17 +1899,9 @@ def rollout_batch(
         planner=pc,
         reading=rd,
         lam=lams,
-        reached=o.reached,
-        collided=o.collided,
-        stuck=o.stuck,
-        steps=o.steps,
-        length=o.length,
-        end=o.end,
         min_safe=min_safe,
-        alphapath=o.alpha,
-        d=np.asarray(d, dtype=np.float64),
-        fitness=np.asarray(combine(o.alpha, d, o.reached, fit), dtype=np.float64),
         n_points=o.steps + 1 + o.appended,
+        **_scored(o, np.asarray(d, dtype=np.float64), fit),
         start=start,
         goal=goal,
         distance=distance,

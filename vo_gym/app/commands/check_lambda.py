@@ -21,6 +21,7 @@ from vo_gym.app.commands.tune import (
     add_collision_argument,
     add_robot_arguments,
     add_world_arguments,
+    check_random_options,
     collisions_from_args,
     finite_or_none,
     guide_from_args,
@@ -90,8 +91,7 @@ def run(args: argparse.Namespace) -> int:
     lams = _lams(args.lam)
     if args.n < 1:
         raise ValueError(f"--n must be >= 1 (scenarios), got {args.n}")
-    if args.obstacles < 0:
-        raise ValueError(f"--obstacles must be >= 0, got {args.obstacles}")
+    check_random_options("--n", args.n, args.obstacles)
     if args.oracle is not None and not 0 < args.oracle <= 1:
         raise ValueError(f"--oracle must be a grid resolution in (0, 1], got {args.oracle}")
     robot = robot_from_args(args)

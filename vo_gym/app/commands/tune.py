@@ -14,6 +14,7 @@ import json
 import math
 import sys
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +36,7 @@ from vo_gym.app.commands import (
 )
 from vo_gym.core.config import FitnessConfig, RobotConfig
 from vo_gym.core.diffdrive import DiffDriveConfig
+from vo_gym.core.generators import check_obstacle_count, check_scenario_count
 from vo_gym.core.io import check_new_files
 from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.planner import DEFAULT_LOOKAHEAD, reroll, rollout
@@ -247,6 +249,23 @@ def robot_from_args(args: argparse.Namespace) -> RobotConfig:
     return robot
 
 
+def option_check(flag: str, check: Callable[[Any], Any], value: Any) -> Any:
+    """``check(value)`` (a library's check), its one-line error prefixed by the option's name."""
+    try:
+        return check(value)
+    except ValueError as exc:
+        raise ValueError(f"{flag}: {exc}") from None
+
+
+def check_random_options(random_flag: str, count: int, obstacles: int) -> None:
+    """``--random N`` (or ``--n``) and ``--obstacles K`` within the generator's caps, named as options."""
+    if count < 0:
+        raise ValueError(f"{random_flag} must be >= 0, got {count}")
+    if count:
+        option_check(random_flag, check_scenario_count, count)
+    option_check("--obstacles", check_obstacle_count, obstacles)
+
+
 def scenarios_from_args(args: argparse.Namespace, robot: RobotConfig | None = None, **random):
     """The scenario set of ``--scenario`` (with ``--pairs``, ``--start``/``--goal`` on maps) and ``random``
     (``n_random``, ``seed``, ``n_obstacles`` for :func:`build_scenarios`); drawn pairs keep the robot's
@@ -263,10 +282,7 @@ def scenarios_from_args(args: argparse.Namespace, robot: RobotConfig | None = No
 
 
 def _objective_scenarios(args: argparse.Namespace, robot: RobotConfig):
-    if args.random < 0:
-        raise ValueError(f"--random must be >= 0, got {args.random}")
-    if args.obstacles < 0:
-        raise ValueError(f"--obstacles must be >= 0, got {args.obstacles}")
+    check_random_options("--random", args.random, args.obstacles)
     return scenarios_from_args(
         args, robot, n_random=args.random, seed=args.scenario_seed, n_obstacles=args.obstacles
     )
@@ -434,7 +450,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_overwrite_argument(p, "the --plot and --history files")
 
 
-def _fmt(result: dict) -> str:
+#: the line under ``collided yes`` where the scenarios have walls: ``safe`` (3.5) is the clearance to the
+#: obstacles, so a path that only touched a wall collided with ``min safe`` >= 0
+WALL_NOTE = "           (a wall contact is a collision too; min safe measures the obstacles only)"
+
+
+def _fmt(result: dict, walls: bool = False) -> str:
     tuned = result.get("tuned", ())
     lines = [f"lambda*    {result['lambda']:.4g}"] if result.get("lambda") is not None else []
     if result.get("robot") == "diff-drive":
@@ -459,6 +480,8 @@ def _fmt(result: dict) -> str:
         f"collided   {'yes' if result['collided'] else 'no'}"
         + (" (collision-blind)" if result.get("collisions") == "allow" else ""),
     ]
+    if result["collided"] and walls:
+        lines.append(WALL_NOTE)
     if "collision_rate" in result:
         lines.append(f"collisions {result['collision_rate']:.0%} of the scenarios")
     if result.get("n_scenarios", 1) > 1:
@@ -469,6 +492,13 @@ def _fmt(result: dict) -> str:
     lines.append(
         f"method     {result['method']} ({result['evaluations']} evaluations, {result['seconds']:.2f} s)"
     )
+    if "front" in result:
+        f = result["front"]
+        lines.append(
+            f"front      {result['front_size']} points, from lam {f['lam'][0]:.3g} (alphapath "
+            f"{f['alphapath'][0]:.3g}, d {f['d'][0]:.3g}) to lam {f['lam'][1]:.3g} (alphapath "
+            f"{f['alphapath'][1]:.3g}, d {f['d'][1]:.3g})"
+        )
     if "study_name" in result:
         lines.append(f"study      {result['study_name']} ({result['storage']})")
     return "\n".join(lines)
@@ -542,6 +572,7 @@ def run(args: argparse.Namespace) -> int:
             result[k] = res.extra[k]
     if "front" in res.extra:
         result["front_size"] = len(res.extra["front"])
+        result["front"] = front_ends(res)
     if args.history:
         result["history"] = str(args.history)
     if args.plot:
@@ -550,7 +581,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(finite_or_none(result)), flush=True)
     else:
-        print(_fmt(result), flush=True)
+        print(_fmt(result, walls=any(sc.bounds is not None for sc in objective.scenarios)), flush=True)
     if args.history:
         res.write_history(args.history)
     if args.plot:
@@ -558,6 +589,18 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"figure     {args.plot}")
     return 0
+
+
+def front_ends(res) -> dict[str, list[float]]:
+    """The two ends of the Pareto front of an ``nsga2`` result (its lowest and highest lam): their lam,
+    alphapath and d, each as ``[low-lam end, high-lam end]``."""
+    pts = [res.history[i] for i in res.extra["front"]]
+    lo, hi = min(pts, key=lambda t: t.params["lam"]), max(pts, key=lambda t: t.params["lam"])
+    return {
+        "lam": [float(lo.params["lam"]), float(hi.params["lam"])],
+        "alphapath": [float(lo.alphapath), float(hi.alphapath)],
+        "d": [float(lo.d), float(hi.d)],
+    }
 
 
 def _plot(res, path: str) -> None:

@@ -31,11 +31,17 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 from gymnasium import spaces
 
+from vo_gym.core import config as _core_config
 from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY
-from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
+from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real, shown
 from vo_gym.core.diffdrive import DiffDriveConfig, TrackingConfig
 from vo_gym.core.dwa import DWAConfig
-from vo_gym.core.generators import check_obstacle_count, moving_scenario, random_scenario
+from vo_gym.core.generators import (
+    check_obstacle_count,
+    check_random_arguments,
+    moving_scenario,
+    random_scenario,
+)
 from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.scenarios import SCENARIO_SETS, Scenario, get_scenario, scenario_names, scenario_set
 from vo_gym.sim.guide import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, GUIDES
@@ -258,6 +264,9 @@ class VirtualObstacleConfig:
     MAX_LIDAR_BEAMS: ClassVar[int] = 3600
     #: pixels of the rendered square: the frame's memory
     MAX_RENDER_SIZE: ClassVar[int] = 4096
+    #: the largest fixed ``lam``: the observation (float32) holds it, and beyond it the virtual obstacle's
+    #: weight ``1 / lam**3`` is below 1e-18 (no effect); ``lam=1e300`` put ``inf`` into the observation
+    MAX_LAM: ClassVar[float] = 1e6
 
     scenario: str | Path | Scenario = "paper-a3"
     diameter: float = DEFAULT_ROBOT.diameter
@@ -339,6 +348,12 @@ class VirtualObstacleConfig:
             raise ValueError(f"sensing must be 'lidar' or 'exact', got {self.sensing!r}")
         if self.lam is not None:
             _set(self, "lam", check_real("lam", self.lam, nonnegative=True))
+            if self.lam > self.MAX_LAM:
+                raise ValueError(
+                    f"lam must be <= {self.MAX_LAM:g} (VirtualObstacleConfig.MAX_LAM: the observation holds "
+                    f"lam as a float32), got {self.lam!r}; to go beyond, raise "
+                    "vo_gym.sim.envs.config.VirtualObstacleConfig.MAX_LAM"
+                )
         _set(self, "virtual_obstacle", _flag("virtual_obstacle", self.virtual_obstacle))
         # the classic APF: no lam at all, the action is ignored
         # (DWA: likewise, lam plays no part)
@@ -413,6 +428,11 @@ class VirtualObstacleConfig:
         _set(
             self, "max_goal_distance", check_real("max_goal_distance", self.max_goal_distance, positive=True)
         )
+        if self.max_goal_distance > _FLOAT32_MAX:  # the observation space's bound is a float32
+            raise ValueError(
+                f"max_goal_distance must be <= {_FLOAT32_MAX:.4g} (a float32, the observation's type), got "
+                f"{self.max_goal_distance!r}"
+            )
         if self.kernel not in Controller.KERNELS:
             raise ValueError(f"kernel must be one of {Controller.KERNELS}, got {self.kernel!r}")
         size = self._count(
@@ -512,24 +532,36 @@ class VirtualObstacleConfig:
             _set(self, "reach_radius", reach)
         return robot
 
-    def _check_spec(self, spec: Any) -> None:
-        """The budget (and the guide's needs) of a checked scenario spec, as far as they are known here."""
+    def max_budget(self) -> int:
+        """The largest step budget of an episode of this configuration (of its scenario; for generated
+        scenarios and maps, of the longest start-goal distance they can have)."""
+        return self._check_spec(self.scenario_spec)
+
+    def _check_spec(self, spec: Any) -> int:
+        """The budget (and the guide's needs) of a checked scenario spec, as far as they are known here;
+        returns the largest budget."""
         if isinstance(spec, Scenario):
-            self.budget(spec)
+            budget = self.budget(spec)
+            check_start(spec, self.robot.radius)  # when the env is made, not at its first reset
             self.check_guide(spec)
+            return budget
         elif isinstance(spec, ScenarioSet):
+            budgets = [self.budget(sc) for sc in spec.scenarios]
             for sc in spec.scenarios:
-                self.budget(sc)
+                check_start(sc, self.robot.radius)
                 self.check_guide(sc, plan=False)
+            return max(budgets, default=0)
         elif isinstance(spec, MapScenarios):  # a start-goal distance is at most the map's diagonal
-            self._check_budget(None, spec.diagonal, spec.name)
+            return self._check_budget(None, spec.diagonal, spec.name)
         else:  # a generated scenario: its start-goal distance is at most the arena's diagonal
             if self.guide == "global-path" and spec == "moving":
                 raise ValueError(
                     "guide='global-path' needs static obstacles (a global path is planned around them at "
                     "reset), got scenario 'moving'"
                 )
-            self._check_budget(None, 2.0 * math.sqrt(2.0) * float(self.generator_options.get("arena", 3.0)))
+            return self._check_budget(
+                None, 2.0 * math.sqrt(2.0) * float(self.generator_options.get("arena", 3.0))
+            )
 
     def check_guide(self, sc: Scenario, *, plan: bool = True) -> None:
         """With ``guide="global-path"``: refuse a scenario whose obstacles move; with ``plan``, plan its path
@@ -753,21 +785,31 @@ RANDOM_RANGES = {"diameter": (0.2, 0.8), "step": (0.05, 0.4), "margin": (0.0, 0.
 
 
 def _range(name: str, value: Any) -> tuple[float, float] | float:
-    """A fixed value, or a (low, high) pair drawn from uniformly per episode."""
+    """A fixed value, or a (low, high) pair drawn from uniformly per episode; at most
+    :data:`vo_gym.core.config.MAX_ROBOT_LENGTH` (checked here, not when an episode draws it)."""
     if isinstance(value, (tuple, list)):
         if len(value) != 2:
-            raise ValueError(f"{name} must be a number or a (low, high) pair, got {value!r}")
+            raise ValueError(f"{name} must be a number or a (low, high) pair, got {shown(value)}")
         lo = check_real(f"{name} low", value[0], nonnegative=True)
         hi = check_real(f"{name} high", value[1], nonnegative=True)
         if lo > hi:
-            raise ValueError(f"{name} range must have low <= high, got {value!r}")
+            raise ValueError(f"{name} range must have low <= high, got {shown(value)}")
         if name != "margin" and lo <= 0:
-            raise ValueError(f"{name} range must be > 0, got {value!r}")
-        return (lo, hi)
-    return check_real(name, value, nonnegative=(name == "margin"), positive=(name != "margin"))
+            raise ValueError(f"{name} range must be > 0, got {shown(value)}")
+        out: tuple[float, float] | float = (lo, hi)
+    else:
+        hi = out = check_real(name, value, nonnegative=(name == "margin"), positive=(name != "margin"))
+    cap = float(_core_config.MAX_ROBOT_LENGTH)
+    if hi > cap:
+        raise ValueError(
+            f"{name} must be at most {cap:g} m (vo_gym.core.config.MAX_ROBOT_LENGTH: a larger robot is "
+            f"almost certainly a unit mistake; raise that constant to go beyond it), got {shown(value)}"
+        )
+    return out
 
 
 _ROBOT_KEYS = ("diameter", "step", "margin")
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -803,6 +845,8 @@ class LambdaTuningConfig:
     collisions: str = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        for name in ("randomize", "step_le_radius", "record_path"):  # bool("no") would be True
+            _set(self, name, _flag(name, getattr(self, name)))
         ranges = {}
         for k in _ROBOT_KEYS:
             v = getattr(self, k)
@@ -825,11 +869,21 @@ class LambdaTuningConfig:
         if isinstance(self.scenario, list):
             _set(self, "scenario", tuple(self.scenario))
         _set(self, "n_obstacles", check_obstacle_count(self.n_obstacles))
+        if any(isinstance(s, str) and s == "random" for s in self.scenarios):
+            # the largest robot a random episode may draw must fit the generator's walls (as _draw_scenario
+            # asks), checked here rather than at a reset
+            d = ranges["diameter"]
+            radius = 0.5 * (d[1] if isinstance(d, tuple) else d)
+            try:
+                check_random_arguments(self.n_obstacles, wall_clearance=max(0.25, radius))
+            except ValueError as exc:
+                raise ValueError(
+                    f"diameter {shown(d)}: a robot of radius {radius:g} m does not fit the random scenarios, "
+                    f"whose start and goal keep a robot radius off the walls ({exc})"
+                ) from None
         _set(self, "failure_penalty", check_real("failure_penalty", self.failure_penalty, positive=True))
         _set(self, "collision_blind", _flag("collision_blind", self.collision_blind))
         _set(self, "collisions", "allow" if self.collision_blind else "fail")
-        _set(self, "randomize", bool(self.randomize))
-        _set(self, "step_le_radius", bool(self.step_le_radius))
         _set(
             self,
             "fitness",
@@ -841,7 +895,6 @@ class LambdaTuningConfig:
             "planner",
             _config_object(PlannerConfig, self.planner, "planner", dicts=False) or PlannerConfig(),
         )
-        _set(self, "record_path", bool(self.record_path))
         fixed = None
         if not any(isinstance(v, tuple) for v in ranges.values()):  # validated (and warned about) once, here
             fixed = RobotConfig(**ranges)
