@@ -1,7 +1,7 @@
 """vo-gym: artificial potential fields with a virtual obstacle, the paper's fitness, and tuners.
 
-Importing the package registers the Gymnasium envs ``vo_gym/VirtualObstacle-v0`` and
-``vo_gym/LambdaTuning-v0``.
+Importing the package registers the Gymnasium envs ``vo_gym/VirtualObstacle-v0``,
+``vo_gym/LambdaTuning-v0`` and ``vo_gym/SceneLambda-v0``.
 """
 
 __version__ = "0.1.0"

@@ -32,6 +32,7 @@ __all__ = [
     "algorithm2_set",
     "SetResult",
     "penalised_fitness",
+    "failure_score",
     "acceptable",
     "remaining_distance",
     "check_collisions",
@@ -93,6 +94,50 @@ def remaining_distance(res: RolloutResult | BatchResult) -> np.ndarray:
     return out
 
 
+def failure_score(
+    fitness: np.ndarray,
+    reached: np.ndarray,
+    collided: np.ndarray,
+    remaining: np.ndarray,
+    distance: np.ndarray | float,
+    min_clearance: np.ndarray,
+    radius: np.ndarray | float,
+    penalty: float = DEFAULT_FAILURE_PENALTY,
+    collisions: str = "fail",
+) -> np.ndarray:
+    """:func:`penalised_fitness` of paths given by their outcomes, arrays of shape ``(B,)``: the one formula.
+
+    ``fitness`` (F, ``inf`` where not reached), ``reached``, ``collided``, ``remaining`` (metres from each
+    path's last point to the goal; read only where not reached), ``distance`` (the start-goal distance),
+    ``min_clearance`` (the smallest ``min_i rho_i - R_r`` along the path; read only where collided) and
+    ``radius`` (``R_r``), one number or one per path. Any maker of paths uses it: the core planner's
+    rollouts (:func:`penalised_fitness`) and the pymunk world's episodes (``vo_gym/SceneLambda-v0`` on
+    moving obstacles).
+    """
+    reached = np.asarray(reached, dtype=bool)
+    collided = np.asarray(collided, dtype=bool)
+    ok = reached if check_collisions(collisions) == "allow" else reached & ~collided
+    out = np.where(ok, np.minimum(fitness, penalty), penalty)
+    if not ok.all():
+        fail = np.flatnonzero(~ok)
+        frac = np.zeros(fail.size)
+        missed = ~reached[fail]
+        if missed.any():
+            rows = fail[missed]
+            frac[missed] = np.asarray(remaining, dtype=np.float64)[rows] / _rows_of(distance, rows)
+        if collisions == "fail":
+            hit = collided[fail]
+            depth = np.maximum(-np.asarray(min_clearance)[fail], 0.0) / _rows_of(radius, fail)
+            frac = np.where(hit, np.maximum(frac, depth), frac)
+        out[fail] = penalty * (1.0 + np.minimum(frac, 1.0))
+    return out
+
+
+def _rows_of(value: np.ndarray | float, rows: np.ndarray):
+    """``value[rows]``, or ``value`` itself when it is one number for every row."""
+    return value if np.ndim(value) == 0 else np.asarray(value)[rows]
+
+
 def penalised_fitness(
     res: RolloutResult | BatchResult,
     penalty: float = DEFAULT_FAILURE_PENALTY,
@@ -116,23 +161,18 @@ def penalised_fitness(
     with its F. ``remaining``: the paths' final distances to the goal (default
     :func:`remaining_distance`, which needs the points or final positions of the paths that did not
     arrive). ``res`` may also be a :class:`~vo_gym.core.planner.BatchResult` (its rows' own goals, distances
-    and radii).
+    and radii). The formula is :func:`failure_score`'s.
     """
-    ok = acceptable(res, collisions)
-    out = np.where(ok, np.minimum(res.fitness, penalty), penalty)
-    if not ok.all():
-        fail = np.flatnonzero(~ok)
-        frac = np.zeros(fail.size)
-        missed = ~res.reached[fail]
-        if missed.any():
-            r = remaining_distance(res) if remaining is None else np.asarray(remaining, dtype=np.float64)
-            frac[missed] = r[fail[missed]] / _constants(res, fail[missed])[1]
-        if collisions == "fail":
-            hit = res.collided[fail]
-            depth = np.maximum(-res.min_clearance[fail], 0.0) / _constants(res, fail)[2]
-            frac = np.where(hit, np.maximum(frac, depth), frac)
-        out[fail] = penalty * (1.0 + np.minimum(frac, 1.0))
-    return out
+    if remaining is None:
+        remaining = remaining_distance(res) if not np.all(res.reached) else np.zeros(len(res))
+    if isinstance(res, BatchResult):
+        distance, radius = res.distance, res.radius
+    else:
+        distance, radius = res.scenario.distance, res.robot.radius
+    return failure_score(
+        res.fitness, res.reached, res.collided, remaining, distance, res.min_clearance, radius, penalty,
+        collisions,
+    )  # fmt: skip
 
 
 def lambda_grid(resolution: float = 0.01, low: float = 0.0, high: float = 1.0) -> np.ndarray:
