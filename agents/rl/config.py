@@ -69,6 +69,7 @@ __all__ = [
     "check_native_env",
     "algo_class",
     "sb3_kwargs",
+    "ACTION_NOISES",
 ]
 
 #: Every key of a run configuration, with its default.
@@ -384,9 +385,42 @@ def _linear_schedule(initial: float) -> Callable[[float], float]:
     return schedule
 
 
-def sb3_kwargs(algo_cls: type, algo: str, hyperparams: Mapping[str, Any]) -> dict[str, Any]:
+#: The kinds of ``hyperparams.action_noise`` (off-policy algorithms): SB3's noise classes by name.
+ACTION_NOISES = ("normal", "ornstein_uhlenbeck")
+
+
+def _action_noise(value: Any, action_space: Any) -> Any:
+    """``action_noise: {normal: sigma}`` (or ``ornstein_uhlenbeck``), checked; SB3's noise object with the
+    action space's shape when ``action_space`` is given, else None (a check only)."""
+    if not (isinstance(value, Mapping) and len(value) == 1):
+        raise ValueError(
+            f"hyperparams.action_noise must be one of {list(ACTION_NOISES)} with its sigma, e.g. "
+            f"{{normal: 0.1}}, got {value!r}"
+        )
+    kind, sigma = next(iter(value.items()))
+    if kind not in ACTION_NOISES:
+        raise ValueError(f"hyperparams.action_noise: {kind!r} is not one of {list(ACTION_NOISES)}")
+    if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not 0 < sigma < float("inf"):
+        raise ValueError(
+            f"hyperparams.action_noise.{kind} must be a number > 0 (the noise's sigma), got {sigma!r}"
+        )
+    if action_space is None:
+        return None
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    shape = action_space.shape
+    cls = NormalActionNoise if kind == "normal" else OrnsteinUhlenbeckActionNoise
+    return cls(mean=np.zeros(shape), sigma=float(sigma) * np.ones(shape))
+
+
+def sb3_kwargs(
+    algo_cls: type, algo: str, hyperparams: Mapping[str, Any], action_space: Any = None
+) -> dict[str, Any]:
     """The YAML hyperparameters as keyword arguments of ``algo_cls``: ``lin_3e-4`` becomes a linear
-    schedule, ``train_freq: [1, episode]`` a tuple, ``policy_kwargs.activation_fn: tanh`` a torch class."""
+    schedule, ``train_freq: [1, episode]`` a tuple, ``policy_kwargs.activation_fn: tanh`` a torch class,
+    ``action_noise: {normal: 0.1}`` SB3's Gaussian exploration noise of that sigma (``ornstein_uhlenbeck``
+    too) for the shape of ``action_space``; without ``action_space`` (checking a configuration, loading a
+    policy to act) the noise is checked and left out."""
     import torch.nn as nn
 
     valid = {p for p in inspect.signature(algo_cls.__init__).parameters if not p.startswith("_")}
@@ -410,6 +444,10 @@ def sb3_kwargs(algo_cls: type, algo: str, hyperparams: Mapping[str, Any]) -> dic
                 raise ValueError(f"hyperparams.{key}={value!r}: a schedule must look like lin_3e-4") from None
         if key == "train_freq" and isinstance(value, list):
             value = tuple(value)
+        if key == "action_noise":
+            value = _action_noise(value, action_space)
+            if value is None:
+                continue
         if key == "policy_kwargs":
             if not isinstance(value, Mapping):
                 raise ValueError(f"hyperparams.policy_kwargs must be a mapping, got {value!r}")

@@ -506,6 +506,7 @@ def train(
 
         torch.set_num_threads(int(cfg["torch_threads"]))
     venv = make_vec(cfg)
+    kwargs = sb3_kwargs(algo_cls, cfg["algo"], cfg["hyperparams"], venv.action_space)  # the noise's shape
     # the evaluation env is wrapped as the training env (SB3 syncs VecNormalize through the same layers)
     eval_kind = "native" if cfg["vec_env"] == "native" else "dummy"
     eval_env = make_vec(cfg, n_envs=1, seed=cfg["eval_seed"], vec_env=eval_kind) if cfg["eval_freq"] else None

@@ -10,6 +10,12 @@ step                     what it does
 ``amortised-evaluate``   its regret on held-out robots (:func:`evaluate_amortised_runs`)
 ``summary``              ``rl-summary.json``, the episodes' CSV files and (``write_docs``) the
                          tables of ``docs/rl.md``, optionally with another budget's runs appended
+``scene-train``          per-scene λ: SAC and TD3 on SceneLambda-v0 per scene kind and seed, one
+                         run at a time (:func:`~vo_gym.agents.rl.experiment.scene.train_scene_runs`)
+``scene-static``         the held-out scenes' grid (the per-scene oracle) and the best static λ
+``scene-evaluate``       the per-scene policies on the held-out scenes
+``scene-summary``        the ``per_scene_lambda`` section of ``rl-summary.json`` (the others kept)
+                         and (``write_docs``) its tables in ``docs/rl.md``
 =======================  ====================================================================
 """
 
@@ -36,7 +42,11 @@ from vo_gym.core.io import check_new_files, write_text_atomic
 
 __all__ = ["STEPS", "run_step"]
 
-STEPS = ("static", "train", "evaluate", "amortised-train", "amortised-evaluate", "summary")
+STEPS = (
+    "static", "train", "evaluate", "amortised-train", "amortised-evaluate", "summary",
+    "scene-train", "scene-static", "scene-evaluate", "scene-summary",
+)  # fmt: skip
+SCENE_STEPS = ("scene-train", "scene-static", "scene-evaluate", "scene-summary")
 
 
 def run_step(
@@ -61,6 +71,8 @@ def run_step(
     log: Callable[[str], Any] = print,
     overwrite: bool = False,
     progress: bool = False,
+    kinds: Sequence[str] | None = None,
+    algos: Sequence[str] | None = None,
 ) -> str:
     """Run ``step`` (one of :data:`STEPS`) of the experiment in ``root``; returns the text to print.
 
@@ -71,6 +83,9 @@ def run_step(
     files of ``summary`` (``out`` and the episodes) replace existing ones only with ``overwrite`` (the
     steps' records in ``root`` are the experiment's own, which it resumes); ``docs`` rewrites the tables
     between the page's markers, as asked. ``progress``: a bar of the runs (trained or evaluated) on stderr.
+    The ``scene-*`` steps take ``kinds`` (default every kind of
+    :data:`~vo_gym.agents.rl.experiment.scene.SCENE_KINDS`) and ``algos`` (default SAC and TD3); their
+    budgets are the shipped configurations' (``overrides`` apply on top).
     """
     if step not in STEPS:
         raise ValueError(f"step must be one of {', '.join(STEPS)}, got {step!r}")
@@ -90,6 +105,8 @@ def run_step(
         )
 
     exp = experiment(root, timesteps)
+    if step in SCENE_STEPS:
+        return _scene_step(step, exp, kinds, algos, out, docs, log, overwrite, progress)
     for d in designs:
         run_dir(exp, d, scenario, exp.train_seeds[0])  # checks the names before any work
     if step == "static":
@@ -127,3 +144,44 @@ def run_step(
             log(f"wrote the tables of {docs}")
         return summary_tables(summary)
     return ""
+
+
+def _scene_step(
+    step: str,
+    exp: Experiment,
+    kinds: Sequence[str] | None,
+    algos: Sequence[str] | None,
+    out: str | Path,
+    docs: str | Path | None,
+    log: Callable[[str], Any],
+    overwrite: bool,
+    progress: bool,
+) -> str:
+    from vo_gym.agents.rl.experiment import scene
+
+    kinds = list(scene.SCENE_KINDS) if not kinds else [scene.check_kind(k) for k in kinds]
+    algos = list(scene.SCENE_ALGOS) if not algos else list(algos)
+    for k in kinds:
+        for a in algos:
+            scene.scene_config_name(k, a)  # checks the names before any work
+    if step == "scene-train":
+        scene.train_scene_runs(exp, kinds, algos, log=log, progress=progress)
+        return ""
+    if step == "scene-static":
+        for k in kinds:
+            scene.measure_scene_static(exp, k, log=log, progress=progress)
+        return ""
+    if step == "scene-evaluate":
+        scene.evaluate_scene_runs(exp, kinds, algos, log=log, progress=progress)
+        return ""
+    section = scene.scene_summary(exp, kinds, algos)
+    scene.write_scene_summary(section, out, overwrite=overwrite)
+    log(f"wrote the per_scene_lambda section of {out}")
+    if docs:
+        from vo_gym.agents.rl.experiment.report import write_scene_docs
+
+        write_scene_docs(section, docs)
+        log(f"wrote the per-scene tables of {docs}")
+    from vo_gym.agents.rl.experiment.report import scene_tables
+
+    return scene_tables(section)

@@ -15,13 +15,17 @@ from vo_gym.app.commands import add_command, add_overwrite_argument, add_progres
 
 #: the steps, as :data:`vo_gym.agents.rl.experiment.STEPS` (not imported here: the command line starts
 #: without loading the RL layer; a test checks that both agree)
-STEPS = ("static", "train", "evaluate", "amortised-train", "amortised-evaluate", "summary")
+STEPS = (
+    "static", "train", "evaluate", "amortised-train", "amortised-evaluate", "summary",
+    "scene-train", "scene-static", "scene-evaluate", "scene-summary",
+)  # fmt: skip
 
 HELP = "train and evaluate the learned lambda designs over several seeds against the best static lambda"
 DESCRIPTION = """One step of the RL experiment (docs/rl.md): static (the two static lambda), train and
 evaluate (the designs on a scenario kind), amortised-train and amortised-evaluate (SAC on LambdaTuning-v0),
-summary (rl-summary.json, and the tables of docs/rl.md with --write-docs). Every step resumes what an
-interrupted session left."""
+summary (rl-summary.json, and the tables of docs/rl.md with --write-docs); scene-train, scene-static,
+scene-evaluate and scene-summary (lambda per scene on SceneLambda-v0, SAC and TD3, for --kinds). Every step
+resumes what an interrupted session left."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +38,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--scenario", default="random", choices=("random", "moving"), help="scenario kind (default random)"
     )
     p.add_argument("--designs", default=None, help="comma-separated designs (default: every design)")
+    p.add_argument(
+        "--kinds",
+        default=None,
+        help="scene-* steps: comma-separated scene kinds, random, moving, barn (default all three)",
+    )
+    p.add_argument(
+        "--algos", default=None, help="scene-* steps: comma-separated algorithms, sac, td3 (default both)"
+    )
     p.add_argument(
         "--seeds", default="0,1000,2000", help="training seeds, comma-separated (default 0,1000,2000)"
     )
@@ -77,6 +89,10 @@ def _seeds(text: str) -> tuple[int, ...]:
         raise ValueError(f"--seeds must be comma-separated whole numbers, got {text!r}") from None
 
 
+def _names(text: str | None) -> list[str] | None:
+    return None if text is None else [x.strip() for x in text.split(",") if x.strip()]
+
+
 def run(args: argparse.Namespace) -> int:
     text = run_step(
         args.step,
@@ -98,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
         docs=args.write_docs,
         overwrite=args.overwrite,
         progress=progress_from_args(args),
+        kinds=_names(args.kinds),
+        algos=_names(args.algos),
     )
     if text:
         print(text)

@@ -1,0 +1,36 @@
+# Per-scene lambda: TD3 on vo_gym/SceneLambda-v0 (one-step episodes: the observation is the robot and its
+# first laser scan, the action lambda for the whole path, the reward minus the path's failure score).
+# BARN's 250 training worlds (barn-train), BARN's Jackal as a disc (0.43 m, step 0.1 m, margin 0.05 m)
+# along the global path (lookahead 0.5 m); the core planner makes the paths.
+# See docs/rl.md, "Per-scene lambda".
+algo: td3
+env_id: vo_gym/SceneLambda-v0
+env_kwargs:
+  scenario: barn-train
+  diameter: 0.43
+  step: 0.1
+  margin: 0.05
+  guide: global-path
+wrappers: [rescale_action]
+# 64 native envs: the paths of a step in one batched call. train_freq 1 with gradient_steps 16: one
+# gradient step per four transitions (SB3 counts train_freq in vector steps of n_envs transitions).
+n_envs: 64
+vec_env: native
+total_timesteps: 20000
+eval_freq: 10000
+n_eval_episodes: 100
+eval_seed: 10000
+checkpoint_freq: 10000
+seed: 0
+hyperparams:
+  learning_rate: 1.0e-3
+  buffer_size: 20064
+  learning_starts: 2048
+  batch_size: 256
+  gamma: 0.0            # one-step episodes: nothing to discount
+  train_freq: 1
+  gradient_steps: 16
+  action_noise: {normal: 0.2}   # Gaussian exploration, in the [-1, 1] action (0.1 in lambda)
+  policy_delay: 2
+  policy_kwargs:
+    net_arch: [64, 64]

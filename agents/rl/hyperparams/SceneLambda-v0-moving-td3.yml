@@ -1,0 +1,32 @@
+# Per-scene lambda: TD3 on vo_gym/SceneLambda-v0 (one-step episodes: the observation is the robot and its
+# first laser scan, the action lambda for the whole path, the reward minus the path's failure score).
+# Moving scenes (10 circles, 5 of them moving at up to 0.2 m/s), the paper's first robot; the pymunk
+# world makes the paths (VirtualObstacle-v0's native vector env, the laser, lambda fixed per episode).
+# See docs/rl.md, "Per-scene lambda".
+algo: td3
+env_id: vo_gym/SceneLambda-v0
+env_kwargs:
+  scenario: moving
+wrappers: [rescale_action]
+# 64 native envs: the paths of a step in one batched call. train_freq 1 with gradient_steps 16: one
+# gradient step per four transitions (SB3 counts train_freq in vector steps of n_envs transitions).
+n_envs: 64
+vec_env: native
+total_timesteps: 30000
+eval_freq: 10000
+n_eval_episodes: 100
+eval_seed: 10000
+checkpoint_freq: 10000
+seed: 0
+hyperparams:
+  learning_rate: 1.0e-3
+  buffer_size: 30064
+  learning_starts: 2048
+  batch_size: 256
+  gamma: 0.0            # one-step episodes: nothing to discount
+  train_freq: 1
+  gradient_steps: 16
+  action_noise: {normal: 0.2}   # Gaussian exploration, in the [-1, 1] action (0.1 in lambda)
+  policy_delay: 2
+  policy_kwargs:
+    net_arch: [64, 64]

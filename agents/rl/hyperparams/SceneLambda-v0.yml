@@ -1,0 +1,30 @@
+# Per-scene lambda: SAC on vo_gym/SceneLambda-v0 (one-step episodes: the observation is the robot and its
+# first laser scan, the action lambda for the whole path, the reward minus the path's failure score).
+# Random scenes (10 circles in a 6 m arena), the paper's first robot; the core planner makes the paths.
+# See docs/rl.md, "Per-scene lambda".
+algo: sac
+env_id: vo_gym/SceneLambda-v0
+env_kwargs:
+  scenario: random
+wrappers: [rescale_action]
+# 64 native envs: the paths of a step in one batched call. train_freq 1 with gradient_steps 16: one
+# gradient step per four transitions (SB3 counts train_freq in vector steps of n_envs transitions).
+n_envs: 64
+vec_env: native
+total_timesteps: 40000
+eval_freq: 10000
+n_eval_episodes: 100
+eval_seed: 10000
+checkpoint_freq: 10000
+seed: 0
+hyperparams:
+  learning_rate: 1.0e-3
+  buffer_size: 40064
+  learning_starts: 2048
+  batch_size: 256
+  gamma: 0.0            # one-step episodes: nothing to discount
+  train_freq: 1
+  gradient_steps: 16
+  ent_coef: auto
+  policy_kwargs:
+    net_arch: [64, 64]
