@@ -11,16 +11,16 @@ wrappers: [rescale_action]
 # gradient step per four transitions (SB3 counts train_freq in vector steps of n_envs transitions).
 n_envs: 64
 vec_env: native
-total_timesteps: 40000
-eval_freq: 10000
-n_eval_episodes: 100
+total_timesteps: 30000
+eval_freq: 15000
+n_eval_episodes: 50
 eval_seed: 10000
-checkpoint_freq: 10000
+checkpoint_freq: 15000
 seed: 0
 hyperparams:
   learning_rate: 1.0e-3
-  buffer_size: 40064
-  learning_starts: 2048
+  buffer_size: 30064
+  learning_starts: 1024
   batch_size: 256
   gamma: 0.0            # one-step episodes: nothing to discount
   train_freq: 1

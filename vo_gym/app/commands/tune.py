@@ -323,7 +323,17 @@ scenario or a set of scenarios."""
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "tune", run, help=HELP, description=DESCRIPTION)
-    add_robot_arguments(p)
+    for name, what in (("diameter", "robot diameter"), ("margin", "safety margin"), ("step", "step size")):
+        p.add_argument(
+            f"--{name}", type=float, default=None, help=f"{what}, metres (required unless --amortised)"
+        )
+    p.add_argument(
+        "--amortised",
+        metavar="RUN",
+        help="a trained run on vo_gym/SceneLambda-v0 (its directory or policy file): print the lambda it "
+        "picks for the --scenario from the robot's first laser scan, beside the grid's optimum (the run's "
+        "robot and sensor; --resolution sets the grid)",
+    )
     add_objective_arguments(p)
     add_tuner_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -389,6 +399,11 @@ def check_outputs(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.amortised is not None:
+        return run_amortised(args)
+    missing = [f"--{k}" for k in ("diameter", "margin", "step") if getattr(args, k) is None]
+    if missing:
+        raise ValueError(f"{', '.join(missing)} required (the robot, metres), unless --amortised RUN")
     opts = tuner_options(args)
     robot = robot_from_args(args)
     objective = objective_from_args(args, robot)
@@ -480,3 +495,97 @@ class _BestPath:
 
     def path(self, i: int):
         return self._points if i == self._best else self._rollout.path(i)
+
+
+# -- --amortised RUN: the lambda a trained SceneLambda-v0 run picks for a scene ---------------------------
+
+#: options of the tuners and objectives that ``--amortised`` does not take, with their defaults
+_NOT_AMORTISED = (
+    ("random", 0), ("pairs", None), ("start", None), ("goal", None), ("params", "lam"), ("bounds", None),
+    ("method", "grid"), ("budget", None), ("guide", "direct"), ("lookahead", None), ("aggregate", "mean"),
+    ("penalty", None), ("collision_blind", False), ("w1", 1.0), ("w2", 1.0), ("plot", None),
+    ("history", None), ("storage", None), ("study_name", None),
+)  # fmt: skip
+
+
+def _outcome_text(f: float | None, reached: bool, collided: bool) -> str:
+    ft = "inf (not reached)" if f is None else f"{f:.6g}"
+    return f"{ft} (reached {'yes' if reached else 'no'}, collided {'yes' if collided else 'no'})"
+
+
+def run_amortised(args: argparse.Namespace) -> int:
+    """``vo-gym tune --amortised RUN --scenario S``: the run's λ for S (one forward pass on the robot's
+    first laser scan there) beside the optimum of the grid over λ on S (the same paths: the env's)."""
+    bad = [k for k, default in _NOT_AMORTISED if getattr(args, k, default) != default]
+    if bad:
+        names = ", ".join("--" + k.replace("_", "-") for k in bad)
+        raise ValueError(f"--amortised takes --scenario and --resolution only, not {names}")
+    scenarios = args.scenario or []
+    if len(scenarios) != 1:
+        raise ValueError(f"--amortised needs exactly one --scenario (a scene), got {len(scenarios)}")
+    spec = scenarios[0]
+    from vo_gym.core.scenarios import SCENARIO_SETS
+
+    if spec in (*SCENARIO_SETS, "random", "moving"):
+        raise ValueError(
+            f"--scenario must name one scene for --amortised (e.g. barn:17 or a file), got {spec!r}"
+        )
+    resolution = 0.01 if args.resolution is None else args.resolution
+    from vo_gym.agents.rl.per_scene import SceneTuner, grid_outcomes, oracle
+
+    tuner = SceneTuner.from_run(args.amortised)
+    robot = tuner.robot
+    for k in ("diameter", "margin", "step"):
+        given = getattr(args, k)
+        if given is not None and not math.isclose(given, getattr(robot, k), rel_tol=1e-12):
+            raise ValueError(
+                f"--{k} {given:g} is not the run's robot ({k} {getattr(robot, k):g} m): a run picks lambda "
+                "for the robot it was trained for; leave out --diameter, --margin and --step"
+            )
+    batch = tuner.scenes([spec])
+    lam = float(tuner.predict_batch(batch)[0])
+    pick = batch.evaluate([lam])
+    grid, out = grid_outcomes(batch, resolution)
+    k = int(oracle(out)[0])
+
+    def fit(x: float) -> float | None:
+        return float(x) if math.isfinite(x) else None
+
+    result = {
+        "scenario": batch.scenarios[0].name,
+        "run": str(args.amortised),
+        "algo": tuner.config.get("algo"),
+        "timesteps": int(getattr(tuner.model, "num_timesteps", 0)),
+        "diameter": robot.diameter,
+        "margin": robot.margin,
+        "step": robot.step,
+        "lambda": round(lam, 6),
+        "fitness": fit(pick.fitness[0]),
+        "score": float(pick.score[0]),
+        "reached": bool(pick.reached[0]),
+        "collided": bool(pick.collided[0]),
+        "success": bool(pick.success[0]),
+        "grid_lambda": float(grid[k]),
+        "grid_fitness": fit(out.fitness[0, k]),
+        "grid_score": float(out.score[0, k]),
+        "grid_reached": bool(out.reached[0, k]),
+        "grid_collided": bool(out.collided[0, k]),
+        "grid_points": int(grid.size),
+        "regret": float(pick.score[0] - out.score[0, k]),
+    }
+    if args.json:
+        print(json.dumps(result), flush=True)
+        return 0
+    lines = [
+        f"scenario   {result['scenario']}",
+        f"run        {result['run']} ({result['algo']}, {result['timesteps']} steps)",
+        f"robot      diameter {robot.diameter:g} m, margin {robot.margin:g} m, step {robot.step:g} m",
+        f"lambda     {lam:.4g} (the run's pick, from the first laser scan)",
+        f"F          {_outcome_text(result['fitness'], result['reached'], result['collided'])}",
+        f"lambda*    {result['grid_lambda']:.4g} (the grid's optimum, {grid.size} points)",
+        "F*         "
+        + _outcome_text(result["grid_fitness"], result["grid_reached"], result["grid_collided"]),
+        f"regret     {result['regret']:.6g} (failure score of the pick minus the optimum's)",
+    ]
+    print("\n".join(lines), flush=True)
+    return 0
