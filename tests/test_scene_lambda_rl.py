@@ -324,3 +324,20 @@ def test_tune_amortised_refuses_other_runs_and_tune_needs_a_robot_without_it(tmp
         assert match in err and err.count("\n") == 1
     assert main(["tune", "--scenario", "paper-a3"]) == 2
     assert "--diameter, --margin, --step required" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", scene.SCENE_ALGOS)
+def test_a_tiny_training_gives_a_run_the_tuner_reads(tmp_path, algo):
+    from vo_gym.agents.rl.training import train
+
+    cfg = apply_overrides(
+        load_config(scene.scene_config_name("random", algo)),
+        ["n_envs=8", "total_timesteps=256", "eval_freq=0", "checkpoint_freq=128",
+         "hyperparams.learning_starts=64", "hyperparams.gradient_steps=2"],
+    )  # fmt: skip
+    r = train(cfg, tmp_path / "run")
+    assert r.num_timesteps == 256
+    tuner = SceneTuner.from_run(tmp_path / "run")
+    lam = tuner.predict(["paper-a3", "barn:17"])
+    assert lam.shape == (2,) and np.all((lam >= 0) & (lam <= 1))
