@@ -16,15 +16,15 @@ wrappers: [rescale_action]
 # gradient step per four transitions (SB3 counts train_freq in vector steps of n_envs transitions).
 n_envs: 64
 vec_env: native
-total_timesteps: 10000
-eval_freq: 5000
+total_timesteps: 6000   # measured: about 40 s of CPU per run here (docs/rl.md, "Per-scene λ")
+eval_freq: 3000
 n_eval_episodes: 50
 eval_seed: 10000
-checkpoint_freq: 5000
+checkpoint_freq: 3000
 seed: 0
 hyperparams:
   learning_rate: 1.0e-3
-  buffer_size: 10064
+  buffer_size: 6064
   learning_starts: 1024
   batch_size: 256
   gamma: 0.0            # one-step episodes: nothing to discount

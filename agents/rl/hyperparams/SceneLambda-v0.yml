@@ -11,7 +11,7 @@ wrappers: [rescale_action]
 # gradient step per four transitions (SB3 counts train_freq in vector steps of n_envs transitions).
 n_envs: 64
 vec_env: native
-total_timesteps: 30000
+total_timesteps: 30000  # measured: about 90 s of CPU per run here (docs/rl.md, "Per-scene λ")
 eval_freq: 15000
 n_eval_episodes: 50
 eval_seed: 10000
