@@ -258,17 +258,17 @@ def scene_tables(section: Mapping[str, Any]) -> str:
             "| method | steps | success | collision | mean score | regret vs oracle | mean λ |",
             "| --- | --- | --- | --- | --- | --- | --- |",
             f"| oracle (each scene's best λ) | — | {_pct(orc['success'])} | {_pct(orc['collision'])} | "
-            f"{orc['mean_score']:.3f} | 0 | {orc['mean_lambda']:.3f} |",
+            f"{orc['mean_score']:.4g} | 0 | {orc['mean_lambda']:.3f} |",
             f"| best static λ = {st['lambda']:.2f} | — | {_pct(st['success'])} | {_pct(st['collision'])} | "
-            f"{st['mean_score']:.3f} | {k['oracle_regret_of_static']:.3f} | {st['lambda']:.3f} |",
+            f"{st['mean_score']:.4g} | {k['oracle_regret_of_static']:.4g} | {st['lambda']:.3f} |",
         ]
         for m in k["methods"]:
             lam = sum(s["mean_lambda"] for s in m["seeds"]) / len(m["seeds"])
             lines.append(
                 f"| {m['algo'].upper()} ({m['runs']} seeds) | {_steps(m)} | "
                 f"{_pct_ci(m['success'])} | {_pct_ci(m['collision'])} | "
-                f"{_mean_ci(m['mean_score'], '{:.1f}')} | "
-                f"{_mean_ci(m['regret'], '{:.1f}')} | {lam:.3f} |"
+                f"{_mean_ci(m['mean_score'], '{:.4g}')} | "
+                f"{_mean_ci(m['regret'], '{:.4g}')} | {lam:.3f} |"
             )
         if k["methods"]:
             lines += [
@@ -287,7 +287,7 @@ def scene_tables(section: Mapping[str, Any]) -> str:
                 lines.append(
                     f"| {m['algo'].upper()} | {m['both_succeed']} of {m['runs'] * m['scenes']} | {f_pair} | "
                     f"{_mean_ci(m['vs_static_F'], '{:+.4f}')} | "
-                    f"{_mean_ci(m['vs_static_score'], '{:+.1f}')} | "
+                    f"{_mean_ci(m['vs_static_score'], '{:+.4g}')} | "
                     f"{_mean_ci(m['vs_static_collision'], '{:+.3f}')} | {_VERDICTS[m['verdict']]} |"
                 )
             lines += [
