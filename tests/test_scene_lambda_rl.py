@@ -254,6 +254,11 @@ def test_the_experiment_steps_write_the_section_and_its_tables(tmp_path):
     scene.write_scene_summary(section, out, overwrite=True)
     text = scene_tables(section)
     assert f"best static λ = {st['lambda']:.2f}" in text and "SAC (2 seeds)" in text
+    assert kind["methods"][0]["normalize_reward"] is True
+    assert kind["methods"][0]["timesteps"] == load_config("SceneLambda-v0")["total_timesteps"]  # as trained
+    both = scene_tables({**section, "earlier": {"root": "runs/old", **section}})
+    assert both.startswith(text) and "#### Earlier runs (normalize_reward: true;" in both
+    assert "##### random: 4 held-out scenes" in both and both.count("training seeds [0, 1]") == 1
     doc = tmp_path / "rl.md"
     doc.write_text(f"head\n{SCENE_BEGIN}\nold\n{SCENE_END}\ntail\n")
     write_scene_docs(section, doc)

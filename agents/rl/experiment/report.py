@@ -238,9 +238,23 @@ def _pct_ci(d: Mapping[str, Any]) -> str:
 
 
 def scene_tables(section: Mapping[str, Any]) -> str:
-    """The Markdown of the per-scene λ block of ``docs/rl.md``, from the ``per_scene_lambda`` section."""
+    """The Markdown of the per-scene λ block of ``docs/rl.md``, from the ``per_scene_lambda`` section
+    (and its ``earlier`` runs, when it has them)."""
     if not isinstance(section, Mapping) or "kinds" not in section:
         raise ValueError("section must be the per_scene_lambda mapping, with 'kinds'")
+    text = _scene_tables(section, "####")
+    earlier = section.get("earlier")
+    if earlier:
+        flags = sorted({m.get("normalize_reward", False) for k in earlier["kinds"] for m in k["methods"]})
+        what = ", ".join(f"normalize_reward: {str(f).lower()}" for f in flags)
+        text += (
+            f"\n\n#### Earlier runs ({what}; otherwise the same configurations, `{earlier['root']}`)\n\n"
+            + _scene_tables(earlier, "#####", intro=False)
+        )
+    return text
+
+
+def _scene_tables(section: Mapping[str, Any], level: str, *, intro: bool = True) -> str:
     lines = [
         f"`{section['env_id']}`, training seeds {section['train_seeds']}; the static λ and the oracle on a "
         f"grid of resolution {section['resolution']} (101 points); intervals: 95 % stratified bootstrap over "
@@ -248,11 +262,13 @@ def scene_tables(section: Mapping[str, Any]) -> str:
         "without a collision. Score: the failure score of the path (F on a success, 1000-2000 for a "
         "failure), minus the reward. Regret: score minus the oracle's score, scene by scene.",
     ]
+    if not intro:
+        lines = []
     for k in section["kinds"]:
         st, orc = k["static"], k["oracle"]
         lines += [
             "",
-            f"#### {k['kind']}: {k['scenes']} held-out scenes ({k['held_out']}); static λ chosen on "
+            f"{level} {k['kind']}: {k['scenes']} held-out scenes ({k['held_out']}); static λ chosen on "
             f"{k['training']}",
             "",
             "| method | steps | success | collision | mean score | regret vs oracle | mean λ |",

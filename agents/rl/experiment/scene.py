@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from vo_gym.agents.rl.config import apply_overrides, load_config
 from vo_gym.agents.rl.experiment.runs import Experiment, _log_trained, _run_jobs, _train_one, is_complete
@@ -337,10 +338,14 @@ def scene_summary(
             evals = [r["wall_time_s"] for r in recs]
             per_1000 = float(np.mean([(e["observe"] + e["predict"] + e["paths"]) / n * 1000 for e in evals]))
             trains = [r["train"].get("wall_time_s") for r in runs if r["train"]]
+            saved = yaml.safe_load(
+                (scene_run_dir(exp, kind, algo, recs[0]["seed"]) / "config.yml").read_text()
+            )
             entry["methods"].append({
                 "algo": algo,
                 "config": scene_config_name(kind, algo),
-                "timesteps": int(scene_run_config(exp, kind, algo, exp.train_seeds[0])["total_timesteps"]),
+                "timesteps": int(saved["total_timesteps"]),  # as the runs were trained
+                "normalize_reward": bool(saved.get("normalize_reward", False)),
                 **cmp,
                 "verdict": _verdict(cmp, entry["static"]),
                 "train_wall_time_s": float(np.mean(trains)) if trains else None,

@@ -85,7 +85,8 @@ def run_step(
     between the page's markers, as asked. ``progress``: a bar of the runs (trained or evaluated) on stderr.
     The ``scene-*`` steps take ``kinds`` (default every kind of
     :data:`~vo_gym.agents.rl.experiment.scene.SCENE_KINDS`) and ``algos`` (default SAC and TD3); their
-    budgets are the shipped configurations' (``overrides`` apply on top).
+    budgets are the shipped configurations' (``overrides`` apply on top); ``scene-summary`` with
+    ``extra_root`` adds that root's runs (earlier configurations) as the section's ``earlier`` entry.
     """
     if step not in STEPS:
         raise ValueError(f"step must be one of {', '.join(STEPS)}, got {step!r}")
@@ -106,7 +107,8 @@ def run_step(
 
     exp = experiment(root, timesteps)
     if step in SCENE_STEPS:
-        return _scene_step(step, exp, kinds, algos, out, docs, log, overwrite, progress)
+        extra = experiment(extra_root, timesteps) if extra_root is not None else None
+        return _scene_step(step, exp, kinds, algos, out, docs, log, overwrite, progress, extra)
     for d in designs:
         run_dir(exp, d, scenario, exp.train_seeds[0])  # checks the names before any work
     if step == "static":
@@ -156,6 +158,7 @@ def _scene_step(
     log: Callable[[str], Any],
     overwrite: bool,
     progress: bool,
+    extra: Experiment | None = None,
 ) -> str:
     from vo_gym.agents.rl.experiment import scene
 
@@ -175,6 +178,8 @@ def _scene_step(
         scene.evaluate_scene_runs(exp, kinds, algos, log=log, progress=progress)
         return ""
     section = scene.scene_summary(exp, kinds, algos)
+    if extra is not None:  # earlier runs of other configurations, kept beside (--extra-root)
+        section["earlier"] = {"root": str(extra.root), **scene.scene_summary(extra, kinds, algos)}
     scene.write_scene_summary(section, out, overwrite=overwrite)
     log(f"wrote the per_scene_lambda section of {out}")
     if docs:

@@ -12,6 +12,10 @@ env_kwargs:
   margin: 0.05
   guide: global-path
 wrappers: [rescale_action]
+# rewards scaled by their running spread (VecNormalize, rewards only; gamma 0: the reward itself): a
+# failure scores 1000 to 2000 and a success about 1, and without the scaling the critics (Adam, lr 1e-3)
+# had not fitted that range within the budget and the policies ran to lambda 0 or 1 (docs/rl.md)
+normalize_reward: true
 # 64 native envs: the paths of a step in one batched call. train_freq 1 with gradient_steps 16: one
 # gradient step per four transitions (SB3 counts train_freq in vector steps of n_envs transitions).
 n_envs: 64
