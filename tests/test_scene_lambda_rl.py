@@ -346,3 +346,14 @@ def test_a_tiny_training_gives_a_run_the_tuner_reads(tmp_path, algo):
     tuner = SceneTuner.from_run(tmp_path / "run")
     lam = tuner.predict(["paper-a3", "barn:17"])
     assert lam.shape == (2,) and np.all((lam >= 0) & (lam <= 1))
+
+
+def test_the_summary_step_keeps_the_per_scene_section(tmp_path):
+    from vo_gym.agents.rl.experiment.steps import _kept_section
+
+    out = tmp_path / "rl-summary.json"
+    assert _kept_section(out) is None
+    out.write_text(json.dumps({"methods": [], "static": [], "per_scene_lambda": {"kinds": []}}))
+    assert _kept_section(out) == {"kinds": []}
+    out.write_text("not json")
+    assert _kept_section(out) is None

@@ -374,4 +374,4 @@ def write_scene_summary(section: Mapping[str, Any], out: str | Path, *, overwrit
         if "per_scene_lambda" in data and not overwrite:
             raise ValueError(f"{str(out)!r} has a per_scene_lambda section already: pass --overwrite")
     data["per_scene_lambda"] = dict(section)
-    return write_text_atomic(out, json.dumps(data, indent=2) + "\n")
+    return write_text_atomic(out, json.dumps(data, indent=1) + "\n")  # the summary step's layout

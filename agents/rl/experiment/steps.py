@@ -131,6 +131,9 @@ def run_step(
             if episodes_dir:
                 files += episode_files(other, episodes_dir, designs)
         check_summary(summary)
+        kept = _kept_section(Path(out))
+        if kept is not None:  # the per-scene section is scene-summary's: a rewritten summary keeps it
+            summary["per_scene_lambda"] = kept
         files.insert(0, (Path(out), json.dumps(summary, indent=1) + "\n"))
         if episodes_dir:
             files += episode_files(exp, episodes_dir, designs)
@@ -146,6 +149,15 @@ def run_step(
             log(f"wrote the tables of {docs}")
         return summary_tables(summary)
     return ""
+
+
+def _kept_section(out: Path) -> Any:
+    """The ``per_scene_lambda`` section of an existing summary ``out``, or None."""
+    try:
+        data = json.loads(out.read_text())
+    except (OSError, ValueError):
+        return None
+    return data.get("per_scene_lambda") if isinstance(data, dict) else None
 
 
 def _scene_step(
