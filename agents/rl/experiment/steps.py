@@ -10,6 +10,12 @@ step                     what it does
 ``amortised-evaluate``   its regret on held-out robots (:func:`evaluate_amortised_runs`)
 ``summary``              ``rl-summary.json``, the episodes' CSV files and (``write_docs``) the
                          tables of ``docs/rl.md``, optionally with another budget's runs appended
+``scene-train``          per-scene λ: SAC and TD3 on SceneLambda-v0 per scene kind and seed, one
+                         run at a time (:func:`~vo_gym.agents.rl.experiment.scene.train_scene_runs`)
+``scene-static``         the held-out scenes' grid (the per-scene oracle) and the best static λ
+``scene-evaluate``       the per-scene policies on the held-out scenes
+``scene-summary``        the ``per_scene_lambda`` section of ``rl-summary.json`` (the others kept)
+                         and (``write_docs``) its tables in ``docs/rl.md``
 =======================  ====================================================================
 """
 
@@ -36,7 +42,11 @@ from vo_gym.core.io import check_new_files, write_text_atomic
 
 __all__ = ["STEPS", "run_step"]
 
-STEPS = ("static", "train", "evaluate", "amortised-train", "amortised-evaluate", "summary")
+STEPS = (
+    "static", "train", "evaluate", "amortised-train", "amortised-evaluate", "summary",
+    "scene-train", "scene-static", "scene-evaluate", "scene-summary",
+)  # fmt: skip
+SCENE_STEPS = ("scene-train", "scene-static", "scene-evaluate", "scene-summary")
 
 
 def run_step(
@@ -61,6 +71,8 @@ def run_step(
     log: Callable[[str], Any] = print,
     overwrite: bool = False,
     progress: bool = False,
+    kinds: Sequence[str] | None = None,
+    algos: Sequence[str] | None = None,
 ) -> str:
     """Run ``step`` (one of :data:`STEPS`) of the experiment in ``root``; returns the text to print.
 
@@ -71,6 +83,10 @@ def run_step(
     files of ``summary`` (``out`` and the episodes) replace existing ones only with ``overwrite`` (the
     steps' records in ``root`` are the experiment's own, which it resumes); ``docs`` rewrites the tables
     between the page's markers, as asked. ``progress``: a bar of the runs (trained or evaluated) on stderr.
+    The ``scene-*`` steps take ``kinds`` (default every kind of
+    :data:`~vo_gym.agents.rl.experiment.scene.SCENE_KINDS`) and ``algos`` (default SAC and TD3); their
+    budgets are the shipped configurations' (``overrides`` apply on top); ``scene-summary`` with
+    ``extra_root`` adds that root's runs (earlier configurations) as the section's ``earlier`` entry.
     """
     if step not in STEPS:
         raise ValueError(f"step must be one of {', '.join(STEPS)}, got {step!r}")
@@ -90,6 +106,9 @@ def run_step(
         )
 
     exp = experiment(root, timesteps)
+    if step in SCENE_STEPS:
+        extra = experiment(extra_root, timesteps) if extra_root is not None else None
+        return _scene_step(step, exp, kinds, algos, out, docs, log, overwrite, progress, extra)
     for d in designs:
         run_dir(exp, d, scenario, exp.train_seeds[0])  # checks the names before any work
     if step == "static":
@@ -112,6 +131,9 @@ def run_step(
             if episodes_dir:
                 files += episode_files(other, episodes_dir, designs)
         check_summary(summary)
+        kept = _kept_section(Path(out))
+        if kept is not None:  # the per-scene section is scene-summary's: a rewritten summary keeps it
+            summary["per_scene_lambda"] = kept
         files.insert(0, (Path(out), json.dumps(summary, indent=1) + "\n"))
         if episodes_dir:
             files += episode_files(exp, episodes_dir, designs)
@@ -127,3 +149,56 @@ def run_step(
             log(f"wrote the tables of {docs}")
         return summary_tables(summary)
     return ""
+
+
+def _kept_section(out: Path) -> Any:
+    """The ``per_scene_lambda`` section of an existing summary ``out``, or None."""
+    try:
+        data = json.loads(out.read_text())
+    except (OSError, ValueError):
+        return None
+    return data.get("per_scene_lambda") if isinstance(data, dict) else None
+
+
+def _scene_step(
+    step: str,
+    exp: Experiment,
+    kinds: Sequence[str] | None,
+    algos: Sequence[str] | None,
+    out: str | Path,
+    docs: str | Path | None,
+    log: Callable[[str], Any],
+    overwrite: bool,
+    progress: bool,
+    extra: Experiment | None = None,
+) -> str:
+    from vo_gym.agents.rl.experiment import scene
+
+    kinds = list(scene.SCENE_KINDS) if not kinds else [scene.check_kind(k) for k in kinds]
+    algos = list(scene.SCENE_ALGOS) if not algos else list(algos)
+    for k in kinds:
+        for a in algos:
+            scene.scene_config_name(k, a)  # checks the names before any work
+    if step == "scene-train":
+        scene.train_scene_runs(exp, kinds, algos, log=log, progress=progress)
+        return ""
+    if step == "scene-static":
+        for k in kinds:
+            scene.measure_scene_static(exp, k, log=log, progress=progress)
+        return ""
+    if step == "scene-evaluate":
+        scene.evaluate_scene_runs(exp, kinds, algos, log=log, progress=progress)
+        return ""
+    section = scene.scene_summary(exp, kinds, algos)
+    if extra is not None:  # earlier runs of other configurations, kept beside (--extra-root)
+        section["earlier"] = {"root": str(extra.root), **scene.scene_summary(extra, kinds, algos)}
+    scene.write_scene_summary(section, out, overwrite=overwrite)
+    log(f"wrote the per_scene_lambda section of {out}")
+    if docs:
+        from vo_gym.agents.rl.experiment.report import write_scene_docs
+
+        write_scene_docs(section, docs)
+        log(f"wrote the per-scene tables of {docs}")
+    from vo_gym.agents.rl.experiment.report import scene_tables
+
+    return scene_tables(section)
