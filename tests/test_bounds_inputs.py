@@ -356,3 +356,27 @@ def test_lambda_tuning_refuses_a_robot_too_large_for_its_random_scenarios_when_m
     env = gym.make("vo_gym/LambdaTuning-v0", scenario="random", diameter=(0.2, 1.0))  # the largest fits
     env.reset(seed=0)
     env.close()
+
+
+@pytest.mark.parametrize(
+    "noise, ok",
+    [
+        (None, True),
+        ({"normal": 0.2}, True),
+        ({"ornstein_uhlenbeck": 1}, True),
+        ({"normal": 0.0}, False),
+        ({"normal": float("nan")}, False),
+        ({"normal": True}, False),
+        ({"gaussian": 0.2}, False),
+        ({"normal": 0.2, "ornstein_uhlenbeck": 0.2}, False),
+        ("NormalActionNoise", False),
+    ],
+)
+def test_action_noise_is_a_kind_and_its_sigma_never_a_class(noise, ok):
+    from vo_gym.agents.rl.schema import check_hyperparams
+
+    if ok:
+        check_hyperparams("td3", {"action_noise": noise})
+    else:
+        with pytest.raises(ValueError, match="hyperparams.action_noise"):
+            check_hyperparams("td3", {"action_noise": noise})

@@ -285,7 +285,8 @@ def test_run_plays_the_ppo_policy_as_evaluation_does(tmp_path, capsys):
 
 
 #: every run shipped in docs/results/models (the README's and rl.md's, and rl-experiment's residual runs)
-SHIPPED = sorted(p.parent for p in MODELS.rglob("config.yml"))
+# the runs of the envs play shows (SceneLambda-v0's runs pick lambda once per scene: vo-gym tune --amortised)
+SHIPPED = sorted(p.parent for p in MODELS.rglob("config.yml") if "SceneLambda-v0" not in p.read_text())
 
 
 def test_the_shipped_runs_are_found():

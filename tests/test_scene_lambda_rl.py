@@ -328,7 +328,7 @@ def test_tune_amortised_refuses_other_runs_and_tune_needs_a_robot_without_it(tmp
         err = capsys.readouterr().err
         assert match in err and err.count("\n") == 1
     assert main(["tune", "--scenario", "paper-a3"]) == 2
-    assert "--diameter, --margin, --step required" in capsys.readouterr().err
+    assert "the holonomic robot needs --diameter, --margin, --step" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -11,8 +11,9 @@ naming the key:
 - a key the algorithm does not take (each algorithm's keys are SB3's, :data:`ALGO_KEYS`);
 - a value of the wrong kind or out of its range (a rate ``> 0``, a discount in ``[0, 1]``, whole numbers,
   booleans, ``lin_<rate>`` schedules, SAC's ``auto`` entropy);
-- a class named by a string (``replay_buffer_class``, ``action_noise``, ``optimizer_class``,
-  ``features_extractor_class``): a configuration is data, and vo-gym imports nothing it names;
+- a class named by a string (``replay_buffer_class``, ``optimizer_class``, ``features_extractor_class``):
+  a configuration is data, and vo-gym imports nothing it names (``action_noise`` is a kind of noise and
+  its sigma, ``{normal: 0.2}``, from which vo-gym makes SB3's noise);
 - a network beyond the caps: a layer wider than :data:`MAX_LAYER_WIDTH`, deeper than
   :data:`MAX_LAYERS`, or more than :data:`MAX_NET_PARAMETERS` weights between its hidden layers.
 
@@ -200,6 +201,20 @@ def no_class(v: Any) -> None:
         raise _Bad
 
 
+def action_noise(v: Any) -> None:
+    """null, or {normal: SIGMA} or {ornstein_uhlenbeck: SIGMA} with SIGMA a finite number > 0 (SB3's
+    exploration noise of that sigma, made by vo-gym from the name)"""
+    if v is None:
+        return
+    if not isinstance(v, Mapping) or len(v) != 1:
+        raise _Bad
+    ((kind, sigma),) = v.items()
+    if kind not in ("normal", "ornstein_uhlenbeck") or isinstance(sigma, bool):
+        raise _Bad
+    if not isinstance(sigma, (int, float)) or not math.isfinite(sigma) or sigma <= 0:
+        raise _Bad
+
+
 def optimizer_kwargs(v: Any) -> None:
     """a mapping of an optimiser's keyword arguments to finite numbers, booleans or short lists of numbers
     (e.g. {eps: 1.0e-5, weight_decay: 0.0})"""
@@ -256,7 +271,7 @@ HYPERPARAMS: dict[str, Callable[[Any], None]] = {
     "target_noise_clip": real(0.0),
     "rms_prop_eps": _RATE,
     "use_rms_prop": flag,
-    "action_noise": no_class,
+    "action_noise": action_noise,
     "replay_buffer_class": no_class,
     "replay_buffer_kwargs": no_class,
     "rollout_buffer_class": no_class,

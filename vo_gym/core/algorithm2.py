@@ -164,14 +164,14 @@ def penalised_fitness(
     with its F. ``remaining``: the paths' final distances to the goal (default
     :func:`remaining_distance`, which needs the points or final positions of the paths that did not
     arrive). ``res`` may also be a :class:`~vo_gym.core.planner.BatchResult` (its rows' own goals, distances
-    and radii). The formula is :func:`failure_score`'s.
+    and radii) or a :class:`vo_gym.core.drive.DriveResult`. The formula is :func:`failure_score`'s.
     """
     if remaining is None:
         remaining = remaining_distance(res) if not np.all(res.reached) else np.zeros(len(res))
-    if isinstance(res, BatchResult):
-        distance, radius = res.distance, res.radius
-    else:
+    if isinstance(res, RolloutResult):
         distance, radius = res.scenario.distance, res.robot.radius
+    else:  # a BatchResult or a DriveResult: per-row distances (a DriveResult's radius is one number)
+        distance, radius = res.distance, res.radius
     return failure_score(
         res.fitness, res.reached, res.collided, remaining, distance, res.min_clearance, radius, penalty,
         collisions,

@@ -654,10 +654,11 @@ class _BestPath:
 
 #: options of the tuners and objectives that ``--amortised`` does not take, with their defaults
 _NOT_AMORTISED = (
-    ("random", 0), ("pairs", None), ("start", None), ("goal", None), ("params", "lam"), ("bounds", None),
+    ("random", 0), ("pairs", None), ("start", None), ("goal", None), ("params", None), ("bounds", None),
     ("method", "grid"), ("budget", None), ("guide", "direct"), ("lookahead", None), ("aggregate", "mean"),
     ("penalty", None), ("collision_blind", False), ("w1", 1.0), ("w2", 1.0), ("plot", None),
-    ("history", None), ("storage", None), ("study_name", None),
+    ("history", None), ("storage", None), ("study_name", None), ("robot", "holonomic"),
+    ("controller", "apf"), ("time_limit", None),
 )  # fmt: skip
 
 
