@@ -37,6 +37,7 @@ __all__ = [
     "die_with_parent",
     "check_workers",
     "WATCHDOG_SECONDS",
+    "SIGNAL_POLL_SECONDS",
     "MAX_WORKERS",
 ]
 
@@ -45,6 +46,9 @@ R = TypeVar("R")
 
 #: How often (seconds) a worker's watchdog checks that its parent is alive.
 WATCHDOG_SECONDS = 0.5
+#: How often (seconds) the parent, waiting for results, lets Python run the handler of a signal that
+#: arrived on another of its threads.
+SIGNAL_POLL_SECONDS = 0.2
 #: The most worker processes (or local Ray CPUs) one request may start: each is a Python interpreter
 #: with numpy, numba and the planner loaded (about 150 MB). Raise it to go beyond.
 MAX_WORKERS: int = 64
@@ -120,7 +124,10 @@ def run_tasks(
         index = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
         pending = set(index)
         while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            # a bounded wait: a signal that the kernel hands to another thread (the executor's, or one of
+            # the caller's) runs its Python handler only when the main thread runs bytecode again; an
+            # unbounded wait would never return to let SIGTERM or Ctrl-C end the run
+            finished, pending = wait(pending, timeout=SIGNAL_POLL_SECONDS, return_when=FIRST_COMPLETED)
             for f in finished:
                 delivered.add(f)  # handed over once, even if on_result is interrupted part way
                 on_result(index[f], f.result())

@@ -83,7 +83,7 @@ def test_results_that_arrive_together_survive_an_interrupt_while_the_first_is_ha
 
     real_wait = pool.wait
 
-    def all_then_one(fs, return_when):
+    def all_then_one(fs, timeout=None, return_when="ALL_COMPLETED"):
         done, _ = real_wait(fs, return_when="ALL_COMPLETED")  # every task has finished ...
         first = sorted(done, key=id)[0]
         return {first}, set(fs) - {first}  # ... but the first call hands over one of them
@@ -142,7 +142,17 @@ def test_workers_that_ignore_sigterm_and_hold_the_gil_end_with_their_killed_pare
 
 
 @pytest.mark.integration
-def test_an_interrupt_ends_workers_that_ignore_sigterm(tmp_path, headless_env, hang_timeout):
+@pytest.mark.parametrize(
+    "send",
+    [
+        "os.kill(os.getpid(), signal.SIGINT)",
+        # the signal on another thread than the main one (the kernel may pick any thread for a Ctrl-C):
+        # an unbounded wait in run_tasks never returned to run Python's handler (seen under load)
+        "signal.pthread_kill(threading.get_ident(), signal.SIGINT)",
+    ],
+    ids=["to-the-process", "on-another-thread"],
+)
+def test_an_interrupt_ends_workers_that_ignore_sigterm(tmp_path, headless_env, hang_timeout, send):
     """Ctrl-C in the caller while both workers hold the GIL and ignore SIGTERM: run_tasks returns (it
     does not wait on workers that a SIGTERM would not end) and leaves no worker behind."""
     _stubborn_module(tmp_path)
@@ -157,14 +167,14 @@ import stubborn_worker
 def interrupt_when_both_hold():
     while len(os.listdir(os.environ["VO_GYM_TEST_MARKS"])) < 2:
         time.sleep(0.05)
-    os.kill(os.getpid(), signal.SIGINT)
+    SEND
 
 threading.Thread(target=interrupt_when_both_hold, daemon=True).start()
 try:
     run_tasks(stubborn_worker.hold, [0, 1], 2, lambda i, r: None)
 except KeyboardInterrupt:
     print("interrupted", len(multiprocessing.active_children()))
-"""
+""".replace("SEND", send)
     res = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=hang_timeout
     )

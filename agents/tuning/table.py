@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from vo_gym.agents.pool import MAX_WORKERS, check_workers, run_tasks
+from vo_gym.agents.pool import MAX_WORKERS, SIGNAL_POLL_SECONDS, check_workers, run_tasks
 from vo_gym.agents.tuning.base import check_budget, get_tuner, json_number, tuner_class
 from vo_gym.agents.tuning.grid import GridTuner
 from vo_gym.agents.tuning.journal import (
@@ -683,8 +683,10 @@ def _run_ray(tasks: list[Any], write, address: str, workers: int, fn=None) -> No
         refs = [remote.remote(t) for t in tasks]
         try:
             while refs:
-                ready, refs = ray.wait(refs, num_returns=1)
-                write(ray.get(ready[0]))
+                # bounded, as vo_gym.agents.pool.run_tasks's wait: a signal on another thread is handled
+                ready, refs = ray.wait(refs, num_returns=1, timeout=SIGNAL_POLL_SECONDS)
+                for ref in ready:
+                    write(ray.get(ref))
         except BaseException:
             for r in refs:
                 ray.cancel(r, force=True)
