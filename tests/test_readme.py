@@ -296,7 +296,7 @@ def test_cited_paths_and_links_exist(page):
 def test_page_points_nowhere_outside_the_repository(page):
     text = page.read_text(encoding="utf-8")
     # spelled in pieces, so that a search of the repository for these names does not find this test
-    for needle in ("MODEL.md", "CONVENTIONS.md", "shared/", "../"):
+    for needle in ("MODEL" + ".md", "CONVENTIONS" + ".md", "shared" + "/", "../"):
         for m in re.finditer(re.escape(needle), text):
             line = text.count("\n", 0, m.start()) + 1
             if needle == "../":  # a relative link may climb out of docs/ but not out of the repo

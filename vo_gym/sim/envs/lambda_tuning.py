@@ -29,7 +29,10 @@ from vo_gym.core.config import FieldConfig, RobotConfig, real_array
 from vo_gym.core.planner import BatchResult, RolloutResult, rollout, rollout_batch
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.config import LambdaTuningConfig, make_config
-from vo_gym.sim.envs.native import check_time_limit, check_vector_arguments, refuse_render_mode, vector_seeds
+from vo_gym.sim.envs.native import (
+    start_native,
+    vector_seeds,
+)
 
 __all__ = [
     "LambdaTuningEnv",
@@ -528,16 +531,9 @@ class LambdaTuningVectorEnv(VectorEnv):
         **kwargs: Any,
     ) -> None:
         # -- configuration
-        n_envs, mode = check_vector_arguments(num_envs, autoreset_mode)
-        refuse_render_mode(render_mode)
-        self.config = make_config(
-            LambdaTuningConfig, self.default_config(), config, kwargs, type(self).__name__
+        N = start_native(
+            self, LambdaTuningConfig, config, kwargs, num_envs, autoreset_mode, max_episode_steps, render_mode
         )
-        self.max_episode_steps = check_time_limit(max_episode_steps)
-        self.num_envs = N = int(n_envs)
-        self.autoreset_mode = mode
-        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        self.render_mode = None
 
         # -- spaces
         self.single_action_space, self.single_observation_space = _spaces()

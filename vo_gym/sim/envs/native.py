@@ -4,7 +4,7 @@ reset."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -40,6 +40,33 @@ def check_time_limit(max_episode_steps: Any) -> int | None:
     if max_episode_steps is None:
         return None
     return int(check_real("max_episode_steps", max_episode_steps, positive=True, integer=True))
+
+
+def start_native(
+    env: Any,
+    config_cls: type,
+    config: Any,
+    kwargs: Mapping[str, Any],
+    num_envs: Any,
+    autoreset_mode: Any,
+    max_episode_steps: Any,
+    render_mode: Any,
+) -> int:
+    """The common start of a native vector env's ``__init__``: the vector arguments checked, the
+    configuration made (``config_cls``, from ``env.default_config()``, ``config`` and ``kwargs``), and
+    ``config``, ``max_episode_steps``, ``num_envs``, ``autoreset_mode``, ``metadata`` and ``render_mode`` set
+    on ``env``. Returns ``num_envs``."""
+    from vo_gym.sim.envs.config import make_config
+
+    n_envs, mode = check_vector_arguments(num_envs, autoreset_mode)
+    refuse_render_mode(render_mode)
+    env.config = make_config(config_cls, env.default_config(), config, kwargs, type(env).__name__)
+    env.max_episode_steps = check_time_limit(max_episode_steps)
+    env.num_envs = int(n_envs)
+    env.autoreset_mode = mode
+    env.metadata = {**type(env).metadata, "autoreset_mode": mode}
+    env.render_mode = None
+    return env.num_envs
 
 
 def vector_seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:

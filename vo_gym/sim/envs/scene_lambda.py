@@ -57,7 +57,10 @@ from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.planner import rollout_batch
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.config import FrozenMapping, VirtualObstacleConfig, make_config
-from vo_gym.sim.envs.native import check_time_limit, check_vector_arguments, refuse_render_mode, vector_seeds
+from vo_gym.sim.envs.native import (
+    start_native,
+    vector_seeds,
+)
 from vo_gym.sim.guide import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, path_for
 
 __all__ = [
@@ -738,16 +741,9 @@ class SceneLambdaVectorEnv(VectorEnv):
         config: SceneLambdaConfig | Mapping[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
-        n_envs, mode = check_vector_arguments(num_envs, autoreset_mode)
-        refuse_render_mode(render_mode)
-        self.config = make_config(
-            SceneLambdaConfig, self.default_config(), config, kwargs, type(self).__name__
+        N = start_native(
+            self, SceneLambdaConfig, config, kwargs, num_envs, autoreset_mode, max_episode_steps, render_mode
         )
-        self.max_episode_steps = check_time_limit(max_episode_steps)
-        self.num_envs = N = int(n_envs)
-        self.autoreset_mode = mode
-        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        self.render_mode = None
         self.single_observation_space = self.config.observation_space()
         self.single_action_space = self.config.action_space()
         self.observation_space = batch_space(self.single_observation_space, N)
