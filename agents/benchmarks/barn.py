@@ -448,6 +448,26 @@ def first_contact(points: np.ndarray, sc: Scenario, radius: float) -> int | None
     return first
 
 
+def _world_row(res: Any, i: int, sc: Scenario, robot: Any, protocol: Protocol, L: float) -> dict[str, Any]:
+    """The table's record of row ``i`` of a rollout (the planner's or the diff-drive robot's) on world
+    ``sc``, whose optimal length is ``L``."""
+    outcome, t, end = run_outcome(res.path(i), sc, robot, protocol)
+    F = float(res.fitness[i])
+    return {
+        "world": sc.name,
+        "outcome": outcome,
+        "time": round(t, 6),
+        "score": float(barn_score(outcome == "succeeded", t, L)),
+        "length": float(res.length[i]),
+        "L_opt": L,
+        "min_clearance": float(res.min_clearance[i]),
+        "F": F if math.isfinite(F) else None,
+        "steps": int(res.steps[i]),
+        "end": end,
+        "reached_goal": bool(res.reached[i]),
+    }
+
+
 def run_outcome(
     points: np.ndarray, sc: Scenario, robot: RobotConfig, protocol: Protocol
 ) -> tuple[str, float, int]:
@@ -578,24 +598,7 @@ def run_benchmark(
         per = []
         for w, sc in enumerate(scs):
             i = c * len(scs) + w
-            outcome, t, end = run_outcome(res.path(i), sc, robot, protocol)
-            L, _what = lengths[w]
-            F = float(res.fitness[i])
-            per.append(
-                {
-                    "world": sc.name,
-                    "outcome": outcome,
-                    "time": round(t, 6),
-                    "score": float(barn_score(outcome == "succeeded", t, L)),
-                    "length": float(res.length[i]),
-                    "L_opt": L,
-                    "min_clearance": float(res.min_clearance[i]),
-                    "F": F if math.isfinite(F) else None,
-                    "steps": int(res.steps[i]),
-                    "end": end,
-                    "reached_goal": bool(res.reached[i]),
-                }
-            )
+            per.append(_world_row(res, i, sc, robot, protocol, lengths[w][0]))
         worlds.append(per)
     return BarnRun(ctrls, scs, robot, protocol, res, guides, worlds, time.perf_counter() - t0,
                    extra={"L_opt": [w for _, w in lengths], "step_us": [step_us] * len(ctrls)})  # fmt: skip
@@ -695,25 +698,8 @@ def run_drive_benchmark(
         res, per = rollouts[c], []
         for w, sc in enumerate(scs):
             i = firsts[c] + w
-            outcome, t, end = run_outcome(res.path(i), sc, robot, protocol)
-            L, _what = lengths[w]
-            F = float(res.fitness[i])
-            per.append(
-                {
-                    "world": sc.name,
-                    "outcome": outcome,
-                    "time": round(t, 6),
-                    "score": float(barn_score(outcome == "succeeded", t, L)),
-                    "length": float(res.length[i]),
-                    "L_opt": L,
-                    "min_clearance": float(res.min_clearance[i]),
-                    "F": F if math.isfinite(F) else None,
-                    "steps": int(res.steps[i]),
-                    "end": end,
-                    "reached_goal": bool(res.reached[i]),
-                    "decision_us": float(res.decision_time[i] * 1e6),
-                }
-            )
+            row = _world_row(res, i, sc, robot, protocol, lengths[w][0])
+            per.append({**row, "decision_us": float(res.decision_time[i] * 1e6)})
         worlds.append(per)
     run = DriveRun(
         ctrls, scs, robot, protocol, rollouts[0], guides, worlds, time.perf_counter() - t0,
