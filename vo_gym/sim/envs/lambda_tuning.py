@@ -29,10 +29,7 @@ from vo_gym.core.config import FieldConfig, RobotConfig, real_array
 from vo_gym.core.planner import BatchResult, RolloutResult, rollout, rollout_batch
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.config import LambdaTuningConfig, make_config
-from vo_gym.sim.envs.native import (
-    start_native,
-    vector_seeds,
-)
+from vo_gym.sim.envs.native import reset_request, start_native
 
 __all__ = [
     "LambdaTuningEnv",
@@ -557,22 +554,7 @@ class LambdaTuningVectorEnv(VectorEnv):
         Gymnasium's sync env does.
         """
         N = self.num_envs
-        seeds = vector_seeds(seed, N)
-        if options is not None and not isinstance(options, dict):
-            raise ValueError(f"options must be a dict or None, got {options!r}")
-        options = dict(options or {})
-        mask = options.pop("reset_mask", None)
-        if mask is None:
-            ids = np.arange(N)
-        else:
-            if not (
-                isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (N,) and mask.any()
-            ):
-                raise ValueError(
-                    f"options['reset_mask'] must be a bool numpy array of shape ({N},) with a True value, "
-                    f"got {mask!r}"
-                )
-            ids = np.flatnonzero(mask)
+        seeds, options, ids = reset_request(seed, options, N)
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's envs seed it
         self._autoreset[ids] = False

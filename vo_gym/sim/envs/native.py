@@ -69,6 +69,28 @@ def start_native(
     return env.num_envs
 
 
+def reset_request(
+    seed: int | Sequence[int | None] | None, options: Any, n: int
+) -> tuple[list[int | None], dict[str, Any], np.ndarray]:
+    """A one-step native vector env's ``reset(seed=, options=)`` checked: each env's seed
+    (:func:`vector_seeds`), the options without ``reset_mask``, and the envs to reset (all, or those of
+    ``options["reset_mask"]``, a bool array of shape ``(n,)`` with a True value, as Gymnasium's sync env
+    takes it)."""
+    seeds = vector_seeds(seed, n)
+    if options is not None and not isinstance(options, dict):
+        raise ValueError(f"options must be a dict or None, got {options!r}")
+    options = dict(options or {})
+    mask = options.pop("reset_mask", None)
+    if mask is None:
+        return seeds, options, np.arange(n)
+    if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (n,) and mask.any()):
+        raise ValueError(
+            f"options['reset_mask'] must be a bool numpy array of shape ({n},) with a True value, "
+            f"got {mask!r}"
+        )
+    return seeds, options, np.flatnonzero(mask)
+
+
 def vector_seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
     """The seed of each of ``n`` envs: ``None`` for all, ``seed + i`` for an int, or a list of ``n`` seeds
     (Gymnasium's rule for a vector env's reset)."""

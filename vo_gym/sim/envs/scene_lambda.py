@@ -57,10 +57,7 @@ from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.planner import rollout_batch
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.config import FrozenMapping, VirtualObstacleConfig, make_config
-from vo_gym.sim.envs.native import (
-    start_native,
-    vector_seeds,
-)
+from vo_gym.sim.envs.native import reset_request, start_native
 from vo_gym.sim.guide import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, path_for
 
 __all__ = [
@@ -774,22 +771,7 @@ class SceneLambdaVectorEnv(VectorEnv):
         """Reset every env (seeds ``seed + i``, a list of seeds, or None); ``options`` as the single env's,
         and ``options["reset_mask"]`` (a bool array of shape ``(num_envs,)``) resets only those envs."""
         N = self.num_envs
-        seeds = vector_seeds(seed, N)
-        if options is not None and not isinstance(options, dict):
-            raise ValueError(f"options must be a dict or None, got {options!r}")
-        options = dict(options or {})
-        mask = options.pop("reset_mask", None)
-        if mask is None:
-            ids = np.arange(N)
-        else:
-            if not (
-                isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (N,) and mask.any()
-            ):
-                raise ValueError(
-                    f"options['reset_mask'] must be a bool numpy array of shape ({N},) with a True value, "
-                    f"got {mask!r}"
-                )
-            ids = np.flatnonzero(mask)
+        seeds, options, ids = reset_request(seed, options, N)
         opts = _check_options(options)
         for i in ids.tolist():
             if seeds[i] is not None:
