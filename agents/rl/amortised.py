@@ -73,6 +73,19 @@ def _to_lambda(env: gym.Env, actions: np.ndarray) -> np.ndarray:
     return np.clip(np.array(out), 0.0, 1.0)
 
 
+def checked_model(model: Any, config: Mapping[str, Any], env_id: str) -> tuple[Any, dict[str, Any]]:
+    """``(model, a copy of config)``: a trained SB3 model whose run configuration names ``env_id``;
+    one-line ``ValueError`` otherwise."""
+    if model is None or not hasattr(model, "policy"):
+        raise ValueError(f"model must be a trained SB3 model, got {model!r}")
+    trained_on = str(config.get("env_id", "")).split(":")[-1]
+    if trained_on != env_id:
+        raise ValueError(
+            f"the model must be trained on {env_id!r}, its configuration says env_id={trained_on!r}"
+        )
+    return model, copy.deepcopy(dict(config))
+
+
 class AmortisedTuner(Tuner):
     """λ for a robot configuration from a policy trained on ``LambdaTuning-v0``: one forward pass.
 
@@ -88,15 +101,7 @@ class AmortisedTuner(Tuner):
         self, model: Any, config: Mapping[str, Any], *, seed: int | None = None, progress: bool = False
     ):
         super().__init__(seed=seed, progress=progress)
-        if model is None or not hasattr(model, "policy"):
-            raise ValueError(f"model must be a trained SB3 model, got {model!r}")
-        env_id = str(config.get("env_id", "")).split(":")[-1]
-        if env_id != ENV_ID:
-            raise ValueError(
-                f"the model must be trained on {ENV_ID!r}, its configuration says env_id={env_id!r}"
-            )
-        self.model = model
-        self.config = copy.deepcopy(dict(config))
+        self.model, self.config = checked_model(model, config, ENV_ID)
         self._env = make_env(ENV_ID, self.config.get("env_kwargs", {}), self.config.get("wrappers", []))
 
     @classmethod

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from vo_gym.agents.rl.amortised import _to_lambda
+from vo_gym.agents.rl.amortised import _to_lambda, checked_model
 from vo_gym.agents.rl.policy_files import load_run
 from vo_gym.agents.rl.training import make_env
 from vo_gym.agents.stats import paired_difference_ci, stratified_bootstrap_ci
@@ -72,15 +72,7 @@ class SceneTuner:
     name = "scene"
 
     def __init__(self, model: Any, config: Mapping[str, Any]):
-        if model is None or not hasattr(model, "policy"):
-            raise ValueError(f"model must be a trained SB3 model, got {model!r}")
-        env_id = str(config.get("env_id", "")).split(":")[-1]
-        if env_id != ENV_ID:
-            raise ValueError(
-                f"the model must be trained on {ENV_ID!r}, its configuration says env_id={env_id!r}"
-            )
-        self.model = model
-        self.config = copy.deepcopy(dict(config))
+        self.model, self.config = checked_model(model, config, ENV_ID)
         self.env_config = scene_config(self.config.get("env_kwargs", {}))
         self._env = make_env(ENV_ID, self.config.get("env_kwargs", {}), self.config.get("wrappers", []))
         want = self._env.observation_space.shape
