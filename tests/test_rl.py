@@ -233,6 +233,29 @@ def test_each_configuration_trains_in_its_own_folder(options, folder, tmp_path):
         assert default_run_dir(cfg, options.get("config")) == out
 
 
+def test_train_from_options_gives_the_runs_keywords_to_resolve_run_and_the_others_to_train(
+    tmp_path, monkeypatch
+):
+    from vo_gym.agents.rl import training
+
+    seen = {}
+    monkeypatch.setattr(
+        training, "train", lambda cfg, out, **kw: seen.update(cfg=cfg, out=out, kw=kw) or "done"
+    )
+    options = {
+        "config": "VirtualObstacle-v0-moving",
+        "seed": 3,
+        "overrides": ["n_envs=2"],
+        "out": tmp_path / "r",
+    }
+    assert training.train_from_options(**options, resume=False, verbose=1) == "done"
+    cfg, out = resolve_run(**options)
+    assert seen == {"cfg": cfg, "out": out, "kw": {"resume": False, "verbose": 1}}
+    assert cfg["seed"] == 3 and cfg["n_envs"] == 2 and out == tmp_path / "r"
+    with pytest.raises(ValueError, match="algo must be one of"):
+        training.train_from_options(algo="xyz", out=tmp_path / "r")
+
+
 def test_every_shipped_configuration_has_a_folder_of_its_own():
     folders = {default_run_dir(load_config(name), name) for name in config_names()}
     assert len(folders) == len(config_names())

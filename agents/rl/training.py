@@ -29,6 +29,7 @@ Every env gets ``info["is_success"] = info["reached"]`` on its last step
 from __future__ import annotations
 
 import copy
+import inspect
 import json
 import os
 import platform
@@ -668,30 +669,16 @@ def resolve_run(
     return cfg, check_out(out) if out is not None else default_run_dir(cfg, config)
 
 
-def train_from_options(
-    *,
-    env: str = "vo_gym/LambdaTuning-v0",
-    config: str | Path | None = None,
-    algo: str | None = None,
-    timesteps: int | None = None,
-    n_envs: int | None = None,
-    seed: int | None = None,
-    overrides: Sequence[str] = (),
-    out: str | Path | None = None,
-    **train_kwargs: Any,
-) -> TrainResult:
-    """``vo-gym train`` as a function: the configuration of ``config`` (a name or a YAML file; default
-    the shipped one of ``env``), the options and ``overrides`` (``key=value``) applied on top, trained in
-    ``out`` (default :func:`default_run_dir`: ``runs/<config or EnvName>/<algo>-seed<seed>``;
-    :func:`resolve_run` gives both). ``train_kwargs`` go to :func:`train`."""
-    cfg, run_dir = resolve_run(
-        env=env,
-        config=config,
-        algo=algo,
-        timesteps=timesteps,
-        n_envs=n_envs,
-        seed=seed,
-        overrides=overrides,
-        out=out,
-    )
-    return train(cfg, run_dir, **train_kwargs)
+#: The keywords of :func:`resolve_run`: the ones of :func:`train_from_options` that name the run.
+_RUN_OPTIONS = tuple(inspect.signature(resolve_run).parameters)
+
+
+def train_from_options(**options: Any) -> TrainResult:
+    """``vo-gym train`` as a function: :func:`resolve_run`'s keywords (``env``, ``config``, ``algo``,
+    ``timesteps``, ``n_envs``, ``seed``, ``overrides``, ``out``) name the run: the configuration of
+    ``config`` (a name or a YAML file; default the shipped one of ``env``), the options and ``overrides``
+    (``key=value``) applied on top, trained in ``out`` (default :func:`default_run_dir`:
+    ``runs/<config or EnvName>/<algo>-seed<seed>``). The other keywords go to :func:`train`."""
+    run_options = {key: options.pop(key) for key in _RUN_OPTIONS if key in options}
+    cfg, run_dir = resolve_run(**run_options)
+    return train(cfg, run_dir, **options)
