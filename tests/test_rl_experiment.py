@@ -206,6 +206,59 @@ def test_unknown_designs_and_scenarios_are_refused(tmp_path):
     assert {"frame_stack": {"n": 4}} in cfg["wrappers"]
 
 
+def _complete(run, cfg, steps=None):
+    """A policy file in ``run`` recording ``steps`` (default the budget of ``cfg``): what
+    :func:`~vo_gym.agents.rl.experiment.runs.is_complete` reads."""
+    import torch
+    from safetensors.torch import save_file
+
+    run.mkdir(parents=True)
+    save_file(
+        {"w": torch.zeros(1)},
+        str(run / "policy.safetensors"),
+        {"num_timesteps": str(steps or cfg["total_timesteps"])},
+    )
+
+
+def test_complete_runs_are_skipped_and_logged_without_a_training(tmp_path):
+    from vo_gym.agents.rl.experiment import scene
+
+    exp = ex.Experiment(root=tmp_path, train_seeds=(0, 1000))
+    for seed in exp.train_seeds:
+        _complete(
+            ex.run_dir(exp, "ppo-residual", "random", seed),
+            ex.run_config(exp, "ppo-residual", "random", seed),
+        )
+        _complete(
+            scene.scene_run_dir(exp, "random", "td3", seed),
+            scene.scene_run_config(exp, "random", "td3", seed),
+        )
+        _complete(ex.amortised_dir(exp, seed), ex.amortised_config(exp, seed))
+    logs = []
+    assert ex.train_runs(exp, ["ppo-residual"], "random", log=logs.append) == []
+    assert scene.train_scene_runs(exp, ["random"], ["td3"], log=logs.append) == []
+    assert ex.train_amortised(exp, log=logs.append) == []
+    runs = [ex.run_dir(exp, "ppo-residual", "random", s) for s in exp.train_seeds]
+    runs += [scene.scene_run_dir(exp, "random", "td3", s) for s in exp.train_seeds]
+    runs += [ex.amortised_dir(exp, s) for s in exp.train_seeds]
+    assert logs == [f"{r}: complete, skipped" for r in runs]
+
+
+def test_the_pending_jobs_are_the_runs_short_of_their_budget(tmp_path):
+    from vo_gym.agents.rl.experiment.runs import _pending
+
+    exp = ex.Experiment(root=tmp_path, train_seeds=(0, 1000, 2000))
+    runs = [
+        (ex.run_config(exp, "ppo-residual", "random", s), ex.run_dir(exp, "ppo-residual", "random", s))
+        for s in exp.train_seeds
+    ]
+    _complete(runs[1][1], runs[1][0])
+    _complete(runs[2][1], runs[2][0], steps=64)  # a policy of a smaller budget: resumed, not skipped
+    logs = []
+    assert _pending(runs, logs.append) == [(runs[0][0], str(runs[0][1])), (runs[2][0], str(runs[2][1]))]
+    assert logs == [f"{runs[1][1]}: complete, skipped"]
+
+
 TINY = (
     "n_envs=2",
     "hyperparams.n_steps=64",

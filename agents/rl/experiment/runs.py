@@ -14,7 +14,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -238,6 +238,27 @@ def _run_jobs(fn: Any, jobs: list[Any], workers: int, on_result: Any, *, progres
         run_tasks(fn, jobs, workers, done)
 
 
+def _pending(runs: Iterable[tuple[dict[str, Any], Path]], log: Any) -> list[tuple[dict[str, Any], str]]:
+    """The jobs ``(cfg, out)`` of :func:`_train_one` for the runs ``(cfg, out)`` that are not complete (a
+    complete one is logged and skipped)."""
+    jobs = []
+    for cfg, out in runs:
+        if is_complete(out, cfg):
+            log(f"{out}: complete, skipped")
+            continue
+        jobs.append((cfg, str(out)))
+    return jobs
+
+
+def _train_jobs(
+    jobs: list[tuple[dict[str, Any], str]], workers: int, log: Any, *, progress: bool, desc: str
+) -> list[dict[str, Any]]:
+    """Train ``jobs`` (:func:`_pending`), at most ``workers`` at a time; one record per run, each logged."""
+    done: list[dict[str, Any]] = []
+    _run_jobs(_train_one, jobs, workers, _log_trained(log, done), progress=progress, desc=desc)
+    return done
+
+
 def train_runs(
     exp: Experiment,
     designs: Sequence[str],
@@ -253,19 +274,14 @@ def train_runs(
     ``progress``: a bar of the runs finished, on stderr.
     """
     check_workers(workers)
-    jobs = []
-    for design in designs:
-        for seed in exp.train_seeds:
-            cfg = run_config(exp, design, scenario, seed)
-            out = run_dir(exp, design, scenario, seed)
-            if is_complete(out, cfg):
-                log(f"{out}: complete, skipped")
-                continue
-            jobs.append((cfg, str(out)))
+    runs = (
+        (run_config(exp, design, scenario, seed), run_dir(exp, design, scenario, seed))
+        for design in designs
+        for seed in exp.train_seeds
+    )
+    jobs = _pending(runs, log)
     check_seed_sets(exp, [c for c, _ in jobs])
-    done: list[dict[str, Any]] = []
-    _run_jobs(_train_one, jobs, workers, _log_trained(log, done), progress=progress, desc="train runs")
-    return done
+    return _train_jobs(jobs, workers, log, progress=progress, desc="train runs")
 
 
 # -- evaluation ---------------------------------------------------------------------------------------
@@ -362,21 +378,12 @@ def train_amortised(
 ) -> list[dict[str, Any]]:
     """Train the amortised policy with each training seed (resumable; complete runs skipped);
     ``progress``: a bar of the runs finished."""
-    jobs = []
-    for seed in exp.train_seeds:
-        cfg = amortised_config(exp, seed, timesteps)
-        if cfg["env_kwargs"].get("collision_blind"):
-            raise ValueError(
-                "the amortised experiment trains on the collision-aware reward: collision_blind must be false"
-            )
-        out = amortised_dir(exp, seed)
-        if is_complete(out, cfg):
-            log(f"{out}: complete, skipped")
-            continue
-        jobs.append((cfg, str(out)))
-    done: list[dict[str, Any]] = []
-    _run_jobs(_train_one, jobs, workers, _log_trained(log, done), progress=progress, desc="amortised runs")
-    return done
+    runs = [(amortised_config(exp, seed, timesteps), amortised_dir(exp, seed)) for seed in exp.train_seeds]
+    if any(cfg["env_kwargs"].get("collision_blind") for cfg, _ in runs):
+        raise ValueError(
+            "the amortised experiment trains on the collision-aware reward: collision_blind must be false"
+        )
+    return _train_jobs(_pending(runs, log), workers, log, progress=progress, desc="amortised runs")
 
 
 def _evaluate_amortised_one(job: tuple[str, int, int]) -> dict[str, Any]:

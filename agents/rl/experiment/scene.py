@@ -29,7 +29,7 @@ import numpy as np
 import yaml
 
 from vo_gym.agents.rl.config import apply_overrides, load_config
-from vo_gym.agents.rl.experiment.runs import Experiment, _log_trained, _run_jobs, _train_one, is_complete
+from vo_gym.agents.rl.experiment.runs import Experiment, _pending, _train_jobs, is_complete
 from vo_gym.agents.rl.experiment.summary import _wall
 from vo_gym.agents.rl.per_scene import (
     SceneTuner,
@@ -113,19 +113,13 @@ def train_scene_runs(
 ) -> list[dict[str, Any]]:
     """Train every (kind, algorithm, seed) run, one after the other (complete runs skipped, the others
     started or resumed). Returns one record per run trained now."""
-    jobs = []
-    for kind in kinds:
-        for algo in algos:
-            for seed in exp.train_seeds:
-                cfg = scene_run_config(exp, kind, algo, seed)
-                out = scene_run_dir(exp, kind, algo, seed)
-                if is_complete(out, cfg):
-                    log(f"{out}: complete, skipped")
-                    continue
-                jobs.append((cfg, str(out)))
-    done: list[dict[str, Any]] = []
-    _run_jobs(_train_one, jobs, 1, _log_trained(log, done), progress=progress, desc="scene runs")
-    return done
+    runs = (
+        (scene_run_config(exp, kind, algo, seed), scene_run_dir(exp, kind, algo, seed))
+        for kind in kinds
+        for algo in algos
+        for seed in exp.train_seeds
+    )
+    return _train_jobs(_pending(runs, log), 1, log, progress=progress, desc="scene runs")
 
 
 # -- the scenes of each kind ------------------------------------------------------------------------------
