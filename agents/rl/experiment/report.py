@@ -166,13 +166,17 @@ def summary_tables(summary: Mapping[str, Any]) -> str:
 
 def write_docs(summary: Mapping[str, Any], path: str | Path) -> Path:
     """Replace the block between :data:`BEGIN` and :data:`END` in ``path`` by :func:`summary_tables`."""
+    return _replace_block(path, BEGIN, END, summary_tables(summary))
+
+
+def _replace_block(path: str | Path, begin: str, end: str, block: str) -> Path:
+    """Rewrite ``path`` with ``block`` (on lines of its own) between the markers ``begin`` and ``end``."""
     path = Path(path)
     text = path.read_text()
-    i, j = text.find(BEGIN), text.find(END)
+    i, j = text.find(begin), text.find(end)
     if i < 0 or j < i:
-        raise ValueError(f"{str(path)!r} has no block {BEGIN!r} ... {END!r} to replace")
-    new = text[: i + len(BEGIN)] + "\n" + summary_tables(summary) + "\n" + text[j:]
-    return write_text_atomic(path, new)
+        raise ValueError(f"{str(path)!r} has no block {begin!r} ... {end!r} to replace")
+    return write_text_atomic(path, text[: i + len(begin)] + "\n" + block + "\n" + text[j:])
 
 
 def episode_files(
@@ -327,10 +331,4 @@ def _scene_tables(section: Mapping[str, Any], level: str, *, intro: bool = True)
 def write_scene_docs(section: Mapping[str, Any], path: str | Path) -> Path:
     """Replace the block between :data:`SCENE_BEGIN` and :data:`SCENE_END` in ``path`` by
     :func:`scene_tables`."""
-    path = Path(path)
-    text = path.read_text()
-    i, j = text.find(SCENE_BEGIN), text.find(SCENE_END)
-    if i < 0 or j < i:
-        raise ValueError(f"{str(path)!r} has no block {SCENE_BEGIN!r} ... {SCENE_END!r} to replace")
-    new = text[: i + len(SCENE_BEGIN)] + "\n" + scene_tables(section) + "\n" + text[j:]
-    return write_text_atomic(path, new)
+    return _replace_block(path, SCENE_BEGIN, SCENE_END, scene_tables(section))
