@@ -13,6 +13,7 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
+from vo_gym.agents.rl import per_scene  # noqa: E402
 from vo_gym.agents.rl.config import apply_overrides, load_config, sb3_kwargs  # noqa: E402
 from vo_gym.agents.rl.experiment import scene  # noqa: E402
 from vo_gym.agents.rl.experiment.report import (  # noqa: E402
@@ -22,15 +23,7 @@ from vo_gym.agents.rl.experiment.report import (  # noqa: E402
     write_scene_docs,
 )
 from vo_gym.agents.rl.experiment.runs import Experiment  # noqa: E402
-from vo_gym.agents.rl.per_scene import (  # noqa: E402
-    SceneTuner,
-    best_static,
-    compare,
-    grid_outcomes,
-    oracle,
-    outcome_record,
-    scene_metrics,
-)
+from vo_gym.agents.rl.per_scene import SceneTuner  # noqa: E402
 from vo_gym.agents.rl.policy_files import save_policy  # noqa: E402
 from vo_gym.agents.rl.training import make_vec  # noqa: E402
 from vo_gym.app.cli import main  # noqa: E402
@@ -150,22 +143,22 @@ def test_the_tuners_bad_input_is_refused_in_one_line(tmp_path):
 def test_grid_static_and_oracle_on_a_small_batch():
     cfg = SceneLambdaConfig()
     batch = SceneBatch.from_scenarios(cfg, ["paper-a3", "paper-a1"])
-    grid, out = grid_outcomes(batch, 0.05)
+    grid, out = per_scene.grid_outcomes(batch, 0.05)
     assert grid.size == 21 and out.score.shape == (2, 21)
     # the env's grid on the paper's scenario A3 is the paper's Algorithm 2: the same optimum, 0.46 at 0.01
-    g, o3 = grid_outcomes(SceneBatch.from_scenarios(cfg, ["paper-a3"]), 0.01)
-    assert g[oracle(o3)[0]] == pytest.approx(algorithm2(DEFAULT_ROBOT, resolution=0.01).lam)
-    k, mean = best_static(grid, out)
+    g, o3 = per_scene.grid_outcomes(SceneBatch.from_scenarios(cfg, ["paper-a3"]), 0.01)
+    assert g[per_scene.oracle(o3)[0]] == pytest.approx(algorithm2(DEFAULT_ROBOT, resolution=0.01).lam)
+    k, mean = per_scene.best_static(grid, out)
     np.testing.assert_array_equal(mean, out.score.mean(axis=0))
     assert k == int(np.argmin(mean))
-    best = oracle(out)
+    best = per_scene.oracle(out)
     assert np.all(out.score[[0, 1], best] <= out.score.min(axis=1))
-    rec = outcome_record(out, best)
+    rec = per_scene.outcome_record(out, best)
     assert rec["lam"] == [round(float(grid[b]), 6) for b in best]
     np.testing.assert_array_equal(rec["score"], out.score.min(axis=1))
     # a chunked grid (rows beyond MAX_ROWS) gives the same outcome
     small = type("C", (SceneLambdaConfig,), {"MAX_ROWS": 21})()
-    _, chunked = grid_outcomes(SceneBatch.from_scenarios(small, ["paper-a3", "paper-a1"]), 0.05)
+    _, chunked = per_scene.grid_outcomes(SceneBatch.from_scenarios(small, ["paper-a3", "paper-a1"]), 0.05)
     np.testing.assert_array_equal(chunked.score, out.score)
 
 
@@ -181,7 +174,7 @@ def test_compare_on_hand_made_records():
     best = _rec([0.5, 1.0, 1.0], [True] * 3, [False] * 3, [0.5, 1.0, 1.0])
     a = _rec([0.8, 1.0, 1200.0], [True, True, False], [False, False, False], [0.8, 1.0, None])
     b = _rec([0.6, 1100.0, 1.5], [True, False, True], [False, True, False], [0.6, 4.0, 1.5])
-    out = compare([a, b], static, best, n_boot=200)
+    out = per_scene.compare([a, b], static, best, n_boot=200)
     assert out["runs"] == 2 and out["scenes"] == 3
     assert out["success"]["mean"] == pytest.approx(4 / 6) and out["collision"]["mean"] == pytest.approx(1 / 6)
     # both succeed: a on scenes 0 (0.8 vs 1.0); b on 0 (0.6 vs 1.0) and 2 (1.5 vs 2.0)
@@ -196,14 +189,14 @@ def test_compare_on_hand_made_records():
     assert out["vs_static_collision"]["mean"] == pytest.approx((0 - 1 / 3 + 0) / 2)
     for key in ("success", "collision", "mean_score", "regret", "vs_static_score"):
         assert out[key]["lo"] <= out[key]["mean"] <= out[key]["hi"]
-    assert scene_metrics(a) == {
+    assert per_scene.scene_metrics(a) == {
         "scenes": 3, "success": pytest.approx(2 / 3), "collision": 0.0, "mean_F_success": pytest.approx(0.9),
         "mean_score": pytest.approx((0.8 + 1 + 1200) / 3), "mean_lambda": pytest.approx(0.3),
     }  # fmt: skip
     with pytest.raises(ValueError, match="same scenes"):
-        compare([_rec([1.0], [True], [False], [1.0])], static, best)
+        per_scene.compare([_rec([1.0], [True], [False], [1.0])], static, best)
     with pytest.raises(ValueError, match="at least one"):
-        compare([], static, best)
+        per_scene.compare([], static, best)
 
 
 def _verdicts():
@@ -232,7 +225,7 @@ def test_the_experiment_steps_write_the_section_and_its_tables(tmp_path):
         run.rename(dest)
     st = scene.measure_scene_static(exp, "random", log=lambda *_: None)
     train = SceneBatch.from_seeds(SceneLambdaConfig(), [0, 1, 2])
-    grid, res = grid_outcomes(train, 0.01)
+    grid, res = per_scene.grid_outcomes(train, 0.01)
     assert st["lambda"] == pytest.approx(grid[int(np.argmin(res.score.mean(axis=0)))])
     assert st["held_out"] == "scene seeds 1000000..1000003" and len(st["oracle"]["score"]) == 4
     recs = scene.evaluate_scene_runs(exp, ["random"], ["sac"], log=lambda *_: None)
