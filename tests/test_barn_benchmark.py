@@ -10,11 +10,13 @@ import math
 import numpy as np
 import pytest
 
+from vo_gym.agents.benchmarks import barn
 from vo_gym.agents.benchmarks.barn import (
     JACKAL,
     MODES,
     OUTCOMES,
     Controller,
+    DriveController,
     Protocol,
     barn_benchmark,
     default_controllers,
@@ -24,6 +26,7 @@ from vo_gym.agents.benchmarks.barn import (
     read_tuned,
     reference_length,
     run_benchmark,
+    run_drive_benchmark,
     run_outcome,
     summarise,
     write_results,
@@ -90,6 +93,26 @@ def test_the_protocol_and_its_bad_values():
         Controller("x", "straight", 0.5)
     with pytest.raises(ValueError, match="lam must be"):
         Controller("x", "direct", -0.5)
+
+
+@pytest.mark.parametrize(
+    "bench, controller",
+    [
+        (run_benchmark, Controller("c", "direct", None)),
+        (run_drive_benchmark, DriveController("d", "direct", 0.5)),
+    ],
+)
+def test_both_benchmarks_refuse_an_empty_or_too_large_set_of_runs(monkeypatch, bench, controller):
+    with pytest.raises(ValueError) as exc:
+        bench([], [controller])
+    assert str(exc.value) == "a benchmark needs worlds and controllers, got 0 and 1"
+    with pytest.raises(ValueError) as exc:
+        bench([OPEN, BLOCKED], [])
+    assert str(exc.value) == "a benchmark needs worlds and controllers, got 2 and 0"
+    monkeypatch.setattr(barn, "MAX_RUNS", 3)
+    with pytest.raises(ValueError) as exc:
+        bench([OPEN, BLOCKED], [controller, controller])
+    assert str(exc.value) == "2 controllers x 2 worlds is more than MAX_RUNS = 3 runs"
 
 
 def test_l_opt_is_barns_on_barn_worlds_and_the_global_paths_elsewhere():

@@ -559,6 +559,19 @@ def _plan(scenarios: Sequence[Scenario], robot: RobotConfig) -> list[GlobalPath]
     return out
 
 
+def _checked_size(scenarios: Sequence[Scenario], controllers: Sequence[Any]) -> tuple[list, list]:
+    """The worlds and controllers of a benchmark as lists, if there are some of each and at most
+    :data:`MAX_RUNS` runs (``ValueError`` otherwise)."""
+    scs, ctrls = list(scenarios), list(controllers)
+    if not scs or not ctrls:
+        raise ValueError(f"a benchmark needs worlds and controllers, got {len(scs)} and {len(ctrls)}")
+    if len(scs) * len(ctrls) > MAX_RUNS:
+        raise ValueError(
+            f"{len(ctrls)} controllers x {len(scs)} worlds is more than MAX_RUNS = {MAX_RUNS} runs"
+        )
+    return scs, ctrls
+
+
 def run_benchmark(
     scenarios: Sequence[Scenario],
     controllers: Sequence[Controller],
@@ -570,13 +583,7 @@ def run_benchmark(
     (for the robot's radius and margin) and serves the guided rows and ``L_opt`` of a world that is not
     BARN's; a world without a global path is refused, naming it."""
     t0 = time.perf_counter()
-    scs, ctrls = list(scenarios), list(controllers)
-    if not scs or not ctrls:
-        raise ValueError(f"a benchmark needs worlds and controllers, got {len(scs)} and {len(ctrls)}")
-    if len(scs) * len(ctrls) > MAX_RUNS:
-        raise ValueError(
-            f"{len(ctrls)} controllers x {len(scs)} worlds is more than MAX_RUNS = {MAX_RUNS} runs"
-        )
+    scs, ctrls = _checked_size(scenarios, controllers)
     protocol = protocol or Protocol()
     guides = _plan(scs, robot)
     lengths = [reference_length(sc, g) for sc, g in zip(scs, guides)]
@@ -645,13 +652,7 @@ def run_drive_benchmark(
     its rows' periods: the whole rollout's cost per robot per period)."""
     t0 = time.perf_counter()
     drive = drive or DiffDriveConfig()
-    scs, ctrls = list(scenarios), list(controllers)
-    if not scs or not ctrls:
-        raise ValueError(f"a benchmark needs worlds and controllers, got {len(scs)} and {len(ctrls)}")
-    if len(scs) * len(ctrls) > MAX_RUNS:
-        raise ValueError(
-            f"{len(ctrls)} controllers x {len(scs)} worlds is more than MAX_RUNS = {MAX_RUNS} runs"
-        )
+    scs, ctrls = _checked_size(scenarios, controllers)
     for c in ctrls:
         if not isinstance(c, DriveController):
             raise ValueError(f"controller {c.name!r} is not a DriveController: it drives the holonomic robot")
