@@ -380,3 +380,34 @@ def test_action_noise_is_a_kind_and_its_sigma_never_a_class(noise, ok):
     else:
         with pytest.raises(ValueError, match="hyperparams.action_noise"):
             check_hyperparams("td3", {"action_noise": noise})
+
+
+_SCHEDULE = "a finite number > 0, or a linear schedule lin_<number > 0> such as lin_3e-4"
+_ENTROPY = "a finite number >= 0, 'auto' or 'auto_<number > 0>' (SAC's learned entropy and its start)"
+
+
+@pytest.mark.parametrize(
+    "key, good, bad",
+    [
+        (
+            "learning_rate",
+            [3e-4, 1, "lin_3e-4", "lin_1"],
+            [0.0, -1e-3, "lin_0", "lin_-1", "lin_x", "lin_inf", "3e-4"],
+        ),
+        (
+            "ent_coef",
+            [0.0, 0.1, "auto", "auto_0.1"],
+            [-0.1, "auto_0", "auto_", "auto_nan", "auto0.1", "lin_1"],
+        ),
+    ],
+)
+def test_schedules_and_sacs_entropy_take_a_positive_number_after_their_prefix(key, good, bad):
+    from vo_gym.agents.rl.schema import check_hyperparams
+
+    for v in good:
+        check_hyperparams("sac", {key: v})
+    rule = _SCHEDULE if key == "learning_rate" else _ENTROPY
+    for v in bad:
+        with pytest.raises(ValueError) as exc:
+            check_hyperparams("sac", {key: v}, "run.yml")
+        assert str(exc.value) == f"run.yml: hyperparams.{key} must be {rule}, got {v!r}"

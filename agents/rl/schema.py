@@ -150,32 +150,29 @@ def literal(*values: Any) -> Callable[[Any], None]:
     return check
 
 
+def _positive_after(v: str, prefix: str) -> None:
+    """``v`` is ``prefix`` followed by a finite number > 0 (``_Bad`` otherwise)."""
+    try:
+        x = float(v[len(prefix) :])
+    except ValueError:
+        raise _Bad from None
+    if not (math.isfinite(x) and x > 0):
+        raise _Bad
+
+
 def schedule(v: Any) -> None:
     """a finite number > 0, or a linear schedule lin_<number > 0> such as lin_3e-4"""
     if isinstance(v, str) and v.startswith("lin_"):
-        try:
-            x = float(v[4:])
-        except ValueError:
-            raise _Bad from None
-        if not (math.isfinite(x) and x > 0):
-            raise _Bad
-        return
-    if not _number(v) > 0:
+        _positive_after(v, "lin_")
+    elif not _number(v) > 0:
         raise _Bad
 
 
 def sac_entropy(v: Any) -> None:
     """a finite number >= 0, 'auto' or 'auto_<number > 0>' (SAC's learned entropy and its start)"""
-    if isinstance(v, str) and (v == "auto" or v.startswith("auto_")):
-        if v != "auto":
-            try:
-                x = float(v[5:])
-            except ValueError:
-                raise _Bad from None
-            if not (math.isfinite(x) and x > 0):
-                raise _Bad
-        return
-    if not _number(v) >= 0:
+    if isinstance(v, str) and v.startswith("auto_"):
+        _positive_after(v, "auto_")
+    elif v != "auto" and not _number(v) >= 0:
         raise _Bad
 
 
@@ -239,43 +236,35 @@ _UNIT = real(0.0, 1.0)
 _SIZE = whole(1, 10**9)
 
 #: The rules of the algorithms' keyword arguments (``hyperparams.<key>``); ``policy_kwargs`` has its own
-#: (:data:`POLICY_KWARGS`). Each key's rule is a function whose docstring says what it accepts.
+#: (:data:`POLICY_KWARGS`). Each key's rule is a function whose docstring says what it accepts; the keys
+#: that share a rule are grouped by it.
 HYPERPARAMS: dict[str, Callable[[Any], None]] = {
-    "learning_rate": schedule,
+    **dict.fromkeys(("learning_rate", "clip_range"), schedule),
+    **dict.fromkeys(("gamma", "gae_lambda", "tau"), _UNIT),
+    **dict.fromkeys(("ent_coef", "vf_coef", "target_policy_noise", "target_noise_clip"), real(0.0)),
+    **dict.fromkeys(("max_grad_norm", "rms_prop_eps"), _RATE),
+    **dict.fromkeys(("batch_size", "buffer_size"), _SIZE),
+    **dict.fromkeys(
+        ("normalize_advantage", "use_sde", "optimize_memory_usage", "use_sde_at_warmup", "use_rms_prop"), flag
+    ),
+    # a Python class or object, which a configuration cannot name
+    **dict.fromkeys(
+        ("replay_buffer_class", "replay_buffer_kwargs", "rollout_buffer_class", "rollout_buffer_kwargs"),
+        no_class,
+    ),
     "n_steps": whole(1, 10**7),
-    "batch_size": _SIZE,
     "n_epochs": whole(1, 10**4),
-    "gamma": _UNIT,
-    "gae_lambda": _UNIT,
-    "clip_range": schedule,
     "clip_range_vf": one_of(literal(None), schedule),
-    "normalize_advantage": flag,
-    "ent_coef": real(0.0),
-    "vf_coef": real(0.0),
-    "max_grad_norm": _RATE,
-    "use_sde": flag,
     "sde_sample_freq": whole(-1, 10**9),
     "target_kl": one_of(literal(None), _RATE),
     "stats_window_size": whole(1, 10**6),
-    "buffer_size": _SIZE,
     "learning_starts": whole(0, 10**12),
-    "tau": _UNIT,
     "train_freq": train_freq,
     "gradient_steps": gradient_steps,
-    "optimize_memory_usage": flag,
     "target_update_interval": whole(1, 10**9),
     "target_entropy": one_of(literal("auto"), real()),
-    "use_sde_at_warmup": flag,
     "policy_delay": whole(1, 10**6),
-    "target_policy_noise": real(0.0),
-    "target_noise_clip": real(0.0),
-    "rms_prop_eps": _RATE,
-    "use_rms_prop": flag,
     "action_noise": action_noise,
-    "replay_buffer_class": no_class,
-    "replay_buffer_kwargs": no_class,
-    "rollout_buffer_class": no_class,
-    "rollout_buffer_kwargs": no_class,
 }
 
 #: Rules that differ for one algorithm: SAC's entropy coefficient may be learned (``auto``).
