@@ -52,35 +52,44 @@ _HEAD = (
 _DRIVE_HEAD = _HEAD + ("µs/decision", "µs/step")
 
 
+def _settings(
+    results: dict[str, Any], protocol: dict[str, Any], robot: str, timing: str = "", notes: str = ""
+) -> str:
+    """The sentence above a table: its worlds, the ``robot`` clause, the protocol's success (``timing``
+    after its time limit), ``L_opt``, the columns' ``notes`` and the intervals."""
+    n = len(results["controllers"][0]["worlds"]) if results["controllers"] else 0
+    return (
+        f"{n} worlds ({results['scenarios']}); {robot}; success within {protocol['success_radius']:g} m "
+        f"of the goal before {protocol['time_limit']:g} s{timing} without a contact; "
+        f"L_opt: {results['L_opt']}; {notes}[95 % intervals: Wilson for rates, bootstrap for means]"
+    )
+
+
 def settings_line(results: dict[str, Any]) -> str:
     """One sentence with the robot, speed and protocol of ``results``."""
     r, p = results["robot"], results["protocol"]
-    n = len(results["controllers"][0]["worlds"]) if results["controllers"] else 0
-    return (
-        f"{n} worlds ({results['scenarios']}); the robot a disc of {r['diameter']:g} m (BARN's Jackal: its "
-        f"body's width), margin {r['margin']:g} m, a constant step of {r['step']:g} m per {p['period']:g} s "
-        f"({results['speed_m_per_s']:g} m/s), holonomic and kinematic; success within "
-        f"{p['success_radius']:g} m of the goal before {p['time_limit']:g} s without a contact; "
-        f"L_opt: {results['L_opt']}; "
-        "[95 % intervals: Wilson for rates, bootstrap for means]"
+    robot = (
+        f"the robot a disc of {r['diameter']:g} m (BARN's Jackal: its body's width), margin "
+        f"{r['margin']:g} m, a constant step of {r['step']:g} m per {p['period']:g} s "
+        f"({results['speed_m_per_s']:g} m/s), holonomic and kinematic"
     )
+    return _settings(results, p, robot)
 
 
 def drive_settings_line(results: dict[str, Any]) -> str:
     """One sentence with the differential-drive robot, its limits and protocol of ``results``."""
-    d = results["diff_drive"]
-    r, p = d["robot"], d["protocol"]
-    n = len(results["controllers"][0]["worlds"]) if results["controllers"] else 0
-    return (
-        f"{n} worlds ({results['scenarios']}); the differential-drive robot (BARN's Jackal) a disc of "
-        f"{r['diameter']:g} m, margin {r['margin']:g} m, at most {r['max_speed']:g} m/s and "
-        f"{r['max_turn_rate']:g} rad/s, accelerations {r['accel']:g} m/s^2 and {r['turn_accel']:g} rad/s^2, "
-        f"one command per {p['period']:g} s ({1 / p['period']:g} Hz); success within "
-        f"{p['success_radius']:g} m of the goal before {p['time_limit']:g} s (periods x {p['period']:g} s) "
-        "without a contact; "
-        f"L_opt: {results['L_opt']}; µs/decision: the controller's compute time per robot per period, "
-        "µs/step: the whole batched rollout's; [95 % intervals: Wilson for rates, bootstrap for means]"
+    r, p = results["diff_drive"]["robot"], results["diff_drive"]["protocol"]
+    robot = (
+        f"the differential-drive robot (BARN's Jackal) a disc of {r['diameter']:g} m, margin "
+        f"{r['margin']:g} m, at most {r['max_speed']:g} m/s and {r['max_turn_rate']:g} rad/s, accelerations "
+        f"{r['accel']:g} m/s^2 and {r['turn_accel']:g} rad/s^2, one command per {p['period']:g} s "
+        f"({1 / p['period']:g} Hz)"
     )
+    notes = (
+        "µs/decision: the controller's compute time per robot per period, µs/step: the whole batched "
+        "rollout's; "
+    )
+    return _settings(results, p, robot, f" (periods x {p['period']:g} s)", notes)
 
 
 def _robot_rows(results: dict[str, Any], robot: str) -> list[dict[str, Any]]:
