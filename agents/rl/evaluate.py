@@ -206,41 +206,28 @@ def evaluate_run(
     exist yet (refused before anything is evaluated), unless ``overwrite``.
     """
     check_out(out)
-    adaptive = adaptive or AdaptiveOptions()
-    amortised = amortised or AmortisedOptions()
-    adaptive.check()
-    amortised.check()
+    adaptive = _checked(adaptive, AdaptiveOptions)
+    amortised = _checked(amortised, AmortisedOptions)
     run_path = Path(run)
     if not run_path.exists():
         raise ValueError(f"--run {str(run)!r} does not exist; expected a run directory of vo-gym train")
     model, cfg = load_run(run_path, which, trust_pickle=trust_pickle)
     mode = run_mode(cfg, mode, run)
     cmd = command(mode) if callable(command) else (command or f"evaluate_run({str(run)!r})")
+    # the keywords of both modes
+    common = {"run": str(run), "out": out, "stem": stem, "command": cmd, "progress": progress}
     if mode == "amortised":
-        return evaluate_amortised_run(
-            model,
-            cfg,
-            run=str(run),
-            out=out,
-            stem=stem,
-            options=amortised,
-            command=cmd,
-            overwrite=overwrite,
-            progress=progress,
-        )
+        return evaluate_amortised_run(model, cfg, options=amortised, overwrite=overwrite, **common)
     return evaluate_adaptive(
-        model,
-        cfg,
-        run=str(run),
-        which=which,
-        out=out,
-        stem=stem,
-        name=name,
-        options=adaptive,
-        command=cmd,
-        progress=progress,
-        overwrite=overwrite,
+        model, cfg, which=which, name=name, options=adaptive, overwrite=overwrite, **common
     )
+
+
+def _checked(options: Any, default: type) -> Any:
+    """``options`` (or ``default()`` for None) once its ``check`` has passed."""
+    options = options or default()
+    options.check()
+    return options
 
 
 def _clashing_seeds(seeds: Sequence[int], cfg: dict[str, Any], static_seeds: int) -> list[int]:
@@ -293,8 +280,7 @@ def evaluate_adaptive(
     overwrite: bool = False,
 ) -> EvaluationReport:
     """The adaptive mode: ``model`` (trained with ``cfg`` on VirtualObstacle-v0) against static λ."""
-    opt = options or AdaptiveOptions()
-    opt.check()
+    opt = _checked(options, AdaptiveOptions)
     if cfg["env_id"].split(":")[-1] != "vo_gym/VirtualObstacle-v0":
         raise ValueError(f"--mode adaptive needs a run on vo_gym/VirtualObstacle-v0, got {cfg['env_id']!r}")
     env_kwargs = dict(cfg["env_kwargs"])
@@ -421,8 +407,7 @@ def evaluate_amortised_run(
     progress: bool = False,
 ) -> EvaluationReport:
     """The amortised mode: the regret of ``model`` (trained on LambdaTuning-v0) on held-out robots."""
-    opt = options or AmortisedOptions()
-    opt.check()
+    opt = _checked(options, AmortisedOptions)
     stem = stem or "amortised"
     out = Path(out)
     check_new_files(
