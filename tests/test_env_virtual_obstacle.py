@@ -1216,15 +1216,17 @@ def test_exact_sensing_traces_the_planner_path_on_barn_worlds(name, lam):
     assert len(path) == len(ref)
 
 
-@pytest.mark.parametrize(
-    "name, guide, lam",
-    [
-        ("map:tb3_sandbox", "direct", 0.6),
-        ("map:tb3_sandbox", "global-path", 0.6),
-        ("barn:17", "global-path", 0.5),
-        ("barn:0", "global-path", 0.45),
-    ],
-)
+#: Worlds of grouped obstacles (maps' regions of cells, BARN's touching cylinders), straight to the goal and
+#: along the global path: both the reference loop and the planner are traced on these.
+GROUPED_WORLDS = [
+    ("map:tb3_sandbox", "direct", 0.6),
+    ("map:tb3_sandbox", "global-path", 0.6),
+    ("barn:17", "global-path", 0.5),
+    ("barn:0", "global-path", 0.45),
+]
+
+
+@pytest.mark.parametrize("name, guide, lam", GROUPED_WORLDS)
 def test_exact_sensing_traces_the_reference_loop_with_groups_and_the_global_path(name, guide, lam):
     """The env's path against the reference functions step by step (reference_direction with the groups;
     the core's lookahead), until a contact (the env stops there)."""
@@ -1316,12 +1318,9 @@ def test_a_maps_world_is_restarted_across_episodes_with_the_episodes_of_new_worl
 @pytest.mark.parametrize(
     "name, guide, lam",
     [
+        *GROUPED_WORLDS,
         ("barn:17", "direct", 0.5),
-        ("barn:17", "global-path", 0.5),
-        ("barn:0", "global-path", 0.45),
         ("barn:121", "global-path", 0.8),
-        ("map:tb3_sandbox", "direct", 0.6),
-        ("map:tb3_sandbox", "global-path", 0.6),
         ("map:turtlebot3_world", "global-path", 0.4),
     ],
 )
