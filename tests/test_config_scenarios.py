@@ -319,11 +319,16 @@ def test_the_generator_refuses_too_many_obstacles_or_tries_before_drawing(monkey
 
 
 _INF, _NAN = float("inf"), float("nan")
-_START_OUT = "expected the start outside every obstacle"
-_GOAL_OUT = "expected the goal outside every obstacle"
+_IN_START = "contains the start [0.0, 0.0]: expected the start outside every obstacle"
+_IN_GOAL = "contains the goal [1.0, 0.0]: expected the goal outside every obstacle"
 _CAP = (
     "must lie within 1e+06 m of the origin (vo_gym.core.scenarios.MAX_COORDINATE; raise it to go beyond), got"
 )
+
+
+def _after_one(center, radius):
+    """Two obstacles: a harmless one (centre [2, 2], radius 0.1), then ``center`` and ``radius``."""
+    return {"centers": [[2.0, 2.0], center], "radii": [0.1, radius]}
 
 
 @pytest.mark.parametrize(
@@ -347,53 +352,26 @@ _CAP = (
             {"centers": "x", "radii": [0.1]},
             "centers must be an (n, 2) array and radii an (n,) array, got 'x' and [0.1]",
         ),
-        (
-            {"centers": [[2.0, 2.0], [_NAN, 1.0]], "radii": [0.1, 0.1]},
-            "obstacles[1].center must be finite, got [nan, 1.0]",
-        ),
-        (
-            {"centers": [[2.0, 2.0], [3.0, _INF]], "radii": [0.1, 0.1]},
-            "obstacles[1].center must be finite, got [3.0, inf]",
-        ),
-        (
-            {"centers": [[2.0, 2.0], [3.0, 3.0]], "radii": [0.1, -0.1]},
-            "obstacles[1].radius must be finite and >= 0, got np.float64(-0.1)",
-        ),
+        (_after_one([_NAN, 1.0], 0.1), "obstacles[1].center must be finite, got [nan, 1.0]"),
+        (_after_one([3.0, _INF], 0.1), "obstacles[1].center must be finite, got [3.0, inf]"),
+        (_after_one([3.0, 3.0], -0.1), "obstacles[1].radius must be finite and >= 0, got np.float64(-0.1)"),
         (
             {"centers": [[2.0, 2.0], [3.0, 3.0]], "radii": [_NAN, 0.1]},
             "obstacles[0].radius must be finite and >= 0, got np.float64(nan)",
         ),
-        (
-            {"centers": [[2.0, 2.0], [3.0, 3.0]], "radii": [0.1, _INF]},
-            "obstacles[1].radius must be finite and >= 0, got np.float64(inf)",
-        ),
-        (
-            {"centers": [[2.0, 2.0], [3e6, 3.0]], "radii": [0.1, 0.1]},
-            f"obstacles[1].center {_CAP} [3000000.0, 3.0]",
-        ),
-        (
-            {"centers": [[2.0, 2.0], [3.0, 3.0]], "radii": [0.1, 2e6]},
-            f"obstacles[1].radius {_CAP} [2000000.0]",
-        ),
-        (
-            {"centers": [[2.0, 2.0], [0.05, 0.0]], "radii": [0.1, 0.1]},
-            f"obstacles[1] (center [0.05, 0.0], radius 0.1) contains the start [0.0, 0.0]: {_START_OUT}",
-        ),
-        (
-            {"centers": [[2.0, 2.0], [1.0, 0.0]], "radii": [0.1, 0.0]},
-            f"obstacles[1] (center [1.0, 0.0], radius 0.0) contains the goal [1.0, 0.0]: {_GOAL_OUT}",
-        ),
-        (
-            {"centers": [[2.0, 2.0], [1.0, 0.5]], "radii": [0.1, 0.5]},
-            f"obstacles[1] (center [1.0, 0.5], radius 0.5) contains the goal [1.0, 0.0]: {_GOAL_OUT}",
-        ),
+        (_after_one([3.0, 3.0], _INF), "obstacles[1].radius must be finite and >= 0, got np.float64(inf)"),
+        (_after_one([3e6, 3.0], 0.1), f"obstacles[1].center {_CAP} [3000000.0, 3.0]"),
+        (_after_one([3.0, 3.0], 2e6), f"obstacles[1].radius {_CAP} [2000000.0]"),
+        (_after_one([0.05, 0.0], 0.1), f"obstacles[1] (center [0.05, 0.0], radius 0.1) {_IN_START}"),
+        (_after_one([1.0, 0.0], 0.0), f"obstacles[1] (center [1.0, 0.0], radius 0.0) {_IN_GOAL}"),
+        (_after_one([1.0, 0.5], 0.5), f"obstacles[1] (center [1.0, 0.5], radius 0.5) {_IN_GOAL}"),
         (
             {"centers": [[0.0, 0.5], [1.0, 0.0]], "radii": [0.5, 0.1]},
-            f"obstacles[0] (center [0.0, 0.5], radius 0.5) contains the start [0.0, 0.0]: {_START_OUT}",
+            f"obstacles[0] (center [0.0, 0.5], radius 0.5) {_IN_START}",
         ),
         (
             {"centers": [[5.0, 5.0], [1.0, 0.0], [_NAN, 0.0]], "radii": [0.1, 0.1, 0.1]},
-            f"obstacles[1] (center [1.0, 0.0], radius 0.1) contains the goal [1.0, 0.0]: {_GOAL_OUT}",
+            f"obstacles[1] (center [1.0, 0.0], radius 0.1) {_IN_GOAL}",
         ),
         (
             {"centers": [[5.0, 5.0], [9.0, 0.0], [1.0, 0.0]], "radii": [-1.0, 0.1, 0.1]},
