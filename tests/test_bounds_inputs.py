@@ -270,17 +270,17 @@ def test_max_budget_is_the_largest_episode_budget():
 
 @RL
 @pytest.mark.parametrize(
-    "extra, match",
+    "option, value, match",
     [
-        (["--episodes", "1000001"], "--episodes must be <= 100000 (vo_gym.agents.rl.evaluate.MAX_EPISODES)"),
-        (["--static-seeds", "100000000"], "--static-seeds must be <= 10000"),
-        (["--configs", "1000001"], "--configs must be <= 100000"),
-        (["--resolution", "1e-9"], "more than the cap of 1000001"),
-        (["--resolution", "nan"], "--resolution must be finite"),
+        ("--episodes", "1000001", "--episodes must be <= 100000 (vo_gym.agents.rl.evaluate.MAX_EPISODES)"),
+        ("--static-seeds", "100000000", "--static-seeds must be <= 10000"),
+        ("--configs", "1000001", "--configs must be <= 100000"),
+        ("--resolution", "1e-9", "more than the cap of 1000001"),
+        ("--resolution", "nan", "--resolution must be finite"),
     ],
 )
-def test_evaluate_refuses_its_counts_before_loading_the_run(capsys, tmp_path, extra, match):
-    _one_line(capsys, ["evaluate", "--run", str(tmp_path / "nowhere"), *extra], match, 2)
+def test_evaluate_refuses_its_counts_before_loading_the_run(capsys, tmp_path, option, value, match):
+    _one_line(capsys, ["evaluate", "--run", str(tmp_path / "nowhere"), option, value], match, 2)
 
 
 def test_play_refuses_an_unwritable_out_before_the_episode(capsys, tmp_path, monkeypatch):

@@ -278,22 +278,22 @@ def test_vo_gym_train_with_a_config_name_writes_into_that_configs_folder(tmp_pat
 
 
 @pytest.mark.parametrize(
-    "argv, match",
+    "args, match",
     [
-        (["--algo", "xyz"], "algo must be one of"),
-        (["--set", "hyperparams.gamma"], "key=value"),
-        (["--set", "nonsense=3"], "unknown key 'nonsense'"),
-        (["--config", "no/such/file.yml"], "no such file"),
-        (["--env", "vo_gym/Nope-v0"], "ships no training configuration for this env"),
-        (["--config", "Nope"], "LambdaTuning-v0"),
-        (["--seed", "-1"], "seed must be a whole number"),
-        (["--n-envs", "0"], "n_envs must be a whole number >= 1"),
-        pytest.param(["--set", "hyperparams.not_a_param=1"], "not_a_param", marks=pytest.mark.extra("rl")),
-        (["--set", "wrappers=[nope]"], "unknown wrapper 'nope'"),
+        ("--algo xyz", "algo must be one of"),
+        ("--set hyperparams.gamma", "key=value"),
+        ("--set nonsense=3", "unknown key 'nonsense'"),
+        ("--config no/such/file.yml", "no such file"),
+        ("--env vo_gym/Nope-v0", "ships no training configuration for this env"),
+        ("--config Nope", "LambdaTuning-v0"),
+        ("--seed -1", "seed must be a whole number"),
+        ("--n-envs 0", "n_envs must be a whole number >= 1"),
+        pytest.param("--set hyperparams.not_a_param=1", "not_a_param", marks=pytest.mark.extra("rl")),
+        ("--set wrappers=[nope]", "unknown wrapper 'nope'"),
     ],
 )
-def test_vo_gym_train_bad_arguments_name_the_argument(tmp_path, capsys, argv, match):
-    rc = main(["train", "--out", str(tmp_path / "r"), "--timesteps", "64", *argv])
+def test_vo_gym_train_bad_arguments_name_the_argument(tmp_path, capsys, args, match):
+    rc = main(["train", "--out", str(tmp_path / "r"), "--timesteps", "64", *args.split()])
     assert rc == 2
     assert match in capsys.readouterr().err
     assert not (tmp_path / "r" / "model.zip").exists()
