@@ -220,6 +220,7 @@ def _complete(run, cfg, steps=None):
     )
 
 
+@pytest.mark.extra("rl")  # safetensors
 def test_complete_runs_are_skipped_and_logged_without_a_training(tmp_path):
     from vo_gym.agents.rl.experiment import scene
 
@@ -244,6 +245,7 @@ def test_complete_runs_are_skipped_and_logged_without_a_training(tmp_path):
     assert logs == [f"{r}: complete, skipped" for r in runs]
 
 
+@pytest.mark.extra("rl")  # safetensors
 def test_the_pending_jobs_are_the_runs_short_of_their_budget(tmp_path):
     from vo_gym.agents.rl.experiment.runs import _pending
 
