@@ -21,15 +21,13 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 
 from vo_gym.core.algorithm2 import acceptable, penalised_fitness
 from vo_gym.core.config import FieldConfig, RobotConfig, real_array
 from vo_gym.core.planner import BatchResult, RolloutResult, rollout, rollout_batch
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.config import LambdaTuningConfig, make_config
-from vo_gym.sim.envs.native import reset_request, start_native
+from vo_gym.sim.envs.native import OneStepVectorEnv
 
 __all__ = [
     "LambdaTuningEnv",
@@ -486,7 +484,7 @@ _STEP_INFO: tuple[tuple[str, type], ...] = (
 )  # fmt: skip
 
 
-class LambdaTuningVectorEnv(VectorEnv):
+class LambdaTuningVectorEnv(OneStepVectorEnv):
     """``num_envs`` LambdaTuning envs whose episodes are rolled out together: one batched rollout per step.
 
     ``gym.make_vec("vo_gym/LambdaTuning-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)``
@@ -515,87 +513,12 @@ class LambdaTuningVectorEnv(VectorEnv):
             (:class:`~vo_gym.sim.envs.config.LambdaTuningConfig`).
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
-
-    def __init__(
-        self,
-        num_envs: int = 1,
-        *,
-        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-        max_episode_steps: int | None = None,
-        render_mode: str | None = None,
-        config: LambdaTuningConfig | Mapping[str, Any] | None = None,
-        **kwargs: Any,
-    ) -> None:
-        # -- configuration
-        N = start_native(
-            self, LambdaTuningConfig, config, kwargs, num_envs, autoreset_mode, max_episode_steps, render_mode
-        )
-
-        # -- spaces
-        self.single_action_space, self.single_observation_space = _spaces()
-        self.observation_space = batch_space(self.single_observation_space, N)
-        self.action_space = batch_space(self.single_action_space, N)
-
-        # -- state
-        self._rngs: list[np.random.Generator | None] = [None] * N
+    def _setup(self) -> None:
+        action_space, observation_space = _spaces()
+        self._start(observation_space, action_space)
+        N = self.num_envs
         self._seeds: list[int | None] = [None] * N  # the seed of a generator not made yet
         self._robots: list[RobotConfig | None] = [None] * N
-        self._scenarios: list[Scenario | None] = [None] * N
-        self._obs = np.zeros((N, len(_OBS)), dtype=np.float32)
-        self._autoreset = np.zeros(N, dtype=bool)
-        self._started = False
-
-    # -- gymnasium API -----------------------------------------------------------------------------
-    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
-        """Reset every env (seeds ``seed + i``, a list of seeds, or None); ``options`` as the single env's.
-
-        ``options["reset_mask"]`` (a bool array of shape ``(num_envs,)``) resets only those envs, as
-        Gymnasium's sync env does.
-        """
-        N = self.num_envs
-        seeds, options, ids = reset_request(seed, options, N)
-        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's envs seed it
-        self._autoreset[ids] = False
-        self._reset_rows(ids, [seeds[i] for i in ids], options)
-        self._started = True
-        infos = self._config_infos(ids)
-        return self._obs.copy(), infos
-
-    def step(self, actions: Any):
-        if not self._started:
-            raise ResetNeeded("call reset() before step()")
-        N = self.num_envs
-        lam = self._actions(actions)
-        resetting = (
-            self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros(N, bool)
-        )
-        ids = np.flatnonzero(~resetting)
-        rewards = np.zeros(N)
-        terminated = np.zeros(N, dtype=bool)
-        truncated = np.zeros(N, dtype=bool)
-        ended: dict[str, Any] = {}
-        if ids.size:
-            rewards[ids], values = self._roll(ids, self._check_lam(lam[ids], ids))
-            terminated[ids] = True
-            truncated[ids] = self.max_episode_steps == 1  # gymnasium's TimeLimit, at its first step
-            ended = self._infos(values, ids)
-        if self.autoreset_mode == AutoresetMode.SAME_STEP:
-            final_obs = np.full(N, None, dtype=object)
-            for i in range(N):
-                final_obs[i] = self._obs[i].copy()
-            self._reset_rows(ids, [None] * ids.size, {})
-            infos = self._config_infos(ids)
-            infos["final_obs"], infos["_final_obs"] = final_obs, terminated.copy()
-            infos["final_info"], infos["_final_info"] = ended, terminated.copy()
-        else:
-            back = np.flatnonzero(resetting)
-            if back.size:
-                self._reset_rows(back, [None] * back.size, {})
-            infos = {**ended, **self._config_infos(np.arange(N))}
-            self._autoreset = terminated | truncated
-        return self._obs.copy(), rewards, terminated, truncated, infos
 
     def evaluate(
         self, lams: Sequence[float] | np.ndarray, *, record_paths: bool = True
@@ -608,21 +531,9 @@ class LambdaTuningVectorEnv(VectorEnv):
         and the :class:`~vo_gym.core.planner.BatchResult` of the ``num_envs * K`` rows (env ``i``'s lam ``k``
         is row ``i * K + k``). The episodes go on: nothing is reset or ended.
         """
-        if not self._started:
-            raise ResetNeeded("call reset() before evaluate()")
-        N = self.num_envs
-        try:
-            arr = np.asarray(lams, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"lams must be an array of shape ({N},) or ({N}, K), got {lams!r}") from exc
-        if arr.ndim not in (1, 2) or arr.shape[0] != N or arr.size == 0 or not np.all(np.isfinite(arr)):
-            raise ValueError(
-                f"lams must be finite numbers of shape ({N},) or ({N}, K), got shape {arr.shape}"
-            )
-        K = 1 if arr.ndim == 1 else arr.shape[1]
-        rows = np.repeat(np.arange(N), K)
+        arr, rows = self._evaluation(lams)
         res = self._rollout(rows, np.clip(arr.reshape(-1), 0.0, 1.0), bool(record_paths))
-        return self._rewards(res).reshape(N, K), res
+        return self._rewards(res).reshape(self.num_envs, -1), res
 
     @classmethod
     def default_config(cls) -> LambdaTuningConfig:
@@ -634,13 +545,10 @@ class LambdaTuningVectorEnv(VectorEnv):
         """Each env's robot in its current episode."""
         return list(self._robots)
 
-    @property
-    def scenarios(self) -> list[Scenario | None]:
-        """Each env's scenario in its current episode."""
-        return list(self._scenarios)
-
     # -- internals ---------------------------------------------------------------------------------
-    def _reset_rows(self, ids: np.ndarray, seeds: Sequence[int | None], options: dict[str, Any]) -> None:
+    def _reset_rows(
+        self, ids: np.ndarray, seeds: Sequence[int | None], options: dict[str, Any] | None
+    ) -> None:
         """New episodes for the envs ``ids``, each drawn from its own generator as the single env draws them.
 
         A generator is made from its seed when it is first drawn from (the same state as made at once).
@@ -665,23 +573,6 @@ class LambdaTuningVectorEnv(VectorEnv):
             self._obs[ids] = observe(cfg.field, scs, robots)
         self._started = True
 
-    def _actions(self, actions: Any) -> np.ndarray:
-        N = self.num_envs
-        a = real_array("actions", actions, what=f"lam per env, an array of shape ({N}, 1)")
-        if a.shape not in ((N, 1), (N,)):
-            raise ValueError(f"actions must be lam per env, of shape ({N}, 1), got shape {a.shape}")
-        return a.reshape(N)
-
-    @staticmethod
-    def _check_lam(lam: np.ndarray, ids: np.ndarray) -> np.ndarray:
-        bad = ~np.isfinite(lam)
-        if bad.any():
-            j = int(np.argmax(bad))
-            raise ValueError(
-                f"action must be a finite lam in [0, 1], got {float(lam[j])!r} (env {int(ids[j])})"
-            )
-        return np.clip(lam, 0.0, 1.0)
-
     def _rollout(self, rows: np.ndarray, lam: np.ndarray, record: bool) -> BatchResult:
         cfg = self.config
         return rollout_batch(
@@ -692,8 +583,8 @@ class LambdaTuningVectorEnv(VectorEnv):
     def _rewards(self, res: BatchResult) -> np.ndarray:
         return -penalised_fitness(res, self.config.failure_penalty, self.config.collisions)
 
-    def _roll(self, ids: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
-        """Roll out the episodes of the envs ``ids``: their rewards and info values (arrays over ``ids``)."""
+    def _play(self, ids: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+        """Roll out the episodes of the envs ``ids``: their rewards and the step's infos."""
         cfg = self.config
         res = self._rollout(ids, lam, cfg.record_path)
         ok = acceptable(res, cfg.collisions)
@@ -706,14 +597,14 @@ class LambdaTuningVectorEnv(VectorEnv):
         }  # fmt: skip
         if cfg.record_path:
             values["path"] = [tuple(map(tuple, res.path(j).tolist())) for j in range(len(res))]
-        return self._rewards(res), values
+        return self._rewards(res), self._infos(values, ids)
 
     def _infos(self, values: dict[str, Any], ids: np.ndarray) -> dict[str, Any]:
         """The infos of the episodes that ended at ``ids`` (the single env's, stacked with their masks)."""
         N = self.num_envs
         mask = np.zeros(N, dtype=bool)
         mask[ids] = True
-        infos = self._config_infos(ids)
+        infos = self._reset_infos(ids)
         for key, kind in _STEP_INFO:
             arr = np.zeros(N, dtype=kind)
             arr[ids] = values[key]
@@ -725,7 +616,7 @@ class LambdaTuningVectorEnv(VectorEnv):
             infos["path"], infos["_path"] = path, mask.copy()
         return infos
 
-    def _config_infos(self, ids: np.ndarray) -> dict[str, Any]:
+    def _reset_infos(self, ids: np.ndarray) -> dict[str, Any]:
         """The reset infos (each env's configuration and scenario name) of the envs ``ids``."""
         N = self.num_envs
         mask = np.zeros(N, dtype=bool)

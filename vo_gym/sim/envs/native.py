@@ -1,16 +1,20 @@
-"""What the native vector envs (``LambdaTuningVectorEnv``, ``VirtualObstacleVectorEnv``) share: the checks of
-their own arguments (their configuration is :mod:`vo_gym.sim.envs.config`'s) and the seed each env gets at a
-reset."""
+"""What the native vector envs share: their constructor (:class:`NativeVectorEnv`, the arguments
+``gym.make_vec`` passes to a ``vector_entry_point``; their configuration is :mod:`vo_gym.sim.envs.config`'s),
+the seed each env gets at a reset, and the episode loop of the one-step ones (:class:`OneStepVectorEnv`,
+``LambdaTuning-v0``'s and ``SceneLambda-v0``'s: one λ per episode)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from gymnasium.vector import AutoresetMode
+from gymnasium.error import ResetNeeded
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 
-from vo_gym.core.config import check_real
+from vo_gym.core.config import check_real, real_array
+from vo_gym.sim.envs.config import make_config
 
 
 def check_vector_arguments(num_envs: Any, autoreset_mode: Any) -> tuple[float, AutoresetMode]:
@@ -40,33 +44,6 @@ def check_time_limit(max_episode_steps: Any) -> int | None:
     if max_episode_steps is None:
         return None
     return int(check_real("max_episode_steps", max_episode_steps, positive=True, integer=True))
-
-
-def start_native(
-    env: Any,
-    config_cls: type,
-    config: Any,
-    kwargs: Mapping[str, Any],
-    num_envs: Any,
-    autoreset_mode: Any,
-    max_episode_steps: Any,
-    render_mode: Any,
-) -> int:
-    """The common start of a native vector env's ``__init__``: the vector arguments checked, the
-    configuration made (``config_cls``, from ``env.default_config()``, ``config`` and ``kwargs``), and
-    ``config``, ``max_episode_steps``, ``num_envs``, ``autoreset_mode``, ``metadata`` and ``render_mode`` set
-    on ``env``. Returns ``num_envs``."""
-    from vo_gym.sim.envs.config import make_config
-
-    n_envs, mode = check_vector_arguments(num_envs, autoreset_mode)
-    refuse_render_mode(render_mode)
-    env.config = make_config(config_cls, env.default_config(), config, kwargs, type(env).__name__)
-    env.max_episode_steps = check_time_limit(max_episode_steps)
-    env.num_envs = int(n_envs)
-    env.autoreset_mode = mode
-    env.metadata = {**type(env).metadata, "autoreset_mode": mode}
-    env.render_mode = None
-    return env.num_envs
 
 
 def reset_request(
@@ -101,3 +78,186 @@ def vector_seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | 
     if isinstance(seed, Sequence) and not isinstance(seed, str) and len(seed) == n:
         return list(seed)
     raise ValueError(f"seed must be None, an int or a list of {n} seeds, got {seed!r}")
+
+
+def lam_grid(lams: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The λ of an ``evaluate`` over ``n`` rows (envs or scenes), checked: finite numbers of shape ``(n,)``
+    (one per row) or ``(n, K)`` (K per row). Returns them as a float64 array of that shape and the row of
+    each of them, flattened (row ``i``'s λ ``k`` is entry ``i * K + k``)."""
+    try:
+        arr = np.asarray(lams, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"lams must be an array of shape ({n},) or ({n}, K), got {lams!r}") from exc
+    if arr.ndim not in (1, 2) or arr.shape[0] != n or arr.size == 0 or not np.all(np.isfinite(arr)):
+        raise ValueError(f"lams must be finite numbers of shape ({n},) or ({n}, K), got shape {arr.shape}")
+    k = 1 if arr.ndim == 1 else arr.shape[1]
+    return arr, np.repeat(np.arange(n), k)
+
+
+class NativeVectorEnv(VectorEnv):
+    """A native vector env: N envs of one configuration computed together (not N single envs).
+
+    The constructor takes what ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point",
+    **kwargs)`` passes: the vector arguments are checked, the configuration is made (the class of
+    ``default_config()``, from it, ``config`` and ``kwargs``, as the single env makes it) and ``config``,
+    ``max_episode_steps``, ``num_envs``, ``autoreset_mode``, ``metadata`` and ``render_mode`` are set; then
+    :meth:`_setup` (the subclass's) makes the spaces and the state. Rendering is refused.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        config: Any = None,
+        **kwargs: Any,
+    ) -> None:
+        n_envs, mode = check_vector_arguments(num_envs, autoreset_mode)
+        refuse_render_mode(render_mode)
+        base = self.default_config()
+        self.config = make_config(type(base), base, config, kwargs, type(self).__name__)
+        self.max_episode_steps = check_time_limit(max_episode_steps)
+        self.num_envs = int(n_envs)
+        self.autoreset_mode = mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
+        self.render_mode = None
+        self._setup()
+
+    @classmethod
+    def default_config(cls) -> Any:
+        """The configuration the env starts from (the single env's ``default_config()``)."""
+        raise NotImplementedError
+
+    def _setup(self) -> None:
+        """The spaces and the state of ``self.num_envs`` envs of ``self.config``."""
+        raise NotImplementedError
+
+
+class OneStepVectorEnv(NativeVectorEnv):
+    """A native vector env of one-step episodes: the action is one λ per env, a step ends every episode.
+
+    It behaves as N single envs in a ``gymnasium.vector.SyncVectorEnv``: ``reset`` (seeds ``seed + i``, a
+    list of seeds or None; ``options["reset_mask"]`` resets only those envs), ``step`` with both autoreset
+    modes (next-step: a step after the episodes end starts new ones, its actions ignored and its rewards 0;
+    same-step: the new episodes' observations at once, the ended ones' in ``info["final_obs"]`` and
+    ``info["final_info"]``) and gymnasium's ``TimeLimit`` (``max_episode_steps=1`` truncates every episode).
+
+    A subclass's :meth:`_setup` calls :meth:`_start` with its spaces, and it gives
+    :meth:`_reset_rows` (new episodes for some envs), :meth:`_play` (their rewards and infos for λ),
+    :meth:`_reset_infos` and, where a reset's options need a check of their own, :meth:`_reset_options`.
+    """
+
+    def _start(self, observation_space: Any, action_space: Any) -> None:
+        """The spaces, and the state every one-step env keeps: each env's generator, scenario, observation,
+        whether it autoresets at the next step."""
+        N = self.num_envs
+        self.single_observation_space, self.single_action_space = observation_space, action_space
+        self.observation_space = batch_space(observation_space, N)
+        self.action_space = batch_space(action_space, N)
+        self._rngs: list[np.random.Generator | None] = [None] * N
+        self._scenarios: list[Any] = [None] * N
+        self._obs = np.zeros((N,) + observation_space.shape, dtype=np.float32)
+        self._autoreset = np.zeros(N, dtype=bool)
+        self._started = False
+
+    @property
+    def scenarios(self) -> list[Any]:
+        """Each env's scenario in its current episode (a :class:`~vo_gym.core.scenarios.Scenario`, or None
+        before its first reset)."""
+        return list(self._scenarios)
+
+    # -- gymnasium API -----------------------------------------------------------------------------
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset every env (seeds ``seed + i``, a list of seeds, or None); ``options`` as the single env's,
+        and ``options["reset_mask"]`` (a bool array of shape ``(num_envs,)``) resets only those envs, as
+        Gymnasium's sync env does."""
+        seeds, options, ids = reset_request(seed, options, self.num_envs)
+        options = self._reset_options(options, [seeds[i] for i in ids])
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's envs seed it
+        self._started = False  # until every env has its episode
+        self._autoreset[ids] = False
+        self._reset_rows(ids, [seeds[i] for i in ids], options)
+        self._started = True
+        return self._obs.copy(), self._reset_infos(ids)
+
+    def step(self, actions: Any):
+        if not self._started:
+            raise ResetNeeded("call reset() before step()")
+        N = self.num_envs
+        lam = self._actions(actions)
+        resetting = (
+            self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros(N, bool)
+        )
+        ids = np.flatnonzero(~resetting)
+        rewards = np.zeros(N)
+        terminated = np.zeros(N, dtype=bool)
+        truncated = np.zeros(N, dtype=bool)
+        ended: dict[str, Any] = {}
+        if ids.size:
+            rewards[ids], ended = self._play(ids, self._check_lam(lam[ids], ids))
+            terminated[ids] = True
+            truncated[ids] = self.max_episode_steps == 1  # gymnasium's TimeLimit, at its first step
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            final_obs = np.full(N, None, dtype=object)
+            for i in range(N):
+                final_obs[i] = self._obs[i].copy()
+            self._reset_rows(ids, [None] * ids.size, None)
+            infos = self._reset_infos(ids)
+            infos["final_obs"], infos["_final_obs"] = final_obs, terminated.copy()
+            infos["final_info"], infos["_final_info"] = ended, terminated.copy()
+        else:
+            back = np.flatnonzero(resetting)
+            if back.size:
+                self._reset_rows(back, [None] * back.size, None)
+            infos = {**ended, **self._reset_infos(np.arange(N))}
+            self._autoreset = terminated | truncated
+        return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def _evaluation(self, lams: Any) -> tuple[np.ndarray, np.ndarray]:
+        """An ``evaluate``'s λ checked (:func:`lam_grid` over the envs) once the envs have episodes."""
+        if not self._started:
+            raise ResetNeeded("call reset() before evaluate()")
+        return lam_grid(lams, self.num_envs)
+
+    # -- what a subclass gives ---------------------------------------------------------------------
+    def _reset_options(self, options: dict[str, Any], seeds: Sequence[int | None]) -> Any:
+        """A reset's options (without ``reset_mask``) checked, as :meth:`_reset_rows` takes them, with the
+        seeds of the envs it resets; by default as they are."""
+        return options
+
+    def _reset_rows(self, ids: np.ndarray, seeds: Sequence[int | None], options: Any) -> None:
+        """New episodes for the envs ``ids`` (a seed each, or None: drawn from its generator); ``options``
+        None at an autoreset."""
+        raise NotImplementedError
+
+    def _play(self, ids: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+        """The episodes of the envs ``ids`` played with ``lam`` (finite, in [0, 1]): their rewards and the
+        step's infos (the single env's, stacked with their ``_key`` masks, the reset's among them)."""
+        raise NotImplementedError
+
+    def _reset_infos(self, ids: np.ndarray) -> dict[str, Any]:
+        """The infos of a reset of the envs ``ids``, stacked with their ``_key`` masks."""
+        raise NotImplementedError
+
+    # -- internals ---------------------------------------------------------------------------------
+    def _actions(self, actions: Any) -> np.ndarray:
+        N = self.num_envs
+        a = real_array("actions", actions, what=f"lam per env, an array of shape ({N}, 1)")
+        if a.shape not in ((N, 1), (N,)):
+            raise ValueError(f"actions must be lam per env, of shape ({N}, 1), got shape {a.shape}")
+        return a.reshape(N)
+
+    @staticmethod
+    def _check_lam(lam: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        bad = ~np.isfinite(lam)
+        if bad.any():
+            j = int(np.argmax(bad))
+            raise ValueError(
+                f"action must be a finite lam in [0, 1], got {float(lam[j])!r} (env {int(ids[j])})"
+            )
+        return np.clip(lam, 0.0, 1.0)

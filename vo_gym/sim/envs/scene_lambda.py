@@ -48,8 +48,6 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 
 from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, acceptable, failure_score, penalised_fitness
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
@@ -57,7 +55,7 @@ from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.planner import rollout_batch
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.config import FrozenMapping, VirtualObstacleConfig, make_config
-from vo_gym.sim.envs.native import reset_request, start_native
+from vo_gym.sim.envs.native import OneStepVectorEnv, lam_grid
 from vo_gym.sim.guide import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, path_for
 
 __all__ = [
@@ -507,22 +505,12 @@ class SceneBatch:
     def evaluate(self, lams: Any, *, record_paths: bool = False) -> SceneOutcome:
         """The paths of λ on every scene: ``lams`` of shape ``(B,)`` (one per scene) or ``(B, K)`` (K per
         scene, the outcome's shape); clipped to [0, 1]."""
-        B = len(self)
-        try:
-            arr = np.asarray(lams, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"lams must be an array of shape ({B},) or ({B}, K), got {lams!r}") from exc
-        if arr.ndim not in (1, 2) or arr.shape[0] != B or arr.size == 0 or not np.all(np.isfinite(arr)):
-            raise ValueError(
-                f"lams must be finite numbers of shape ({B},) or ({B}, K), got shape {arr.shape}"
-            )
-        K = 1 if arr.ndim == 1 else arr.shape[1]
-        rows = np.repeat(np.arange(B), K)
+        arr, rows = lam_grid(lams, len(self))
         res = roll_scenes(
             self.config, self._worlds, [self.scenarios[i] for i in rows], [self.seeds[i] for i in rows],
             [self.options[i] for i in rows], arr.reshape(-1), record_paths,
         )  # fmt: skip
-        return res if arr.ndim == 1 else res.reshape(B, K)
+        return res if arr.ndim == 1 else res.reshape(*arr.shape)
 
 
 # -- the envs -------------------------------------------------------------------------------------------
@@ -714,7 +702,7 @@ def _step_info(res: SceneOutcome, j: int) -> dict[str, Any]:
     return out
 
 
-class SceneLambdaVectorEnv(VectorEnv):
+class SceneLambdaVectorEnv(OneStepVectorEnv):
     """``num_envs`` SceneLambda envs whose episodes are rolled out together.
 
     ``gym.make_vec("vo_gym/SceneLambda-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)``
@@ -726,63 +714,27 @@ class SceneLambdaVectorEnv(VectorEnv):
     out at every step; :meth:`evaluate` scores several λ on every env's scene without ending the episodes.
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
-
-    def __init__(
-        self,
-        num_envs: int = 1,
-        *,
-        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-        max_episode_steps: int | None = None,
-        render_mode: str | None = None,
-        config: SceneLambdaConfig | Mapping[str, Any] | None = None,
-        **kwargs: Any,
-    ) -> None:
-        N = start_native(
-            self, SceneLambdaConfig, config, kwargs, num_envs, autoreset_mode, max_episode_steps, render_mode
-        )
-        self.single_observation_space = self.config.observation_space()
-        self.single_action_space = self.config.action_space()
-        self.observation_space = batch_space(self.single_observation_space, N)
-        self.action_space = batch_space(self.single_action_space, N)
+    def _setup(self) -> None:
+        self._start(self.config.observation_space(), self.config.action_space())
+        N = self.num_envs
         self._worlds = _Worlds(self.config.world)
-        self._rngs: list[np.random.Generator | None] = [None] * N
         self._seeds: list[int] = [0] * N  # each env's scene seed
         self._options: list[dict[str, Any] | None] = [None] * N
-        self._scenarios: list[Scenario | None] = [None] * N
-        self._obs = np.zeros((N,) + self.single_observation_space.shape, dtype=np.float32)
-        self._autoreset = np.zeros(N, dtype=bool)
-        self._started = False
 
     @classmethod
     def default_config(cls) -> SceneLambdaConfig:
         return SceneLambdaConfig()
 
     @property
-    def scenarios(self) -> list[Scenario | None]:
-        """Each env's scene."""
-        return list(self._scenarios)
-
-    @property
     def scene_seeds(self) -> list[int]:
         return list(self._seeds)
 
-    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
-        """Reset every env (seeds ``seed + i``, a list of seeds, or None); ``options`` as the single env's,
-        and ``options["reset_mask"]`` (a bool array of shape ``(num_envs,)``) resets only those envs."""
-        N = self.num_envs
-        seeds, options, ids = reset_request(seed, options, N)
+    def _reset_options(self, options: dict[str, Any], seeds: Sequence[int | None]) -> dict[str, Any] | None:
         opts = _check_options(options)
-        for i in ids.tolist():
-            if seeds[i] is not None:
-                _check_seed(seeds[i], "seed")
-        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            super().reset(seed=int(seed))
-        self._started = False
-        self._autoreset[ids] = False
-        self._reset_rows(ids, [seeds[i] for i in ids], opts)
-        self._started = True
-        return self._obs.copy(), self._reset_infos(ids)
+        for s in seeds:
+            if s is not None:
+                _check_seed(s, "seed")
+        return opts
 
     def _reset_rows(self, ids: np.ndarray, seeds: Sequence[int | None], opts: dict[str, Any] | None) -> None:
         """New episodes for the envs ``ids``: each one's scene seed (its seed, or drawn from its generator),
@@ -803,83 +755,23 @@ class SceneLambdaVectorEnv(VectorEnv):
         for j, i in enumerate(ids.tolist()):
             self._seeds[i], self._options[i], self._scenarios[i] = ks[j], opts, batch.scenarios[j]
 
-    def step(self, actions: Any):
-        if not self._started:
-            raise ResetNeeded("call reset() before step()")
-        N = self.num_envs
-        lam = self._actions(actions)
-        resetting = (
-            self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros(N, bool)
-        )
-        ids = np.flatnonzero(~resetting)
-        rewards = np.zeros(N)
-        terminated = np.zeros(N, dtype=bool)
-        truncated = np.zeros(N, dtype=bool)
-        ended: dict[str, Any] = {}
-        if ids.size:
-            bad = ~np.isfinite(lam[ids])
-            if bad.any():
-                j = int(np.argmax(bad))
-                raise ValueError(
-                    f"action must be a finite lam in [0, 1], got {float(lam[ids][j])!r} (env {int(ids[j])})"
-                )
-            res = self._roll(ids, lam[ids], self.config.record_path)
-            rewards[ids] = -res.score
-            terminated[ids] = True
-            truncated[ids] = self.max_episode_steps == 1
-            ended = self._step_infos(res, ids)
-        if self.autoreset_mode == AutoresetMode.SAME_STEP:
-            final_obs = np.full(N, None, dtype=object)
-            for i in range(N):
-                final_obs[i] = self._obs[i].copy()
-            self._reset_rows(ids, [None] * ids.size, None)
-            infos = self._reset_infos(ids)
-            infos["final_obs"], infos["_final_obs"] = final_obs, terminated.copy()
-            infos["final_info"], infos["_final_info"] = ended, terminated.copy()
-        else:
-            back = np.flatnonzero(resetting)
-            self._reset_rows(back, [None] * back.size, None)
-            infos = {**ended, **self._reset_infos(np.arange(N))}
-            self._autoreset = terminated | truncated
-        return self._obs.copy(), rewards, terminated, truncated, infos
-
     def evaluate(self, lams: Any, *, record_paths: bool = False) -> tuple[np.ndarray, SceneOutcome]:
         """Rewards of several λ on each env's current scene, ``lams`` of shape ``(num_envs,)`` or
         ``(num_envs, K)``, and their :class:`SceneOutcome` (of the same shape); nothing is reset or ended."""
-        if not self._started:
-            raise ResetNeeded("call reset() before evaluate()")
-        N = self.num_envs
-        try:
-            arr = np.asarray(lams, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"lams must be an array of shape ({N},) or ({N}, K), got {lams!r}") from exc
-        if arr.ndim not in (1, 2) or arr.shape[0] != N or arr.size == 0 or not np.all(np.isfinite(arr)):
-            raise ValueError(
-                f"lams must be finite numbers of shape ({N},) or ({N}, K), got shape {arr.shape}"
-            )
-        K = 1 if arr.ndim == 1 else arr.shape[1]
-        rows = np.repeat(np.arange(N), K)
+        arr, rows = self._evaluation(lams)
         res = self._roll(rows, arr.reshape(-1), record_paths)
         return -res.score.reshape(arr.shape), res.reshape(*arr.shape)
 
     # -- internals ---------------------------------------------------------------------------------
-    def _actions(self, actions: Any) -> np.ndarray:
-        N = self.num_envs
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(
-                f"actions must be lam per env, an array of shape ({N}, 1), got {actions!r}"
-            ) from exc
-        if a.shape not in ((N, 1), (N,)):
-            raise ValueError(f"actions must be lam per env, of shape ({N}, 1), got shape {a.shape}")
-        return a.reshape(N)
-
     def _roll(self, rows: np.ndarray, lam: np.ndarray, record: bool) -> SceneOutcome:
         return roll_scenes(
             self.config, self._worlds, [self._scenarios[i] for i in rows], [self._seeds[i] for i in rows],
             [self._options[i] for i in rows], lam, record,
         )  # fmt: skip
+
+    def _play(self, ids: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+        res = self._roll(ids, lam, self.config.record_path)
+        return -res.score, self._step_infos(res, ids)
 
     def _reset_infos(self, ids: np.ndarray) -> dict[str, Any]:
         N = self.num_envs

@@ -35,12 +35,12 @@ scenarios come from :func:`vo_gym.core.generators.random_scenario`, one per robo
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from gymnasium.utils import seeding
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from vo_gym.core.clearance import ScenarioClearance
@@ -52,8 +52,8 @@ from vo_gym.core.forces import direction_xy, lambda_weights
 from vo_gym.core.geometry import outside_box, segment_hits_circle
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.dwa_fast import dwa_fast
-from vo_gym.sim.envs.config import ScenarioSet, VirtualObstacleConfig, check_start, make_config
-from vo_gym.sim.envs.native import check_time_limit, check_vector_arguments, refuse_render_mode, vector_seeds
+from vo_gym.sim.envs.config import ScenarioSet, VirtualObstacleConfig, check_start
+from vo_gym.sim.envs.native import NativeVectorEnv, vector_seeds
 from vo_gym.sim.guide import PathAtlas, lookahead_batch, path_for
 from vo_gym.sim.index import IndexAtlas, index_for, swept_hits, uses_index
 from vo_gym.sim.sensing import Lidar, exact_directions_batch, exact_geometry_batch, sense_indexed
@@ -67,7 +67,7 @@ _TWO_PI = 2.0 * math.pi
 _WORLDS_KEPT = 512
 
 
-class VirtualObstacleVectorEnv(VectorEnv):
+class VirtualObstacleVectorEnv(NativeVectorEnv):
     """``num_envs`` VirtualObstacle envs stepped together as arrays (see the module's docstring).
 
     Args:
@@ -80,27 +80,12 @@ class VirtualObstacleVectorEnv(VectorEnv):
             takes it (:class:`~vo_gym.sim.envs.config.VirtualObstacleConfig`).
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
-
     #: metres: a move that comes this close to touching is handed to pymunk (see the module's docstring)
     CONTACT_TOLERANCE = 1e-7
 
-    def __init__(
-        self,
-        num_envs: int = 1,
-        *,
-        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-        max_episode_steps: int | None = None,
-        render_mode: str | None = None,
-        config: VirtualObstacleConfig | Mapping[str, Any] | None = None,
-        **kwargs: Any,
-    ):
+    def _setup(self) -> None:
         # -- configuration
-        n_envs, mode = check_vector_arguments(num_envs, autoreset_mode)
-        refuse_render_mode(render_mode)
-        self.config = cfg = make_config(
-            VirtualObstacleConfig, self.default_config(), config, kwargs, type(self).__name__
-        )
+        cfg = self.config
         if not cfg.terminate_on_collision:
             raise ValueError(
                 "terminate_on_collision=False is not supported by the native vector env (pymunk resolves "
@@ -111,11 +96,6 @@ class VirtualObstacleVectorEnv(VectorEnv):
                 "loops (waypoint loops of moving obstacles) are not supported by the native vector env: use "
                 "gym.make_vec(..., vectorization_mode='sync')"
             )
-        self.max_episode_steps = check_time_limit(max_episode_steps)
-        self.num_envs = int(n_envs)
-        self.autoreset_mode = mode
-        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        self.render_mode = None
         self.robot = cfg.robot
 
         # -- spaces
