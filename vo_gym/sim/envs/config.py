@@ -241,6 +241,20 @@ def make_config(
     return dataclasses.replace(cfg, **changes) if changes else cfg
 
 
+def check_reset_options(options: Any) -> None:
+    """A reset's ``options`` (VirtualObstacle-v0's, SceneLambda-v0's) checked: None, or a dict of
+    ``"scenario"`` (and ``"scenario_options"`` for a map); the values are checked where they are used."""
+    if options is None:
+        return
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options must be a dict or None, got {options!r}")
+    unknown = sorted(set(options) - {"scenario", "scenario_options"})
+    if unknown:
+        raise ValueError(
+            f"reset options: unknown key(s) {unknown}; expected 'scenario' (and 'scenario_options' for a map)"
+        )
+
+
 # -- VirtualObstacle-v0 ----------------------------------------------------------------------------------
 
 
@@ -347,13 +361,9 @@ class VirtualObstacleConfig:
         if self.sensing not in ("lidar", "exact"):
             raise ValueError(f"sensing must be 'lidar' or 'exact', got {self.sensing!r}")
         if self.lam is not None:
-            _set(self, "lam", check_real("lam", self.lam, nonnegative=True))
-            if self.lam > self.MAX_LAM:
-                raise ValueError(
-                    f"lam must be <= {self.MAX_LAM:g} (VirtualObstacleConfig.MAX_LAM: the observation holds "
-                    f"lam as a float32), got {self.lam!r}; to go beyond, raise "
-                    "vo_gym.sim.envs.config.VirtualObstacleConfig.MAX_LAM"
-                )
+            lam = check_real("lam", self.lam, nonnegative=True)
+            self._cap("lam", lam, "MAX_LAM", ": the observation holds lam as a float32")
+            _set(self, "lam", lam)
         _set(self, "virtual_obstacle", _flag("virtual_obstacle", self.virtual_obstacle))
         # the classic APF: no lam at all, the action is ignored
         # (DWA: likewise, lam plays no part)
@@ -391,7 +401,7 @@ class VirtualObstacleConfig:
         if isinstance(self.scenario, list):
             _set(self, "scenario", tuple(self.scenario))  # (a frozen configuration: hashable, immutable)
         _set(self, "scenario_spec", self.check_scenario(self.scenario, "scenario", opts))
-        lb = self._count("lidar_beams", self.lidar_beams, self.MAX_LIDAR_BEAMS, "MAX_LIDAR_BEAMS")
+        lb = self._count("lidar_beams", "MAX_LIDAR_BEAMS")
         if lb == 0 and self.sensing == "lidar":
             raise ValueError("lidar_beams must be >= 4 with sensing='lidar', got 0")
         if 0 < lb < 4:
@@ -416,7 +426,7 @@ class VirtualObstacleConfig:
         _set(
             self,
             "substeps",
-            self._count("substeps", self.substeps, self.MAX_SUBSTEPS, "MAX_SUBSTEPS", positive=True),
+            self._count("substeps", "MAX_SUBSTEPS", positive=True),
         )
         if self.loops is not None and not isinstance(self.loops, Mapping):
             raise ValueError(f"loops must be a dict {{obstacle index: [[x, y], ...]}}, got {self.loops!r}")
@@ -435,9 +445,7 @@ class VirtualObstacleConfig:
             )
         if self.kernel not in Controller.KERNELS:
             raise ValueError(f"kernel must be one of {Controller.KERNELS}, got {self.kernel!r}")
-        size = self._count(
-            "render_size", self.render_size, self.MAX_RENDER_SIZE, "MAX_RENDER_SIZE", positive=True
-        )
+        size = self._count("render_size", "MAX_RENDER_SIZE", positive=True)
         if size < 64:
             raise ValueError(f"render_size must be >= 64 pixels, got {self.render_size!r}")
         _set(self, "render_size", size)
@@ -578,15 +586,20 @@ class VirtualObstacleConfig:
 
             path_for(sc, self.robot)
 
-    def _count(self, name: str, value: Any, cap: int, attr: str, *, positive: bool = False) -> int:
-        """A whole number ``value`` (>= 0, or > 0), refused above ``cap`` (the class attribute ``attr``)."""
-        v = check_real(name, value, positive=positive, nonnegative=not positive, integer=True)
+    def _count(self, name: str, attr: str, *, positive: bool = False) -> int:
+        """The field ``name``, a whole number (>= 0, or > 0) at most the cap ``attr``."""
+        v = check_real(name, getattr(self, name), positive=positive, nonnegative=not positive, integer=True)
+        self._cap(name, v, attr)
+        return int(v)
+
+    def _cap(self, name: str, v: float, attr: str, why: str = "") -> None:
+        """Refuse the value ``v`` of the field ``name`` above the cap ``attr`` (a class attribute)."""
+        cap, value = getattr(self, attr), getattr(self, name)
         if v > cap:
             raise ValueError(
-                f"{name} must be <= {cap:g} (VirtualObstacleConfig.{attr}), got {value!r}; to go beyond, "
-                f"raise VirtualObstacleConfig.{attr}"
+                f"{name} must be <= {cap:g} (VirtualObstacleConfig.{attr}{why}), got {value!r}; "
+                f"to go beyond, raise vo_gym.sim.envs.config.VirtualObstacleConfig.{attr}"
             )
-        return int(v)
 
     # -- what the envs need --------------------------------------------------------------------------
     def check_scenario(
@@ -693,14 +706,7 @@ class VirtualObstacleConfig:
         ``options["scenario_options"]`` for a map), else the configuration's own."""
         spec = self.scenario_spec
         if options:
-            if not isinstance(options, Mapping):
-                raise ValueError(f"options must be a dict, got {options!r}")
-            unknown = sorted(set(options) - {"scenario", "scenario_options"})
-            if unknown:
-                raise ValueError(
-                    f"reset options: unknown key(s) {unknown}; expected 'scenario' (and 'scenario_options' "
-                    "for a map)"
-                )
+            check_reset_options(options)
             opts = options.get("scenario_options")
             if opts is not None and not (isinstance(opts, Mapping) and _is_map(options.get("scenario"))):
                 raise ValueError(

@@ -54,7 +54,7 @@ from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotC
 from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.planner import rollout_batch
 from vo_gym.core.scenarios import Scenario
-from vo_gym.sim.envs.config import FrozenMapping, VirtualObstacleConfig, make_config
+from vo_gym.sim.envs.config import FrozenMapping, VirtualObstacleConfig, check_reset_options, make_config
 from vo_gym.sim.envs.native import OneStepVectorEnv, lam_grid
 from vo_gym.sim.guide import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, path_for
 
@@ -81,6 +81,12 @@ ROBOT_SCALE: tuple[float, float, float] = (1.0, 0.5, 0.5)
 MOVING_CHUNK = 1024
 
 _MOVING_SENSING = ("lidar", "exact")
+#: The fields of SceneLambdaConfig that are VirtualObstacle-v0's, given to :attr:`SceneLambdaConfig.world`
+#: as they are and read back from it, checked.
+_WORLD_FIELDS = (
+    "scenario", "diameter", "step", "margin", "n_obstacles", "field", "fitness", "planner", "lidar_range",
+    "max_goal_distance", "guide", "lookahead", "lookahead_search",
+)  # fmt: skip
 _TWO_PI = 2.0 * math.pi
 
 
@@ -144,29 +150,14 @@ class SceneLambdaConfig:
         _set(self, "collision_blind", _flag("collision_blind", self.collision_blind))
         _set(self, "record_path", _flag("record_path", self.record_path))
         world = VirtualObstacleConfig(
-            scenario=self.scenario,
-            diameter=self.diameter,
-            step=self.step,
-            margin=self.margin,
-            sensing=self.moving_sensing,
-            n_obstacles=self.n_obstacles,
+            **{name: getattr(self, name) for name in _WORLD_FIELDS},
             scenario_options=self.scenario_options,
-            field=self.field,
-            fitness=self.fitness,
-            planner=self.planner,
+            sensing=self.moving_sensing,
             lidar_beams=int(beams),
-            lidar_range=self.lidar_range,
-            max_goal_distance=self.max_goal_distance,
-            guide=self.guide,
-            lookahead=self.lookahead,
-            lookahead_search=self.lookahead_search,
         )
         _set(self, "world", world)
         _set(self, "robot", world.robot)
-        for name in (
-            "scenario", "diameter", "step", "margin", "n_obstacles", "lidar_beams", "lidar_range",
-            "max_goal_distance", "field", "fitness", "planner", "lookahead", "lookahead_search",
-        ):  # fmt: skip
+        for name in (*_WORLD_FIELDS, "lidar_beams"):
             _set(self, name, getattr(world, name))
         if self.scenario_options is not None:
             _set(self, "scenario_options", FrozenMapping(self.scenario_options))
@@ -263,15 +254,7 @@ def observe_scenes(config: SceneLambdaConfig, raw: np.ndarray, scenarios: Sequen
 
 
 def _check_options(options: Any) -> dict[str, Any] | None:
-    if options is None:
-        return None
-    if not isinstance(options, Mapping):
-        raise ValueError(f"options must be a dict or None, got {options!r}")
-    unknown = sorted(set(options) - {"scenario", "scenario_options"})
-    if unknown:
-        raise ValueError(
-            f"reset options: unknown key(s) {unknown}; expected 'scenario' (and 'scenario_options' for a map)"
-        )
+    check_reset_options(options)
     return dict(options) if options else None
 
 
