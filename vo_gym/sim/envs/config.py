@@ -949,6 +949,11 @@ class LambdaTuningConfig:
             robot = RobotConfig(diameter=d, step=s, margin=m)
         return robot, self._draw_scenario(rng, options.get("scenario"), robot.radius)
 
+    def planning(self) -> dict[str, Any]:
+        """How an episode's path is planned and scored: the keyword arguments ``field``, ``fitness`` and
+        ``planner`` of :func:`vo_gym.core.planner.rollout` and :func:`~vo_gym.core.planner.rollout_batch`."""
+        return {"field": self.field, "fitness": self.fitness, "planner": self.planner}
+
     def draws_nothing(self, options: Mapping[str, Any] | None) -> bool:
         """Whether :meth:`draw_episode` with ``options`` draws nothing from the generator: a fixed episode."""
         options = options or {}

@@ -421,16 +421,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _rollout(self, lam: np.ndarray, record: bool) -> RolloutResult:
         assert self.robot is not None and self.scenario is not None
-        cfg = self.config
-        return rollout(
-            self.scenario,
-            self.robot,
-            lam,
-            field=cfg.field,
-            fitness=cfg.fitness,
-            planner=cfg.planner,
-            record_paths=record,
-        )
+        return rollout(self.scenario, self.robot, lam, record_paths=record, **self.config.planning())
 
     def _rewards(self, res: RolloutResult) -> np.ndarray:
         return -penalised_fitness(res, self.config.failure_penalty, self.config.collisions)
@@ -574,11 +565,8 @@ class LambdaTuningVectorEnv(OneStepVectorEnv):
         self._started = True
 
     def _rollout(self, rows: np.ndarray, lam: np.ndarray, record: bool) -> BatchResult:
-        cfg = self.config
-        return rollout_batch(
-            [self._scenarios[i] for i in rows], [self._robots[i] for i in rows], lam,
-            field=cfg.field, fitness=cfg.fitness, planner=cfg.planner, record_paths=record,
-        )  # fmt: skip
+        scenarios, robots = [self._scenarios[i] for i in rows], [self._robots[i] for i in rows]
+        return rollout_batch(scenarios, robots, lam, record_paths=record, **self.config.planning())
 
     def _rewards(self, res: BatchResult) -> np.ndarray:
         return -penalised_fitness(res, self.config.failure_penalty, self.config.collisions)
