@@ -11,8 +11,14 @@ import pytest
 
 import vo_gym  # noqa: F401  (registers the envs)
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig
-from vo_gym.sim.envs.config import FrozenMapping, LambdaTuningConfig, VirtualObstacleConfig
+from vo_gym.sim.envs.config import (
+    FrozenMapping,
+    LambdaTuningConfig,
+    VirtualObstacleConfig,
+    check_reset_options,
+)
 from vo_gym.sim.envs.lambda_tuning import LambdaTuningEnv, LambdaTuningVectorEnv
+from vo_gym.sim.envs.native import lam_grid
 from vo_gym.sim.envs.vector import VirtualObstacleVectorEnv
 from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
 
@@ -258,3 +264,55 @@ def test_lambda_tuning_config_is_frozen_and_derives_its_ranges_again():
         and LambdaTuningConfig().collisions == "fail"
     )
     assert pickle.loads(pickle.dumps(cfg)) == cfg
+
+
+def test_lam_grid_gives_the_lams_and_each_ones_row():
+    arr, rows = lam_grid([[0.1, 0.2], [0.3, 0.4]], 2)
+    assert arr.tolist() == [[0.1, 0.2], [0.3, 0.4]] and rows.tolist() == [0, 0, 1, 1]
+    arr, rows = lam_grid((0.5, 0.6, 0.7), 3)
+    assert arr.dtype == np.float64 and arr.tolist() == [0.5, 0.6, 0.7] and rows.tolist() == [0, 1, 2]
+    for bad, match in (
+        ("ab", r"lams must be an array of shape \(2,\) or \(2, K\), got 'ab'"),
+        ([0.1], r"lams must be finite numbers of shape \(2,\) or \(2, K\), got shape \(1,\)"),
+        ([[0.1, np.nan], [0.2, 0.3]], r"finite numbers .* got shape \(2, 2\)"),
+        (np.zeros((2, 0)), r"got shape \(2, 0\)"),
+        (np.zeros((2, 1, 1)), r"got shape \(2, 1, 1\)"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            lam_grid(bad, 2)
+
+
+def test_reset_options_are_none_or_a_dict_of_scenario_and_scenario_options():
+    for ok in (None, {}, {"scenario": "paper-a1"}, {"scenario": "map:x", "scenario_options": {}}):
+        assert check_reset_options(ok) is None
+    with pytest.raises(ValueError, match=r"options must be a dict or None, got \[\('scenario', 1\)\]"):
+        check_reset_options([("scenario", 1)])
+    with pytest.raises(
+        ValueError, match=r"reset options: unknown key\(s\) \['lam', 'speed'\]; expected 'scenario'"
+    ):
+        check_reset_options({"speed": 1, "lam": 2, "scenario": "paper-a1"})
+    env = VirtualObstacleEnv()
+    with pytest.raises(ValueError, match=r"unknown key\(s\) \['speed'\]"):
+        env.reset(options={"speed": 1})
+
+
+def test_caps_are_refused_with_the_cap_and_how_to_raise_it():
+    raise_it = "to go beyond, raise vo_gym.sim.envs.config.VirtualObstacleConfig"
+    with pytest.raises(ValueError) as err:
+        VirtualObstacleConfig(lam=2 * 10**6)
+    assert str(err.value) == (
+        "lam must be <= 1e+06 (VirtualObstacleConfig.MAX_LAM: the observation holds lam as a float32), got "
+        f"2000000; {raise_it}.MAX_LAM"
+    )
+    with pytest.raises(ValueError) as err:
+        VirtualObstacleConfig(substeps=1001)
+    assert str(err.value) == (
+        f"substeps must be <= 1000 (VirtualObstacleConfig.MAX_SUBSTEPS), got 1001; {raise_it}.MAX_SUBSTEPS"
+    )
+    assert VirtualObstacleConfig(lam=10**6, substeps=1000, render_size=4096).lam == 1e6
+
+
+def test_lambda_tuning_plans_with_its_field_fitness_and_planner():
+    field, planner = FieldConfig(eta=2.0), PlannerConfig(max_steps=50)
+    cfg = LambdaTuningConfig(field=field, planner=planner)
+    assert cfg.planning() == {"field": field, "fitness": FitnessConfig(), "planner": planner}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 
@@ -330,8 +331,11 @@ def test_bad_actions_and_calls():
         env.reset(options={"lam": 1})
     v = SceneLambdaVectorEnv(2)
     v.reset(seed=0)
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ValueError, match=r"finite lam in \[0, 1\], got inf \(env 1\)"):
         v.step(np.array([[0.1], [np.inf]]))
+    for bad, match in (([[True], [False]], "a boolean is not a number"), (np.zeros(3), r"shape \(2, 1\)")):
+        with pytest.raises(ValueError, match=match):  # as LambdaTuning-v0's vector env (one check)
+            v.step(bad)
     with pytest.raises(ValueError, match="shape"):
         v.evaluate(np.zeros((3, 2)))
     big = SceneBatch.from_seeds(SceneLambdaConfig(), [0])
@@ -339,3 +343,25 @@ def test_bad_actions_and_calls():
         big.evaluate(np.zeros((1, SceneLambdaConfig.MAX_ROWS + 1)))
     with pytest.raises(ValueError, match="scene seed"):
         SceneBatch.from_seeds(SceneLambdaConfig(), [-1])
+
+
+def test_the_three_native_vector_envs_take_gym_make_vecs_arguments_alike():
+    """One constructor (vo_gym.sim.envs.native.NativeVectorEnv): the same arguments and checks."""
+    from vo_gym.sim.envs.lambda_tuning import LambdaTuningVectorEnv
+    from vo_gym.sim.envs.vector import VirtualObstacleVectorEnv
+
+    for cls in (VirtualObstacleVectorEnv, LambdaTuningVectorEnv, SceneLambdaVectorEnv):
+        env = cls(3, autoreset_mode="SameStep", max_episode_steps=1, config={"n_obstacles": 4})
+        assert (env.num_envs, env.autoreset_mode, env.max_episode_steps) == (3, AutoresetMode.SAME_STEP, 1)
+        assert env.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP and env.render_mode is None
+        assert env.config == dataclasses.replace(cls.default_config(), n_obstacles=4)
+        assert env.observation_space.shape == (3,) + env.single_observation_space.shape
+        for kwargs, match in (
+            ({"num_envs": 0}, "num_envs must be > 0"),
+            ({"autoreset_mode": "Disabled"}, "autoreset_mode must be 'NextStep' or 'SameStep'"),
+            ({"render_mode": "human"}, "render_mode='human' is not supported"),
+            ({"max_episode_steps": 0}, "max_episode_steps must be > 0"),
+            ({"nonsense": 1}, f"{cls.__name__}: unknown argument"),
+        ):
+            with pytest.raises(ValueError, match=match):
+                cls(**kwargs)
