@@ -48,6 +48,18 @@ METHODS = ("grid", "ga", "tpe", "gp", "cma", "nsga2")
 
 
 # -- shared argument groups ------------------------------------------------------------------------
+def add_choice_argument(g, flag: str, choices: tuple[str, ...], *, help: str) -> None:
+    """``flag`` taking one of ``choices``, the first by default, shown as ``a|b|c`` in the help; the value is
+    checked where it is read (:func:`check_choice`), so that a wrong name is the command's one-line error."""
+    g.add_argument(flag, default=choices[0], metavar="|".join(choices), help=help)
+
+
+def check_choice(flag: str, value: str, choices: tuple[str, ...]) -> None:
+    """Refuse a ``value`` of ``flag`` (an :func:`add_choice_argument` option) that is none of ``choices``."""
+    if value not in choices:
+        raise ValueError(f"{flag} must be one of {', '.join(choices)}, got {value!r}")
+
+
 def add_robot_arguments(p: argparse.ArgumentParser, *, required: bool = True) -> None:
     """``--diameter --margin --step`` (metres); required, or defaulting to the paper's first robot."""
     for name, default, what in (
@@ -83,6 +95,11 @@ SCENARIO_HELP = (
     "barn-test, map:depot (map:warehouse, map:tb3_sandbox, map:turtlebot3_world) or a map_server .yaml "
     "file, or a .toml/.json file; repeat for a set"
 )
+
+
+def add_scenario_argument(g, help: str) -> None:
+    """``--scenario NAME|SET|FILE``, repeatable (a set); ``help`` tells it with :data:`SCENARIO_HELP`."""
+    g.add_argument("--scenario", action="append", metavar="NAME|SET|FILE", help=help)
 
 
 def add_world_arguments(g) -> None:
@@ -147,12 +164,7 @@ def guide_from_args(args: argparse.Namespace) -> tuple[str | None, float]:
 
 def add_objective_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("objective (scenario set, aggregation, fitness weights)")
-    g.add_argument(
-        "--scenario",
-        action="append",
-        metavar="NAME|SET|FILE",
-        help=SCENARIO_HELP + " (default paper-a3 unless --random is given)",
-    )
+    add_scenario_argument(g, SCENARIO_HELP + " (default paper-a3 unless --random is given)")
     add_world_arguments(g)
     g.add_argument(
         "--random",
@@ -186,10 +198,10 @@ def add_objective_arguments(p: argparse.ArgumentParser) -> None:
 
 def add_tuner_arguments(p: argparse.ArgumentParser, *, storage: bool = True) -> None:
     g = p.add_argument_group("tuner")
-    g.add_argument(
+    add_choice_argument(
+        g,
         "--method",
-        default="grid",
-        metavar="|".join(METHODS),
+        METHODS,
         help="grid (the paper's Algorithm 2, default), ga (pymoo), tpe or gp (Optuna), cma (pycma), "
         "nsga2 (pymoo, Pareto front of alphapath and d)",
     )
@@ -299,18 +311,18 @@ DRIVE_DIAMETER, DRIVE_MARGIN = 0.43, 0.05
 def add_drive_arguments(p: argparse.ArgumentParser) -> None:
     """``--robot --controller --time-limit``: the differential-drive robot and its controller."""
     g = p.add_argument_group("robot model and controller")
-    g.add_argument(
+    add_choice_argument(
+        g,
         "--robot",
-        default="holonomic",
-        metavar="|".join(ROBOT_MODELS),
+        ROBOT_MODELS,
         help="holonomic: the paper's constant-step robot (default; needs --diameter --margin --step); "
         f"diff-drive: BARN's Jackal (0.5 m/s, 1.57 rad/s, 20 Hz; --diameter default {DRIVE_DIAMETER}, "
         f"--margin {DRIVE_MARGIN})",
     )
-    g.add_argument(
+    add_choice_argument(
+        g,
         "--controller",
-        default="apf",
-        metavar="|".join(CONTROLLER_CHOICES),
+        CONTROLLER_CHOICES,
         help="apf: the potential field with the virtual obstacle (params lam,eta,rho0,lookahead,gain); dwa: "
         "the Dynamic Window Approach (diff-drive only; params pdist,gdist,occdist,speed,local_goal)",
     )
@@ -329,10 +341,8 @@ def drive_from_args(args: argparse.Namespace) -> tuple[str, str]:
     only; the holonomic robot needs ``--diameter --margin --step``, the diff-drive robot takes no step."""
     model = getattr(args, "robot", "holonomic")
     ctrl = getattr(args, "controller", "apf")
-    if model not in ROBOT_MODELS:
-        raise ValueError(f"--robot must be one of {', '.join(ROBOT_MODELS)}, got {model!r}")
-    if ctrl not in CONTROLLER_CHOICES:
-        raise ValueError(f"--controller must be one of {', '.join(CONTROLLER_CHOICES)}, got {ctrl!r}")
+    check_choice("--robot", model, ROBOT_MODELS)
+    check_choice("--controller", ctrl, CONTROLLER_CHOICES)
     if ctrl == "dwa" and model != "diff-drive":
         raise ValueError(
             "--controller dwa drives the differential-drive robot: add --robot diff-drive (the paper's "
@@ -385,8 +395,7 @@ def objective_from_args(args: argparse.Namespace, robot: RobotConfig):
 
 def tuner_options(args: argparse.Namespace) -> dict[str, Any]:
     """Keyword arguments of :func:`agents.get_tuner` from the tuner arguments (validated)."""
-    if args.method not in METHODS:
-        raise ValueError(f"--method must be one of {', '.join(METHODS)}, got {args.method!r}")
+    check_choice("--method", args.method, METHODS)
     if args.budget is not None and args.budget < 1:
         raise ValueError(f"--budget must be a whole number >= 1 (evaluations), got {args.budget}")
     opts: dict[str, Any] = {"seed": args.seed, "progress": progress_from_args(args)}
@@ -619,19 +628,11 @@ def _plot(res, path: str) -> None:
     if res.method == "nsga2":
         plot_pareto(res, path)
     elif res.method == "grid" and obj.dim == 1 and len(obj.scenarios) == 1 and not obj.diff_drive:
-        # the scores of the whole grid, the path of the best lam only
-        ro = rollout(
-            obj.scenarios[0],
-            obj.robot,
-            res.column("lam"),
-            field=obj.field,
-            fitness=obj.fitness,
-            planner=obj.planner,
-            record_paths=False,
-            guide=obj.guide,
-            lookahead=obj.lookahead,
-            search=obj.search,
-        )
+        # the scores of the whole grid, the path of the best lam only, with the objective's settings
+        settings = {
+            k: getattr(obj, k) for k in ("field", "fitness", "planner", "guide", "lookahead", "search")
+        }
+        ro = rollout(obj.scenarios[0], obj.robot, res.column("lam"), record_paths=False, **settings)
         plot_tuning(_BestPath(ro, res.best_index, reroll(ro, res.best_index).path(0)), res.best_index, path)
     else:
         plot_history(res, path)
