@@ -60,3 +60,9 @@ def progress_from_args(args: argparse.Namespace) -> bool:
     if flag is None:
         return bool(getattr(sys.stderr, "isatty", lambda: False)())
     return bool(flag)
+
+
+def same_named(args: argparse.Namespace, *names: str) -> dict[str, object]:
+    """The options ``names`` of ``args`` as keyword arguments of a library call that takes them under the
+    same names (``--scenario-seed`` as ``scenario_seed=``)."""
+    return {name: getattr(args, name) for name in names}

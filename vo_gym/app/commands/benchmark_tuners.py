@@ -12,7 +12,13 @@ import sys
 
 from vo_gym.agents.pool import check_workers
 from vo_gym.agents.tuning.benchmark import run_benchmark
-from vo_gym.app.commands import add_command, add_overwrite_argument, add_progress_argument, progress_from_args
+from vo_gym.app.commands import (
+    add_command,
+    add_overwrite_argument,
+    add_progress_argument,
+    progress_from_args,
+    same_named,
+)
 from vo_gym.app.commands.tune import option_check
 
 
@@ -80,16 +86,12 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         tuners=tuners,
         k_random=args.random,
-        seeds=args.seeds,
         budgets=_budgets(args.budget),
-        scenario_seed=args.scenario_seed,
         n_obstacles=args.obstacles,
-        reference_resolution=args.reference_resolution,
-        workers=args.workers,
         progress=progress_from_args(args),
         plot=not args.no_plot,
-        overwrite=args.overwrite,
         command=command.strip() or f"vo-gym benchmark-tuners --out {args.out}",
+        **same_named(args, "seeds", "scenario_seed", "reference_resolution", "workers", "overwrite"),
     )
     with open(res["files"]["table"], encoding="utf-8") as fh:
         print(fh.read())

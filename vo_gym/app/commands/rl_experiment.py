@@ -11,7 +11,13 @@ from __future__ import annotations
 import argparse
 
 from vo_gym.agents.rl.experiment import run_step
-from vo_gym.app.commands import add_command, add_overwrite_argument, add_progress_argument, progress_from_args
+from vo_gym.app.commands import (
+    add_command,
+    add_overwrite_argument,
+    add_progress_argument,
+    progress_from_args,
+    same_named,
+)
 
 #: the steps, as :data:`vo_gym.agents.rl.experiment.STEPS` (not imported here: the command line starts
 #: without loading the RL layer; a test checks that both agree)
@@ -93,29 +99,26 @@ def _names(text: str | None) -> list[str] | None:
     return None if text is None else [x.strip() for x in text.split(",") if x.strip()]
 
 
+#: the options that :func:`run_step` takes under their own names
+_SAME_NAMED = (
+    "root", "timesteps", "static_seeds", "vec_env", "overrides", "scenario", "workers", "out", "extra_root",
+    "extra_timesteps", "overwrite",
+)  # fmt: skip
+
+
 def run(args: argparse.Namespace) -> int:
     text = run_step(
         args.step,
-        root=args.root,
         train_seeds=_seeds(args.seeds),
-        timesteps=args.timesteps,
         n_valid=args.valid,
         n_test=args.test,
-        static_seeds=args.static_seeds,
-        vec_env=args.vec_env,
-        overrides=args.overrides,
-        scenario=args.scenario,
         designs=None if args.designs is None else [d for d in args.designs.split(",") if d],
-        workers=args.workers,
-        out=args.out,
         episodes_dir=args.episodes_dir or None,
-        extra_root=args.extra_root,
-        extra_timesteps=args.extra_timesteps,
         docs=args.write_docs,
-        overwrite=args.overwrite,
         progress=progress_from_args(args),
         kinds=_names(args.kinds),
         algos=_names(args.algos),
+        **same_named(args, *_SAME_NAMED),
     )
     if text:
         print(text)
