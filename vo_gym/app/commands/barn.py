@@ -29,7 +29,13 @@ from vo_gym.agents.benchmarks.report import (
     table_text,
 )
 from vo_gym.app.commands import add_command
-from vo_gym.app.commands.tune import SCENARIO_HELP, add_map_arguments, robot_from_args, scenarios_from_args
+from vo_gym.app.commands.tune import (
+    SCENARIO_HELP,
+    add_map_arguments,
+    add_scenario_argument,
+    robot_from_args,
+    scenarios_from_args,
+)
 from vo_gym.core.barn import BARN_SUCCESS_RADIUS, BARN_TEST_WORLDS, BARN_TIME_LIMIT
 from vo_gym.core.io import write_text_atomic
 
@@ -42,35 +48,29 @@ clearance, F; with --diff-drive, the same for the differential-drive robot under
 and DWA, with each controller's compute time per step."""
 
 
+#: the robot's and the protocol's numbers, each an option (metres, seconds): name, default, help; the
+#: command line of the results (:func:`_command`) names those that differ from their defaults
+NUMBERS = (
+    ("diameter", JACKAL.diameter,
+     f"the robot's diameter (BARN's Jackal: its body's width), metres (default {JACKAL.diameter})"),
+    ("step", JACKAL.step, f"the planner's constant step, metres (default {JACKAL.step})"),
+    ("margin", JACKAL.margin, f"the safety margin, metres (default {JACKAL.margin})"),
+    ("period", DEFAULT_PERIOD,
+     f"seconds per step: the speed is step / period (default {DEFAULT_PERIOD}: 0.5 m/s)"),
+    ("time_limit", BARN_TIME_LIMIT, f"seconds (default BARN's {BARN_TIME_LIMIT:g})"),
+)  # fmt: skip
+#: the files the command writes, each an option: its name and the suffix it must end in (FILE.json...)
+OUTPUTS = {"out": ".json", "markdown": ".md", "figure": ".png", "figure_disagree": ".png"}
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "barn", run, help=HELP, description=DESCRIPTION)
     g = p.add_argument_group("worlds")
-    g.add_argument(
-        "--scenario",
-        action="append",
-        metavar="NAME|SET|FILE",
-        help=SCENARIO_HELP + " (default barn-test)",
-    )
+    add_scenario_argument(g, SCENARIO_HELP + " (default barn-test)")
     add_map_arguments(g)
     g = p.add_argument_group("robot and protocol")
-    for name, default, what in (
-        ("diameter", JACKAL.diameter, "the robot's diameter (BARN's Jackal: its body's width)"),
-        ("step", JACKAL.step, "the planner's constant step"),
-        ("margin", JACKAL.margin, "the safety margin"),
-    ):
-        g.add_argument(f"--{name}", type=float, default=default, help=f"{what}, metres (default {default})")
-    g.add_argument(
-        "--period",
-        type=float,
-        default=DEFAULT_PERIOD,
-        help=f"seconds per step: the speed is step / period (default {DEFAULT_PERIOD}: 0.5 m/s)",
-    )
-    g.add_argument(
-        "--time-limit",
-        type=float,
-        default=BARN_TIME_LIMIT,
-        help=f"seconds (default BARN's {BARN_TIME_LIMIT:g})",
-    )
+    for name, default, text in NUMBERS:
+        g.add_argument(f"--{name.replace('_', '-')}", type=float, default=default, help=text)
     g.add_argument(
         "--success-radius",
         type=float,
@@ -105,22 +105,23 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(BARN's parameters; a --tuned file of vo-gym tune --controller dwa), in a second table",
     )
     g = p.add_argument_group("output")
+
+    def add_output(name: str, text: str) -> None:
+        g.add_argument(f"--{name.replace('_', '-')}", metavar=f"FILE{OUTPUTS[name]}", help=text)
+
     g.add_argument("--json", action="store_true", help="print the results as one JSON object")
-    g.add_argument("--out", metavar="FILE.json", help="write the results (docs/results/barn.json)")
-    g.add_argument(
-        "--markdown", metavar="FILE.md", help="write the table, the failures (and the headroom) in Markdown"
-    )
-    g.add_argument("--figure", metavar="FILE.png", help="write a figure of the paths over some worlds")
+    add_output("out", "write the results (docs/results/barn.json)")
+    add_output("markdown", "write the table, the failures (and the headroom) in Markdown")
+    add_output("figure", "write a figure of the paths over some worlds")
     g.add_argument(
         "--figure-worlds",
         metavar="NAME,...",
         help="the worlds of the figure, by name (default the first six)",
     )
-    g.add_argument(
-        "--figure-disagree",
-        metavar="FILE.png",
-        help="(--diff-drive) a figure of the diff-drive APF+VO and DWA rows along the global path on the "
-        "worlds where one succeeds and another fails (at most nine)",
+    add_output(
+        "figure_disagree",
+        "(--diff-drive) a figure of the diff-drive APF+VO and DWA rows along the global path on the worlds "
+        "where one succeeds and another fails (at most nine)",
     )
 
 
@@ -133,8 +134,7 @@ def _command(args: argparse.Namespace) -> str:
         v = getattr(args, opt)
         if v is not None and not (opt == "pair_seed" and args.pairs is None):
             words += [f"--{opt.replace('_', '-')}", str(v)]
-    for opt, default in (("diameter", JACKAL.diameter), ("step", JACKAL.step), ("margin", JACKAL.margin),
-                         ("period", DEFAULT_PERIOD), ("time_limit", BARN_TIME_LIMIT)):  # fmt: skip
+    for opt, default, _ in NUMBERS:
         if getattr(args, opt) != default:
             words += [f"--{opt.replace('_', '-')}", str(getattr(args, opt))]
     for t in args.tuned:
@@ -155,12 +155,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--headroom must be a lam grid resolution in (0, 1], got {args.headroom}")
     if args.figure_disagree and not args.diff_drive:
         raise ValueError("--figure-disagree draws the diff-drive rows: add --diff-drive")
-    for opt, suffix in (
-        ("out", ".json"),
-        ("markdown", ".md"),
-        ("figure", ".png"),
-        ("figure_disagree", ".png"),
-    ):
+    for opt, suffix in OUTPUTS.items():
         v = getattr(args, opt)
         if v is not None and not v.lower().endswith(suffix):
             raise ValueError(f"--{opt.replace('_', '-')} must name a {suffix} file, got {v!r}")
@@ -226,7 +221,7 @@ def run(args: argparse.Namespace) -> int:
     if args.figure_disagree:
         plot_disagreements(results, bench.extra["drive_run"], args.figure_disagree)
     if not args.json:
-        for opt in ("out", "markdown", "figure", "figure_disagree"):
+        for opt in OUTPUTS:
             if getattr(args, opt):
                 print(f"wrote      {getattr(args, opt)}")
     return 0

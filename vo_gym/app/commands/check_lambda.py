@@ -20,6 +20,7 @@ from vo_gym.app.commands.tune import (
     SCENARIO_HELP,
     add_collision_argument,
     add_robot_arguments,
+    add_scenario_argument,
     add_world_arguments,
     check_random_options,
     collisions_from_args,
@@ -60,12 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, default=100, help="number of random scenarios (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random scenarios (default 0)")
     p.add_argument("--obstacles", type=int, default=10, help="obstacles per random scenario (default 10)")
-    p.add_argument(
-        "--scenario",
-        action="append",
-        metavar="NAME|SET|FILE",
-        help="check on these scenarios instead of random ones: " + SCENARIO_HELP,
-    )
+    add_scenario_argument(p, "check on these scenarios instead of random ones: " + SCENARIO_HELP)
     add_world_arguments(p)
     add_robot_arguments(p, required=False)
     p.add_argument(
