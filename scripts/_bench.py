@@ -47,6 +47,21 @@ def pin(cores: str) -> None:
         os.sched_setaffinity(0, {int(c) for c in cores.split(",")})
 
 
+def add_pin_argument(p: argparse.ArgumentParser, note: str = "") -> None:
+    """``--pin``: pin the process to one core (:func:`pin_one_core`); ``note`` is added to the help."""
+    p.add_argument("--pin", action="store_true", help="pin the process to one core" + note)
+
+
+def pin_one_core() -> int | None:
+    """Pin this process to the lowest of the cores it may run on; that core (``None`` where processes
+    cannot be pinned)."""
+    if not hasattr(os, "sched_setaffinity"):
+        return None
+    cpu = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {cpu})
+    return cpu
+
+
 def print_header(*columns: str) -> None:
     """Print a table's header (the ``columns``, joined by a space) and a rule under it."""
     header = " ".join(columns)

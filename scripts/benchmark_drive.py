@@ -42,7 +42,7 @@ from contextlib import contextmanager  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
-from _bench import machine  # noqa: E402
+from _bench import add_pin_argument, machine, pin_one_core  # noqa: E402
 from _rates import rate  # noqa: E402
 from _rates import rate_vec as _rate_vec  # noqa: E402
 
@@ -146,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rounds", type=int, default=3, help="alternating rounds (the median reported)")
     p.add_argument("--rows", type=int, default=64, help="rows of the core rollout (0: skip it)")
     p.add_argument("--periods", type=int, default=200, help="the core rollout's budget in periods")
-    p.add_argument("--pin", action="store_true", help="pin the process to one core")
+    add_pin_argument(p)
     args = p.parse_args(argv)
     for name, lo, hi in (
         ("num_envs", 1, 65536),
@@ -159,8 +159,8 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"--{name.replace('_', '-')} must lie in [{lo}, {hi}], got {v}")
     if not 0.0 < args.seconds <= 600.0:
         raise SystemExit(f"--seconds must lie in (0, 600], got {args.seconds}")
-    if args.pin and hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    if args.pin:
+        pin_one_core()
     import numba  # noqa: PLC0415
 
     print(machine(load=True, numba=numba.__version__))

@@ -45,6 +45,7 @@ import time  # noqa: E402
 import _rates  # noqa: E402
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
+from _bench import add_pin_argument, pin_one_core  # noqa: E402
 
 import vo_gym  # noqa: E402,F401  (registers the envs)
 from vo_gym.core import generators, scenarios  # noqa: E402
@@ -444,14 +445,19 @@ def against(args: argparse.Namespace) -> int:
     return 0
 
 
+#: the sizes of the measurement, each an option that must be > 0: name, type, default, help
+SIZES = (
+    ("seconds", float, 2.0, "seconds per env per round (default 2)"),
+    ("rounds", int, 3, "alternating rounds (default 3)"),
+    ("num_envs", int, 1024, "robots of the native vector env (default 1024)"),
+    ("sync_envs", int, 64, "envs of the SyncVectorEnv (default 64)"),
+)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--seconds", type=float, default=2.0, help="seconds per env per round (default 2)")
-    p.add_argument("--rounds", type=int, default=3, help="alternating rounds (default 3)")
-    p.add_argument(
-        "--num-envs", type=int, default=1024, help="robots of the native vector env (default 1024)"
-    )
-    p.add_argument("--sync-envs", type=int, default=64, help="envs of the SyncVectorEnv (default 64)")
+    for name, kind, default, text in SIZES:
+        p.add_argument(f"--{name.replace('_', '-')}", type=kind, default=default, help=text)
     p.add_argument(
         "--async-envs",
         type=int,
@@ -488,9 +494,7 @@ def main(argv: list[str] | None = None) -> int:
         help="also time random_scenario and Scenario against the generators.py and scenarios.py in DIR "
         "(e.g. older versions from git show)",
     )
-    p.add_argument(
-        "--pin", action="store_true", help="pin the process to one core (numpy runs on one anyway)"
-    )
+    add_pin_argument(p, " (numpy runs on one anyway)")
     p.add_argument(
         "--against",
         metavar="PYTHON",
@@ -506,12 +510,10 @@ def main(argv: list[str] | None = None) -> int:
         return against(args)
     if args.async_envs < 0:
         raise SystemExit(f"--async-envs must be >= 0, got {args.async_envs!r}")
-    for name in ("seconds", "rounds", "num_envs", "sync_envs"):
+    for name, *_ in SIZES:
         if not getattr(args, name) > 0:
             raise SystemExit(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)!r}")
-    if args.pin and hasattr(os, "sched_setaffinity"):
-        cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})
+    if args.pin and (cpu := pin_one_core()) is not None:
         print(f"pinned to core {cpu}")
 
     barn = args.scenario == "barn"
