@@ -31,6 +31,13 @@ def add_trust_pickle_argument(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def add_json_argument(
+    p: argparse.ArgumentParser | argparse._ArgumentGroup, what: str = "one JSON object"
+) -> None:
+    """``--json``: print ``what`` (the result as one JSON object) instead of the text."""
+    p.add_argument("--json", action="store_true", help=f"print {what}")
+
+
 def add_overwrite_argument(p: argparse.ArgumentParser, what: str = "the files it writes") -> None:
     """``--overwrite``: a command never replaces a file it did not write unless told to
     (:func:`vo_gym.core.io.check_new_files`); ``what`` names the files in the help."""

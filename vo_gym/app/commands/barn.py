@@ -28,11 +28,13 @@ from vo_gym.agents.benchmarks.report import (
     results_markdown,
     table_text,
 )
-from vo_gym.app.commands import add_command
+from vo_gym.app.commands import add_command, add_json_argument
 from vo_gym.app.commands.tune import (
     SCENARIO_HELP,
+    add_lam_grid_argument,
     add_map_arguments,
     add_scenario_argument,
+    check_lam_grid,
     robot_from_args,
     scenarios_from_args,
 )
@@ -86,13 +88,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="FILE.json",
         help="a controller tuned on other worlds: the JSON that vo-gym tune --json printed (repeatable)",
     )
-    g.add_argument(
+    add_lam_grid_argument(
+        g,
         "--headroom",
-        type=float,
-        default=None,
-        metavar="RES",
-        help="also roll out a lam grid of this resolution in both modes: the best lam per world against the "
-        "best single lam",
+        "also roll out a lam grid of this resolution in both modes: the best lam per world against the best "
+        "single lam",
     )
     g.add_argument(
         "--dwa", action="store_true", help="add BARN's own DWA log (Gazebo) beside the table (barn-test only)"
@@ -109,7 +109,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     def add_output(name: str, text: str) -> None:
         g.add_argument(f"--{name.replace('_', '-')}", metavar=f"FILE{OUTPUTS[name]}", help=text)
 
-    g.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    add_json_argument(g, "the results as one JSON object")
     add_output("out", "write the results (docs/results/barn.json)")
     add_output("markdown", "write the table, the failures (and the headroom) in Markdown")
     add_output("figure", "write a figure of the paths over some worlds")
@@ -151,8 +151,7 @@ def _command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     robot = robot_from_args(args)
-    if args.headroom is not None and not 0 < args.headroom <= 1:
-        raise ValueError(f"--headroom must be a lam grid resolution in (0, 1], got {args.headroom}")
+    check_lam_grid("--headroom", args.headroom)
     if args.figure_disagree and not args.diff_drive:
         raise ValueError("--figure-disagree draws the diff-drive rows: add --diff-drive")
     for opt, suffix in OUTPUTS.items():

@@ -15,13 +15,15 @@ import argparse
 import json
 
 from vo_gym.agents.tuning.objective import build_scenarios, lambda_report
-from vo_gym.app.commands import add_command
+from vo_gym.app.commands import add_command, add_json_argument
 from vo_gym.app.commands.tune import (
     SCENARIO_HELP,
     add_collision_argument,
+    add_lam_grid_argument,
     add_robot_arguments,
     add_scenario_argument,
     add_world_arguments,
+    check_lam_grid,
     check_random_options,
     collisions_from_args,
     finite_or_none,
@@ -64,15 +66,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_scenario_argument(p, "check on these scenarios instead of random ones: " + SCENARIO_HELP)
     add_world_arguments(p)
     add_robot_arguments(p, required=False)
-    p.add_argument(
-        "--oracle",
-        type=float,
-        default=None,
-        metavar="RES",
-        help="also tune every scenario on a lam grid of this resolution and report the regret",
+    add_lam_grid_argument(
+        p, "--oracle", "also tune every scenario on a lam grid of this resolution and report the regret"
     )
     add_collision_argument(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_json_argument(p)
 
 
 def _pct(x) -> str:
@@ -88,8 +86,7 @@ def run(args: argparse.Namespace) -> int:
     if args.n < 1:
         raise ValueError(f"--n must be >= 1 (scenarios), got {args.n}")
     check_random_options("--n", args.n, args.obstacles)
-    if args.oracle is not None and not 0 < args.oracle <= 1:
-        raise ValueError(f"--oracle must be a grid resolution in (0, 1], got {args.oracle}")
+    check_lam_grid("--oracle", args.oracle)
     robot = robot_from_args(args)
     guide, lookahead = guide_from_args(args)
     if args.scenario:

@@ -30,6 +30,7 @@ from vo_gym.agents.tuning.objective import (
 from vo_gym.agents.tuning.plots import plot_history, plot_pareto
 from vo_gym.app.commands import (
     add_command,
+    add_json_argument,
     add_overwrite_argument,
     add_progress_argument,
     progress_from_args,
@@ -160,6 +161,17 @@ def guide_from_args(args: argparse.Namespace) -> tuple[str | None, float]:
     if args.lookahead is not None and not (math.isfinite(args.lookahead) and args.lookahead > 0):
         raise ValueError(f"--lookahead must be a finite number > 0 (metres), got {args.lookahead}")
     return guide, DEFAULT_LOOKAHEAD if args.lookahead is None else float(args.lookahead)
+
+
+def add_lam_grid_argument(g, flag: str, help: str) -> None:
+    """``flag RES``: also a grid over lam of this resolution (none by default; :func:`check_lam_grid`)."""
+    g.add_argument(flag, type=float, default=None, metavar="RES", help=help)
+
+
+def check_lam_grid(flag: str, resolution: float | None) -> None:
+    """Refuse a resolution of an :func:`add_lam_grid_argument` option outside (0, 1]."""
+    if resolution is not None and not 0 < resolution <= 1:
+        raise ValueError(f"{flag} must be a lam grid resolution in (0, 1], got {resolution}")
 
 
 def add_objective_arguments(p: argparse.ArgumentParser) -> None:
@@ -455,7 +467,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="tune on every K-th scenario of the set only (e.g. 50 of barn-train's 250 worlds with 5)",
     )
     add_tuner_arguments(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_json_argument(p)
     p.add_argument(
         "--plot",
         metavar="FILE.png",
