@@ -30,6 +30,16 @@ policy, the best static lambda (tuning harness and env grid), a default lambda a
 LambdaTuning-v0 (amortised lambda): regret against the per-configuration optimum."""
 
 
+#: the options of the amortised mode, the fields of :class:`AmortisedOptions` (their defaults its own):
+#: type and help
+_AMORTISED = {
+    "configs": (int, "held-out configurations (default 200)"),
+    "config_seed": (int, "their seed (default 2000000)"),
+    "resolution": (float, "dense grid of the optimum (default 0.001)"),
+    "static_configs": (int, "training configurations for the single static lambda (default 200; 0: none)"),
+}
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "evaluate", run, help=HELP, description=DESCRIPTION)
     p.add_argument(
@@ -81,17 +91,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--plot-seeds", help="comma-separated held-out seeds to draw (default the first 4)")
     g.add_argument("--no-plot", action="store_true", help="no figure")
     a = p.add_argument_group("amortised mode")
-    a.add_argument("--configs", type=int, default=200, help="held-out configurations (default 200)")
-    a.add_argument("--config-seed", type=int, default=None, help="their seed (default 2000000)")
-    a.add_argument(
-        "--resolution", type=float, default=0.001, help="dense grid of the optimum (default 0.001)"
-    )
-    a.add_argument(
-        "--static-configs",
-        type=int,
-        default=200,
-        help="training configurations for the single static lambda (default 200; 0: none)",
-    )
+    defaults = AmortisedOptions()
+    for name, (kind, text) in _AMORTISED.items():
+        a.add_argument(f"--{name.replace('_', '-')}", type=kind, default=getattr(defaults, name), help=text)
     add_progress_argument(p)
     add_overwrite_argument(p, "the report's files in --out")
     add_trust_pickle_argument(p, "allow a run that has only SB3 zips")
@@ -113,7 +115,7 @@ _ADAPTIVE_ONLY = {
     "plot_seeds",
     "no_plot",
 }
-_AMORTISED_ONLY = {"configs", "config_seed", "resolution", "static_configs"}
+_AMORTISED_ONLY = set(_AMORTISED)
 
 
 def _options(cls: type[T], args: argparse.Namespace, **given: Any) -> T:

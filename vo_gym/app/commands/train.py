@@ -23,6 +23,7 @@ from vo_gym.app.commands import (
     add_progress_argument,
     add_trust_pickle_argument,
     progress_from_args,
+    same_named,
 )
 
 #: the line of ``vo-gym -h`` and the head of ``vo-gym train -h``
@@ -67,22 +68,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--verbose", type=int, default=0, choices=(0, 1, 2), help="SB3 verbosity (default 0)")
 
 
+#: the options that :func:`train_from_options` takes under their own names
+_SAME_NAMED = (
+    "env",
+    "config",
+    "algo",
+    "timesteps",
+    "n_envs",
+    "seed",
+    "out",
+    "trust_pickle",
+    "overwrite",
+    "verbose",
+)
+
+
 def run(args: argparse.Namespace) -> int:
     res = train_from_options(
-        env=args.env,
-        config=args.config,
-        algo=args.algo,
-        timesteps=args.timesteps,
-        n_envs=args.n_envs,
-        seed=args.seed,
         overrides=args.set,
-        out=args.out,
         resume=not args.no_resume,
-        trust_pickle=args.trust_pickle,
         command=command_line("train", args),
         progress_bar=progress_from_args(args),
-        overwrite=args.overwrite,
-        verbose=args.verbose,
+        **same_named(args, *_SAME_NAMED),
     )
     print(res.describe())
     return 0
