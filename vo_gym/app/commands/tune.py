@@ -4,7 +4,7 @@ The paper's Algorithm 2 (``--method grid``, the default) or another tuner of :mo
 (``ga, tpe, gp, cma, nsga2``) on one scenario or on a set (``--scenario`` repeated, a set such as
 ``barn-train``, ``--random N``, a map's start-goal pairs ``--pairs N``), aggregated by mean or worst
 case, straight to the goal or along a global path (``--guide global-path --lookahead L``). The argument
-helpers here are shared by ``vo-gym table`` and ``vo-gym check-lambda``.
+helpers here are shared by ``vo-gym table``, ``vo-gym check-lambda`` and ``vo-gym barn``.
 """
 
 from __future__ import annotations
