@@ -31,6 +31,13 @@ def add_trust_pickle_argument(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def add_json_argument(
+    p: argparse.ArgumentParser | argparse._ArgumentGroup, what: str = "one JSON object"
+) -> None:
+    """``--json``: print ``what`` (the result as one JSON object) instead of the text."""
+    p.add_argument("--json", action="store_true", help=f"print {what}")
+
+
 def add_overwrite_argument(p: argparse.ArgumentParser, what: str = "the files it writes") -> None:
     """``--overwrite``: a command never replaces a file it did not write unless told to
     (:func:`vo_gym.core.io.check_new_files`); ``what`` names the files in the help."""
@@ -60,3 +67,9 @@ def progress_from_args(args: argparse.Namespace) -> bool:
     if flag is None:
         return bool(getattr(sys.stderr, "isatty", lambda: False)())
     return bool(flag)
+
+
+def same_named(args: argparse.Namespace, *names: str) -> dict[str, object]:
+    """The options ``names`` of ``args`` as keyword arguments of a library call that takes them under the
+    same names (``--scenario-seed`` as ``scenario_seed=``)."""
+    return {name: getattr(args, name) for name in names}
