@@ -771,9 +771,10 @@ def sense_indexed(
 
     Robot ``q`` at ``(px[q], py[q])`` is on the scenario of row ``slots[q]`` of ``atlas``
     (:class:`vo_gym.sim.index.IndexAtlas`), in the arena ``bounds[q]`` (``(m, 4)``, infinite for none), with
-    the field's ``rho0[q]``. The circles are visited ring of cells by ring of cells outward from the robot,
-    and the walk stops as soon as no farther circle can change what is computed, which is exactly what the
-    per-circle functions give over all of them:
+    the field's ``rho0[q]``. The circles are visited ring of cells by ring of cells outward from the robot
+    (with the laser, the rings within its range at once, as one square of cells row by row), and the walk
+    stops as soon as no farther circle can change what is computed, which is exactly what the per-circle
+    functions give over all of them (where two obstacles tie for the nearest, the lowest is the nearest):
 
     - ``safe[q]``: ``min_i rho_i`` over every circle (``exact_geometry``'s arithmetic);
     - ``scan[q]`` (with ``lidar``): the laser model over every circle in range (the walls, then the first
@@ -844,24 +845,17 @@ _ATAN_ERROR = 1.2e-5
 @njit(inline="always")
 def _poly_atan2(y, x):  # pragma: no cover - compiled
     """``atan2(y, x)`` within :data:`_ATAN_ERROR` (Abramowitz and Stegun 4.4.49 on the octants),
-    ``(x, y) != 0``."""
+    ``(x, y) != 0``. Written with selects, not branches, so that a loop over many points vectorises."""
     ax = abs(x)
     ay = abs(y)
-    if ax >= ay:
-        z = ay / ax
-        t = z * (
-            0.9998660 + z * z * (-0.3302995 + z * z * (0.1801410 + z * z * (-0.0851330 + z * z * 0.0208351)))
-        )
-    else:
-        z = ax / ay
-        t = 0.5 * math.pi - z * (
-            0.9998660 + z * z * (-0.3302995 + z * z * (0.1801410 + z * z * (-0.0851330 + z * z * 0.0208351)))
-        )
-    if x < 0.0:
-        t = math.pi - t
-    if y < 0.0:
-        t = -t
-    return t
+    steep = ax < ay
+    z = (ax if steep else ay) / (ay if steep else ax)
+    t = z * (
+        0.9998660 + z * z * (-0.3302995 + z * z * (0.1801410 + z * z * (-0.0851330 + z * z * 0.0208351)))
+    )
+    t = 0.5 * math.pi - t if steep else t
+    t = math.pi - t if x < 0.0 else t
+    return -t if y < 0.0 else t
 
 
 @njit(inline="always")
@@ -960,10 +954,11 @@ def _indexed_kernel(
     lbeam = np.full(max_groups, -1, dtype=np.int64)
     touched = np.empty(max_groups, dtype=np.int64)
     seen = np.empty(max_groups, dtype=np.int64)
-    # the circles in the laser's range, as exact_geometry gives them (rows ex, ey, dist, rho, r), their
+    # the circles in the laser's range, as exact_geometry gives them (rows ex, ey, dist, rho, r, then the
+    # centre's sector and the half-width bound of _hidden), their
     # indices, and the scan's scratch
-    ge = np.empty((5, max_circles))
-    g_ex, g_ey, g_dist, g_rho, g_r = ge[0], ge[1], ge[2], ge[3], ge[4]
+    ge = np.empty((7, max_circles))
+    g_ex, g_ey, g_dist, g_rho, g_r, g_u, g_w = ge[0], ge[1], ge[2], ge[3], ge[4], ge[5], ge[6]
     gi = np.empty(max_circles, dtype=np.int64)
     ks = np.empty((4, max_circles), dtype=np.intp)
     order = np.empty(max_circles, dtype=np.int64)
@@ -993,36 +988,43 @@ def _indexed_kernel(
         n_c = 0
         n_e = 0
         nt = 0
-        for k in range(k_first, k_last + 1):
-            if k > 0:
+        # the laser visits every ring whose lo is below its range: those are walked at once, as the square of
+        # rings k_first..k_box, row after row (each row's circles lie one after the other in items)
+        k_box = -1
+        if use_lidar:
+            k_box = min(int(math.floor(min((max_range + rmax - edge) / cell, 1e12))) + 1, k_last)
+            while k_box > 0 and not ((k_box - 1) * cell + edge - rmax < max_range):
+                k_box -= 1
+            while k_box < k_last and k_box * cell + edge - rmax < max_range:
+                k_box += 1
+        for k in range(max(k_first, k_box), k_last + 1):
+            if k > 0 and k > k_box:
                 # the centres of ring k lie at least k - 1 cells and the robot's distance to its own cell's
                 # sides away: their rho is at least lo
                 lo = (k - 1) * cell + edge - rmax
                 if not (lo < best or lo <= 0.0 or (exact and lo <= r0) or (use_lidar and lo < max_range)):
                     break
-            j0 = max(cj - k, 0)
-            j1 = min(cj + k, ny - 1)
-            for j in range(j0, j1 + 1):
-                if j == cj - k or j == cj + k:  # the ring's bottom or top row: all of its cells
+            whole = k == k_box or k == 0  # every cell of the square, else ring k's
+            for j in range(max(cj - k, 0), min(cj + k, ny - 1) + 1):
+                row = celloff + j * nx
+                if whole or j == cj - k or j == cj + k:  # the cells ci - k .. ci + k of the row
                     i_a = max(ci - k, 0)
-                    step = 1
-                    n_i = min(ci + k, nx - 1) - i_a + 1
+                    i_b = min(ci + k, nx - 1)
+                    n_seg = 1
                 else:  # a row between: the ring's two side cells
-                    i_a = ci - k
-                    step = 2 * k
-                    n_i = 2
-                for t in range(n_i):
-                    i = i_a + t * step
-                    if i < 0 or i >= nx:
-                        continue
-                    c = celloff + j * nx + i
-                    for p in range(cell_start[c], cell_start[c + 1]):
+                    n_seg = 2
+                for sg in range(n_seg):
+                    if n_seg == 2:
+                        i_a = i_b = ci - k if sg == 0 else ci + k
+                        if i_a < 0 or i_a >= nx:
+                            continue
+                    for p in range(cell_start[row + i_a], cell_start[row + i_b + 1]):
                         g = coff + items[coff + p]
                         a = x - cx[g]
                         b = y - cy[g]
                         d = math.sqrt(a * a + b * b)
                         rh = d - r[g]
-                        if rh < best:
+                        if rh < best or (rh == best and g < best_c):  # (ties: the lowest index)
                             best = rh
                             best_c = g
                         if exact and rh <= r0:
@@ -1048,6 +1050,9 @@ def _indexed_kernel(
         if use_lidar and inside < 0 and n_c:
             # the first echoes, nearest circles first (a counting sort on rho in _BINS bins of the range),
             # skipping the circles already hidden, until every beam has an echo nearer than the next bin
+            for i in range(n_c):  # (no branches: a loop the compiler vectorises)
+                g_u[i] = _poly_atan2(-g_ey[i], -g_ex[i]) * per_rad
+                g_w[i] = g_r[i] / g_rho[i]  # >= r / sqrt(d^2 - r^2) = tan(asin(r / d)) >= asin(r / d)
             for t in range(_BINS + 1):
                 bins[t] = 0
             w = _BINS / max_range
@@ -1080,9 +1085,8 @@ def _indexed_kernel(
                     r_i = g_r[i]
                     rh = g_rho[i]
                     d = g_dist[i]
-                    u = _poly_atan2(gy, gx) * per_rad
-                    hw = r_i / rh  # >= r / sqrt(d^2 - r^2) = tan(asin(r / d)) >= asin(r / d), d = rh + r
-                    if not _hidden(u, hw, rh, sc, per_rad, half, margin):
+                    u = g_u[i]
+                    if not _hidden(u, g_w[i], rh, sc, per_rad, half, margin):
                         kc, k0, k1 = _span_near(u, gx, gy, r_i, d, per_rad, half, margin)
                         _echo_span(gx, gy, r_i, rh, kc, k0, k1, sc, cos, sin, par)
                         ks[0, i], ks[1, i], ks[2, i], ks[3, i] = k0, k1, kc, 1
@@ -1123,8 +1127,12 @@ def _indexed_kernel(
                         lbest[grp] = v
                         lcirc[grp] = g
                         lbeam[grp] = kb
-                    if near_g < 0 or lbest[grp] < lbest[near_g]:
-                        near_g = grp
+                    if (
+                        near_g < 0
+                        or lbest[grp] < lbest[near_g]
+                        or (lbest[grp] == lbest[near_g] and grp < near_g)
+                    ):
+                        near_g = grp  # (ties: the lowest obstacle)
         # the controller's rows
         cnt = 0
         rr = rows_rho[q]
