@@ -542,3 +542,31 @@ def test_random_scenario_checks_new_arguments_and_reuses_the_checks_of_the_same_
     values[0] = 0.5
     with pytest.raises(ValueError, match="radius_range must be"):
         generators.random_scenario(rng, 4, radius_range=values)
+
+
+def test_check_random_arguments_takes_random_scenarios_keywords_defaults_and_errors(monkeypatch):
+    """check_random_arguments checks what random_scenario would, with its defaults, without a draw."""
+    calls = []
+    original = generators._check_arguments
+    monkeypatch.setattr(
+        generators, "_check_arguments", lambda *a, **k: calls.append((a, k)) or original(*a, **k)
+    )
+    monkeypatch.setattr(generators, "_LAST_ARGUMENTS", [None])
+    assert generators.check_random_arguments() is None
+    assert generators.check_random_arguments(3, wall_clearance=0.4, name="ignored") is None
+    generators.random_scenario(np.random.default_rng(0), 3, wall_clearance=0.4)
+    defaults = (10, (0.1, 0.4), 3.0, 0.5, 0.25, None, 0.0, 0, 1000)
+    mine = (3, (0.1, 0.4), 3.0, 0.5, 0.4, None, 0.0, 0, 1000)
+    keys = "n_obstacles radius_range arena clearance wall_clearance min_distance max_speed n_moving max_tries"
+    assert calls == [((), dict(zip(keys.split(), defaults))), ((), dict(zip(keys.split(), mine))), (mine, {})]
+    for bad, match in (
+        ({"wall_clearance": 3.0}, "wall_clearance must be below the arena's half width 3.0, got 3.0"),
+        ({"n_moving": 11}, r"n_moving must be <= n_obstacles \(10\), got 11"),
+        ({"max_tries": 0}, "max_tries must be > 0"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            generators.check_random_arguments(**bad)
+        with pytest.raises(ValueError, match=match):
+            generators.random_scenario(np.random.default_rng(0), **bad)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'arena_size'"):
+        generators.check_random_arguments(arena_size=2.0)

@@ -6,6 +6,7 @@ from a seed (``np.random.default_rng(seed)`` or an env's ``self.np_random``).
 
 from __future__ import annotations
 
+import inspect
 import math
 import operator
 
@@ -108,31 +109,15 @@ def _check_arguments(
     return n, rmin, rmax, a, clear, inner, dmin, nm, speed, max_tries
 
 
-def check_random_arguments(
-    n_obstacles: int = 10,
-    *,
-    radius_range: tuple[float, float] = (0.1, 0.4),
-    arena: float = 3.0,
-    clearance: float = 0.5,
-    wall_clearance: float = 0.25,
-    min_distance: float | None = None,
-    max_speed: float = 0.0,
-    n_moving: int = 0,
-    max_tries: int = 1000,
-) -> None:
-    """:func:`random_scenario`'s arguments checked without a draw (its defaults, its errors): an env that
-    draws its scenarios checks them when it is made, not at its first reset."""
-    _check_arguments(
-        n_obstacles,
-        radius_range,
-        arena,
-        clearance,
-        wall_clearance,
-        min_distance,
-        max_speed,
-        n_moving,
-        max_tries,
-    )
+def check_random_arguments(n_obstacles: int = 10, **options) -> None:
+    """:func:`random_scenario`'s arguments checked without a draw: the same keywords (``name`` is not
+    checked), its defaults, its errors. An env that draws its scenarios checks them when it is made, not at
+    its first reset."""
+    # random_scenario's own signature binds the options (an unknown keyword: TypeError, as in a call)
+    given = inspect.signature(random_scenario).bind(None, n_obstacles, **options)
+    given.apply_defaults()
+    del given.arguments["rng"], given.arguments["name"]
+    _check_arguments(**given.arguments)
 
 
 def random_scenario(
