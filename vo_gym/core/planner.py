@@ -262,10 +262,29 @@ class _DistinctRows:
         return tuple(self.distinct_scenarios[u] for u in self.scenario_index.tolist())
 
 
-def _scored(o, d: np.ndarray, fit: FitnessConfig) -> dict[str, np.ndarray]:
-    """The fields of a result that its per-row outputs ``o`` give (the outcome, the length, the last point,
-    the fitness terms), with ``d`` the band term (3.6) per row."""
+def _distinct_fields(scenarios: tuple, fields: tuple, guides: tuple, lookahead) -> dict:
+    """The fields of a :class:`_DistinctRows` result (:class:`BatchResult`, :class:`DriveResult`) that say
+    each row's scenario, gains and global path: each argument a pair (the distinct ones, each row's index
+    into them); ``lookahead``, one or per row, is ``nan`` for the rows straight to the goal."""
+    (u_scs, sc_of), (u_fields, fd_of), (u_guides, gd_of) = scenarios, fields, guides
     return {
+        "distinct_scenarios": tuple(u_scs),
+        "scenario_index": sc_of,
+        "distinct_fields": tuple(u_fields),
+        "field_index": fd_of,
+        "distinct_guides": tuple(u_guides),
+        "guide_index": gd_of,
+        "lookahead": np.where(gd_of >= 0, lookahead, np.nan),
+    }
+
+
+def _scored(o, d: np.ndarray, fit: FitnessConfig, lams: np.ndarray) -> dict:
+    """The fields that every batched rollout's result takes from its per-row outputs ``o`` (the outcome, the
+    length, the last point, the fitness terms), with ``d`` the band term (3.6) per row, the fitness's
+    weights ``fit`` and the rows' ``lams``."""
+    return {
+        "lam": lams,
+        "fitness_config": fit,
         "reached": o.reached,
         "collided": o.collided,
         "stuck": o.stuck,
@@ -1272,25 +1291,18 @@ class _Rollout:
             move(ws, dx, dy, t)
             t += 1
 
-    def result(self, lams: np.ndarray, fit: FitnessConfig) -> RolloutResult:
+    def outputs(self, lams: np.ndarray, fit: FitnessConfig) -> dict:
+        """The fields of the :class:`RolloutResult` that the rows' outputs give (:func:`_scored`, the points
+        and ``min_safe``)."""
         o = self.out
         o.end[o.reached] = self.sc.goal
         min_safe = o.min_rho - self.offset_safe
         d = o.d_band + (closest_term(min_safe, self.band, self.w, self.S) if self.n_obs else 0.0)
-        res = RolloutResult(
-            scenario=self.sc,
-            robot=self.robot,
-            field=self.fc,
-            fitness_config=fit,
-            planner=self.pc,
-            reading=self.reading,
-            lam=lams,
-            n_points=o.steps + 1 + o.appended,
-            min_safe=min_safe,
-            **_scored(o, np.asarray(d, dtype=np.float64) * np.ones(self.B), fit),
-        )
-        object.__setattr__(res, "_record", self.record)
-        return res
+        return {
+            "n_points": o.steps + 1 + o.appended,
+            "min_safe": min_safe,
+            **_scored(o, np.asarray(d, dtype=np.float64) * np.ones(self.B), fit, lams),
+        }
 
 
 class _RowsRollout(_Rollout):
@@ -1458,11 +1470,18 @@ def rollout(
         run.guides = _Guides([path])
         run.look = look
     run.run(c_field, c_vo, chunk)
-    res = run.result(lams, fit)
-    if path is not None:
-        object.__setattr__(res, "guide", path)
-        object.__setattr__(res, "lookahead", look[0])
-        object.__setattr__(res, "search", look[1])
+    res = RolloutResult(
+        **run.outputs(lams, fit),
+        guide=path,
+        lookahead=look[0],
+        search=look[1],
+        scenario=sc,
+        robot=robot,
+        field=fc,
+        planner=pc,
+        reading=rd,
+    )
+    object.__setattr__(res, "_record", run.record)
     return res
 
 
@@ -1624,6 +1643,17 @@ def _row_values(ids, step, R, margin, band, offset_safe, goal, budget, box, goal
     }  # fmt: skip
 
 
+def _row_constants(u_scs: list, sc_of: np.ndarray, u_robs: list, rob_of: np.ndarray) -> dict[str, np.ndarray]:
+    """:class:`BatchResult`'s per-row constants: each row's robot's ``diameter``, ``step`` and ``margin``, its
+    scenario's ``start`` and ``goal`` ``(B, 2)`` and the ``distance`` between them."""
+    rows = {k: np.array([getattr(r, k) for r in u_robs])[rob_of] for k in ("diameter", "step", "margin")}
+    for k in ("start", "goal"):
+        rows[k] = np.array([getattr(sc, k) for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
+    (sx, sy), (gx, gy) = rows["start"].T, rows["goal"].T
+    rows["distance"] = np.hypot(gx - sx, gy - sy)
+    return rows
+
+
 def _per_row_real(name: str, value, B: int, *, positive: bool) -> np.ndarray:
     """A number or ``(B,)`` numbers, each finite and > 0 (``positive``) or >= 0, as a ``(B,)`` array."""
     try:
@@ -1739,13 +1769,9 @@ def rollout_batch(
     u_robs, rob_of = _per_row("robots", robots, B, _robot)
     rd, lim, fit, pc = _settings(reading, limits, fitness, planner)
     f_list, field_of = _field_rows(field, u_scs, sc_of, B)
-    diameter = np.array([r.diameter for r in u_robs])[rob_of]
-    step = np.array([r.step for r in u_robs])[rob_of]
-    margin = np.array([r.margin for r in u_robs])[rob_of]
-    R = 0.5 * diameter
-    start = np.array([sc.start for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
-    goal = np.array([sc.goal for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
-    distance = np.hypot(goal[:, 0] - start[:, 0], goal[:, 1] - start[:, 1])
+    rows = _row_constants(u_scs, sc_of, u_robs, rob_of)
+    start, goal, distance, step, margin = (rows[k] for k in ("start", "goal", "distance", "step", "margin"))
+    R = 0.5 * rows["diameter"]
     # the budgets and the caps, row by row as rollout checks them
     if pc.max_steps is not None:
         budget = np.full(B, float(pc.max_steps))
@@ -1889,28 +1915,15 @@ def rollout_batch(
     min_safe = o.min_rho - offset_safe
     d = o.d_band + closest_term(min_safe, band, fit.w, fit.S)  # 0 where min_safe is inf (no obstacles)
     res = BatchResult(
-        distinct_scenarios=tuple(u_scs),
-        scenario_index=sc_of,
         distinct_robots=tuple(u_robs),
         robot_index=rob_of,
-        distinct_fields=tuple(f_list),
-        field_index=field_of,
-        fitness_config=fit,
         planner=pc,
         reading=rd,
-        lam=lams,
         min_safe=min_safe,
         n_points=o.steps + 1 + o.appended,
-        **_scored(o, np.asarray(d, dtype=np.float64), fit),
-        start=start,
-        goal=goal,
-        distance=distance,
-        diameter=diameter,
-        step=step,
-        margin=margin,
-        distinct_guides=tuple(g_paths),
-        guide_index=path_of,
-        lookahead=np.where(guided, look_d, np.nan),
+        **_scored(o, np.asarray(d, dtype=np.float64), fit, lams),
+        **_distinct_fields((u_scs, sc_of), (f_list, field_of), (g_paths, path_of), look_d),
+        **rows,
         search=np.where(guided, look_s, np.nan),
     )
     object.__setattr__(res, "_record", record)
