@@ -73,6 +73,7 @@ from vo_gym.core.planner import (
     _block_engine,
     _Blocks,
     _BlockSet,
+    _ChunkStart,
     _distinct_fields,
     _DistinctRows,
     _few_direction,
@@ -432,20 +433,16 @@ def _run_chunk(g: _Group, ids: np.ndarray, out: _Out, record: list | None) -> No
     if g.guides is not None:
         guide = _GuideState(g.guides, g.guide_row[ids], g.look[ids], np.full(m, g.search))
     direction = None
+    shared = {"R": g.R} if g.block else {}
+    rows = _ChunkStart(S[:, X], S[:, Y], g.c_field[ids], g.c_vo[ids], ids, shared, per_row, par, guide=guide)
     if g.block:
-        ws = _BlockSet(
-            S[:, X], S[:, Y], g.c_field[ids], g.c_vo[ids], ids, g.blocks, g.world[ids], {"R": g.R}, per_row,
-            par, False, guide=guide,
-        )  # fmt: skip
+        ws = _BlockSet(rows, g.blocks, g.world[ids])
         if g.controller == "apf":
             direction = ws.direction_for(g.run)
     else:
         obs = g.obs if g.obs.shape[2] == 1 else g.obs[:, :, ids]
         shared_obs = (obs[0], obs[1], obs[2], obs[3]) if obs.shape[2] == 1 else obs.copy()
-        ws = _WorkingSet(
-            S[:, X], S[:, Y], g.c_field[ids], g.c_vo[ids], ids, g.n_obs, g.has_radius, {}, shared_obs,
-            per_row, par, False, guide,
-        )  # fmt: skip
+        ws = _WorkingSet(rows, g.n_obs, g.has_radius, shared_obs)
     c = _Rows(
         S=S, goal=goal, budget=g.budget[ids], radius=g.goal_radius[ids], alpha=np.zeros(m),
         d_band=np.zeros(m), min_rho=np.full(m, np.inf), lastx=S[:, X].copy(), lasty=S[:, Y].copy(),

@@ -39,6 +39,7 @@ import math
 from dataclasses import dataclass
 from dataclasses import field as dataclass_field  # RolloutResult has a field named "field"
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -459,6 +460,24 @@ def _flag(collided: np.ndarray, rows: np.ndarray, v) -> None:
         collided[rows] = True
 
 
+class _ChunkStart(NamedTuple):
+    """What a chunk's working set starts from, in both engines (:class:`_WorkingSet`, :class:`_BlockSet`):
+    the rows' start ``(x, y)`` and weights ``c_field``, ``c_vo``, their rows ``idx`` in the batch, the
+    constants shared by every row (``shared``) and those held per row (the names ``per_row``, rows of
+    ``par``), whether the bounds' box is per row (``has_box``), and the rows' global paths (``guide``)."""
+
+    x: np.ndarray | float
+    y: np.ndarray | float
+    c_field: np.ndarray
+    c_vo: np.ndarray
+    idx: np.ndarray
+    shared: dict
+    per_row: tuple[str, ...] = ()
+    par: np.ndarray | None = None
+    has_box: bool = False
+    guide: _GuideState | None = None
+
+
 class _WorkingSet:
     """The unfinished paths of one chunk: named rows of arrays that are dropped together.
 
@@ -476,30 +495,18 @@ class _WorkingSet:
     guide: _GuideState | None = None
 
     def __init__(
-        self,
-        start_x,
-        start_y,
-        c_field: np.ndarray,
-        c_vo: np.ndarray,
-        idx: np.ndarray,
-        n_obs: int,
-        has_radius: bool,
-        shared: dict,
-        obstacles: tuple | np.ndarray,
-        per_row: tuple[str, ...] = (),
-        par: np.ndarray | None = None,
-        has_box: bool = False,
-        guide: _GuideState | None = None,
+        self, start: _ChunkStart, n_obs: int, has_radius: bool, obstacles: tuple | np.ndarray
     ) -> None:
-        self._start(start_x, start_y, c_field, c_vo, idx, n_obs, shared, per_row, par, has_box, guide)
+        self._start(start, n_obs)
         self.has_radius = has_radius  # else rho is dist: no subtraction
-        self.geo = np.empty((0, idx.size))
+        self.geo = np.empty((0, self.size))
         self.obs_per_row = isinstance(obstacles, np.ndarray)
         self.obs = obstacles  # (4, n, size) when per row: cx, cy, rad, reach
         self.cx, self.cy, self.rad, self.reach = obstacles
 
-    def _start(self, x, y, c_field, c_vo, idx, n_obs, shared, per_row, par, has_box, guide) -> None:
-        """The state at the start ``(x, y)`` and the constants, shared and per row (both engines)."""
+    def _start(self, start: _ChunkStart, n_obs: int) -> None:
+        """The state at the chunk's start and its constants, shared and per row (both engines)."""
+        x, y, c_field, c_vo, idx, shared, per_row, par, has_box, guide = start
         self.guide = guide
         self.state = np.empty((len(self.STATE), idx.size))
         self.state[0] = x
@@ -873,22 +880,8 @@ class _BlockSet(_WorkingSet):
 
     block = True
 
-    def __init__(
-        self,
-        start_x,
-        start_y,
-        c_field: np.ndarray,
-        c_vo: np.ndarray,
-        idx: np.ndarray,
-        blocks: _Blocks,
-        world: np.ndarray,
-        shared: dict,
-        per_row: tuple[str, ...] = (),
-        par: np.ndarray | None = None,
-        has_box: bool = False,
-        guide: _GuideState | None = None,
-    ) -> None:
-        self._start(start_x, start_y, c_field, c_vo, idx, blocks.N, shared, per_row, par, has_box, guide)
+    def __init__(self, start: _ChunkStart, blocks: _Blocks, world: np.ndarray) -> None:
+        self._start(start, blocks.N)
         self.blocks = blocks
         self.world = world
         self.wf = blocks.world_f[world].T.copy()  # (3, m): ox, oy, 1 / cell
@@ -1158,16 +1151,11 @@ class _Rollout:
                 guide = _GuideState(
                     self.guides, np.zeros(n, np.intp), np.full(n, self.look[0]), np.full(n, self.look[1])
                 )
+            rows = _ChunkStart(start_x, start_y, c_field[lo:hi], c_vo[lo:hi], idx, self.params, guide=guide)
             if self.blocks is not None:
-                self._chunk(_BlockSet(
-                    start_x, start_y, c_field[lo:hi], c_vo[lo:hi], idx, self.blocks,
-                    np.zeros(hi - lo, np.intp), self.params, guide=guide,
-                ))  # fmt: skip
+                self._chunk(_BlockSet(rows, self.blocks, np.zeros(hi - lo, np.intp)))
                 continue
-            self._chunk(_WorkingSet(
-                start_x, start_y, c_field[lo:hi], c_vo[lo:hi], idx, self.n_obs, self.has_radius, self.params,
-                obstacles, guide=guide,
-            ))  # fmt: skip
+            self._chunk(_WorkingSet(rows, self.n_obs, self.has_radius, obstacles))
 
     def _retire(self, ws: _WorkingSet, done: np.ndarray, reach: np.ndarray | None, t: int, *extra):
         """Write the outputs of the rows ``done`` (``reach``: which of them reached; None: stuck), drop
@@ -1353,18 +1341,15 @@ class _RowsRollout(_Rollout):
             if self.guides is not None:
                 path, dist, search = self.guide_rows
                 guide = _GuideState(self.guides, path[s], dist[s], search[s])
-            if self.blocks is not None:
-                self._chunk(_BlockSet(
-                    self.start[s, 0], self.start[s, 1], self.c_field[s], self.c_vo[s], self.ids[s],
-                    self.blocks, self.world[s], self.shared, self.per_row,
-                    None if self.par is None else self.par[:, s].copy(), self.has_box, guide=guide,
-                ))  # fmt: skip
-                continue
-            self._chunk(_WorkingSet(
-                self.start[s, 0], self.start[s, 1], self.c_field[s], self.c_vo[s], self.ids[s], self.n_obs,
-                self.has_radius, self.shared, shared_obs if self.obs_shared else obs[:, :, s].copy(),
+            rows = _ChunkStart(
+                self.start[s, 0], self.start[s, 1], self.c_field[s], self.c_vo[s], self.ids[s], self.shared,
                 self.per_row, None if self.par is None else self.par[:, s].copy(), self.has_box, guide,
-            ))  # fmt: skip
+            )  # fmt: skip
+            if self.blocks is not None:
+                self._chunk(_BlockSet(rows, self.blocks, self.world[s]))
+                continue
+            rows_obs = shared_obs if self.obs_shared else obs[:, :, s].copy()
+            self._chunk(_WorkingSet(rows, self.n_obs, self.has_radius, rows_obs))
 
 
 def _look(lookahead, search) -> tuple[float, float]:
