@@ -469,3 +469,19 @@ def test_bad_per_row_gains_and_lambdas():
         rollout_batch(barn_world(0), JACKAL, [0.1, -np.inf])
     with pytest.raises(ValueError, match="lam must be finite, got inf at index 0"):
         rollout(barn_world(0), JACKAL, [np.inf])
+
+
+def test_a_rollout_records_its_global_path_lookahead_and_search(barn_guides):
+    """rollout's result names what it followed (what reroll rolls out again); straight to the goal: the
+    defaults."""
+    from vo_gym.core.planner import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, reroll
+
+    res = rollout(
+        barn_world(0), JACKAL, [0.2, 0.6], field=NEAR, guide=barn_guides[0], lookahead=0.7, search=1.2
+    )
+    assert (res.guide, res.lookahead, res.search) == (barn_guides[0], 0.7, 1.2)
+    again = reroll(res, [1])
+    assert (again.guide, again.lookahead, again.search) == (barn_guides[0], 0.7, 1.2)
+    np.testing.assert_array_equal(again.path(0), res.path(1))
+    plain = rollout(barn_world(0), JACKAL, [0.2], field=NEAR)
+    assert (plain.guide, plain.lookahead, plain.search) == (None, DEFAULT_LOOKAHEAD, DEFAULT_SEARCH)
