@@ -73,6 +73,8 @@ from vo_gym.core.planner import (
     _block_engine,
     _Blocks,
     _BlockSet,
+    _ChunkStart,
+    _distinct_fields,
     _DistinctRows,
     _few_direction,
     _guide_rows,
@@ -431,20 +433,16 @@ def _run_chunk(g: _Group, ids: np.ndarray, out: _Out, record: list | None) -> No
     if g.guides is not None:
         guide = _GuideState(g.guides, g.guide_row[ids], g.look[ids], np.full(m, g.search))
     direction = None
+    shared = {"R": g.R} if g.block else {}
+    rows = _ChunkStart(S[:, X], S[:, Y], g.c_field[ids], g.c_vo[ids], ids, shared, per_row, par, guide=guide)
     if g.block:
-        ws = _BlockSet(
-            S[:, X], S[:, Y], g.c_field[ids], g.c_vo[ids], ids, g.blocks, g.world[ids], {"R": g.R}, per_row,
-            par, False, guide=guide,
-        )  # fmt: skip
+        ws = _BlockSet(rows, g.blocks, g.world[ids])
         if g.controller == "apf":
             direction = ws.direction_for(g.run)
     else:
         obs = g.obs if g.obs.shape[2] == 1 else g.obs[:, :, ids]
         shared_obs = (obs[0], obs[1], obs[2], obs[3]) if obs.shape[2] == 1 else obs.copy()
-        ws = _WorkingSet(
-            S[:, X], S[:, Y], g.c_field[ids], g.c_vo[ids], ids, g.n_obs, g.has_radius, {}, shared_obs,
-            per_row, par, False, guide,
-        )  # fmt: skip
+        ws = _WorkingSet(rows, g.n_obs, g.has_radius, shared_obs)
     c = _Rows(
         S=S, goal=goal, budget=g.budget[ids], radius=g.goal_radius[ids], alpha=np.zeros(m),
         d_band=np.zeros(m), min_rho=np.full(m, np.inf), lastx=S[:, X].copy(), lasty=S[:, Y].copy(),
@@ -815,7 +813,6 @@ def drive_rollout(
         radius=R,
         margin=mg,
         tracking=tc,
-        fitness_config=fit,
         timed_out=out.timed_out,
         min_rho=out.min_rho,
         decision_time=out.dec_time,
@@ -824,16 +821,9 @@ def drive_rollout(
         goal_radius=g_rad,
         start=S0,
         goal=goal,
-        lam=lams,
-        distinct_scenarios=tuple(u_scs),
-        scenario_index=sc_of,
-        distinct_fields=tuple(u_fields),
-        field_index=fd_of,
         distinct_dwa=tuple(u_dwa),
         dwa_index=dw_of,
-        distinct_guides=tuple(g_paths),
-        guide_index=gd_of,
-        lookahead=np.where(gd_of >= 0, look, np.nan),
         _record=record,
-        **_scored(out, np.asarray(d, dtype=np.float64), fit),
+        **_scored(out, np.asarray(d, dtype=np.float64), fit, lams),
+        **_distinct_fields((u_scs, sc_of), (u_fields, fd_of), (g_paths, gd_of), look),
     )

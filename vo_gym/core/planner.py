@@ -39,6 +39,7 @@ import math
 from dataclasses import dataclass
 from dataclasses import field as dataclass_field  # RolloutResult has a field named "field"
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -262,10 +263,29 @@ class _DistinctRows:
         return tuple(self.distinct_scenarios[u] for u in self.scenario_index.tolist())
 
 
-def _scored(o, d: np.ndarray, fit: FitnessConfig) -> dict[str, np.ndarray]:
-    """The fields of a result that its per-row outputs ``o`` give (the outcome, the length, the last point,
-    the fitness terms), with ``d`` the band term (3.6) per row."""
+def _distinct_fields(scenarios: tuple, fields: tuple, guides: tuple, lookahead) -> dict:
+    """The fields of a :class:`_DistinctRows` result (:class:`BatchResult`, :class:`DriveResult`) that say
+    each row's scenario, gains and global path: each argument a pair (the distinct ones, each row's index
+    into them); ``lookahead``, one or per row, is ``nan`` for the rows straight to the goal."""
+    (u_scs, sc_of), (u_fields, fd_of), (u_guides, gd_of) = scenarios, fields, guides
     return {
+        "distinct_scenarios": tuple(u_scs),
+        "scenario_index": sc_of,
+        "distinct_fields": tuple(u_fields),
+        "field_index": fd_of,
+        "distinct_guides": tuple(u_guides),
+        "guide_index": gd_of,
+        "lookahead": np.where(gd_of >= 0, lookahead, np.nan),
+    }
+
+
+def _scored(o, d: np.ndarray, fit: FitnessConfig, lams: np.ndarray) -> dict:
+    """The fields that every batched rollout's result takes from its per-row outputs ``o`` (the outcome, the
+    length, the last point, the fitness terms), with ``d`` the band term (3.6) per row, the fitness's
+    weights ``fit`` and the rows' ``lams``."""
+    return {
+        "lam": lams,
+        "fitness_config": fit,
         "reached": o.reached,
         "collided": o.collided,
         "stuck": o.stuck,
@@ -440,6 +460,24 @@ def _flag(collided: np.ndarray, rows: np.ndarray, v) -> None:
         collided[rows] = True
 
 
+class _ChunkStart(NamedTuple):
+    """What a chunk's working set starts from, in both engines (:class:`_WorkingSet`, :class:`_BlockSet`):
+    the rows' start ``(x, y)`` and weights ``c_field``, ``c_vo``, their rows ``idx`` in the batch, the
+    constants shared by every row (``shared``) and those held per row (the names ``per_row``, rows of
+    ``par``), whether the bounds' box is per row (``has_box``), and the rows' global paths (``guide``)."""
+
+    x: np.ndarray | float
+    y: np.ndarray | float
+    c_field: np.ndarray
+    c_vo: np.ndarray
+    idx: np.ndarray
+    shared: dict
+    per_row: tuple[str, ...] = ()
+    par: np.ndarray | None = None
+    has_box: bool = False
+    guide: _GuideState | None = None
+
+
 class _WorkingSet:
     """The unfinished paths of one chunk: named rows of arrays that are dropped together.
 
@@ -457,30 +495,18 @@ class _WorkingSet:
     guide: _GuideState | None = None
 
     def __init__(
-        self,
-        start_x,
-        start_y,
-        c_field: np.ndarray,
-        c_vo: np.ndarray,
-        idx: np.ndarray,
-        n_obs: int,
-        has_radius: bool,
-        shared: dict,
-        obstacles: tuple | np.ndarray,
-        per_row: tuple[str, ...] = (),
-        par: np.ndarray | None = None,
-        has_box: bool = False,
-        guide: _GuideState | None = None,
+        self, start: _ChunkStart, n_obs: int, has_radius: bool, obstacles: tuple | np.ndarray
     ) -> None:
-        self._start(start_x, start_y, c_field, c_vo, idx, n_obs, shared, per_row, par, has_box, guide)
+        self._start(start, n_obs)
         self.has_radius = has_radius  # else rho is dist: no subtraction
-        self.geo = np.empty((0, idx.size))
+        self.geo = np.empty((0, self.size))
         self.obs_per_row = isinstance(obstacles, np.ndarray)
         self.obs = obstacles  # (4, n, size) when per row: cx, cy, rad, reach
         self.cx, self.cy, self.rad, self.reach = obstacles
 
-    def _start(self, x, y, c_field, c_vo, idx, n_obs, shared, per_row, par, has_box, guide) -> None:
-        """The state at the start ``(x, y)`` and the constants, shared and per row (both engines)."""
+    def _start(self, start: _ChunkStart, n_obs: int) -> None:
+        """The state at the chunk's start and its constants, shared and per row (both engines)."""
+        x, y, c_field, c_vo, idx, shared, per_row, par, has_box, guide = start
         self.guide = guide
         self.state = np.empty((len(self.STATE), idx.size))
         self.state[0] = x
@@ -854,22 +880,8 @@ class _BlockSet(_WorkingSet):
 
     block = True
 
-    def __init__(
-        self,
-        start_x,
-        start_y,
-        c_field: np.ndarray,
-        c_vo: np.ndarray,
-        idx: np.ndarray,
-        blocks: _Blocks,
-        world: np.ndarray,
-        shared: dict,
-        per_row: tuple[str, ...] = (),
-        par: np.ndarray | None = None,
-        has_box: bool = False,
-        guide: _GuideState | None = None,
-    ) -> None:
-        self._start(start_x, start_y, c_field, c_vo, idx, blocks.N, shared, per_row, par, has_box, guide)
+    def __init__(self, start: _ChunkStart, blocks: _Blocks, world: np.ndarray) -> None:
+        self._start(start, blocks.N)
         self.blocks = blocks
         self.world = world
         self.wf = blocks.world_f[world].T.copy()  # (3, m): ox, oy, 1 / cell
@@ -1139,16 +1151,11 @@ class _Rollout:
                 guide = _GuideState(
                     self.guides, np.zeros(n, np.intp), np.full(n, self.look[0]), np.full(n, self.look[1])
                 )
+            rows = _ChunkStart(start_x, start_y, c_field[lo:hi], c_vo[lo:hi], idx, self.params, guide=guide)
             if self.blocks is not None:
-                self._chunk(_BlockSet(
-                    start_x, start_y, c_field[lo:hi], c_vo[lo:hi], idx, self.blocks,
-                    np.zeros(hi - lo, np.intp), self.params, guide=guide,
-                ))  # fmt: skip
+                self._chunk(_BlockSet(rows, self.blocks, np.zeros(hi - lo, np.intp)))
                 continue
-            self._chunk(_WorkingSet(
-                start_x, start_y, c_field[lo:hi], c_vo[lo:hi], idx, self.n_obs, self.has_radius, self.params,
-                obstacles, guide=guide,
-            ))  # fmt: skip
+            self._chunk(_WorkingSet(rows, self.n_obs, self.has_radius, obstacles))
 
     def _retire(self, ws: _WorkingSet, done: np.ndarray, reach: np.ndarray | None, t: int, *extra):
         """Write the outputs of the rows ``done`` (``reach``: which of them reached; None: stuck), drop
@@ -1272,25 +1279,18 @@ class _Rollout:
             move(ws, dx, dy, t)
             t += 1
 
-    def result(self, lams: np.ndarray, fit: FitnessConfig) -> RolloutResult:
+    def outputs(self, lams: np.ndarray, fit: FitnessConfig) -> dict:
+        """The fields of the :class:`RolloutResult` that the rows' outputs give (:func:`_scored`, the points
+        and ``min_safe``)."""
         o = self.out
         o.end[o.reached] = self.sc.goal
         min_safe = o.min_rho - self.offset_safe
         d = o.d_band + (closest_term(min_safe, self.band, self.w, self.S) if self.n_obs else 0.0)
-        res = RolloutResult(
-            scenario=self.sc,
-            robot=self.robot,
-            field=self.fc,
-            fitness_config=fit,
-            planner=self.pc,
-            reading=self.reading,
-            lam=lams,
-            n_points=o.steps + 1 + o.appended,
-            min_safe=min_safe,
-            **_scored(o, np.asarray(d, dtype=np.float64) * np.ones(self.B), fit),
-        )
-        object.__setattr__(res, "_record", self.record)
-        return res
+        return {
+            "n_points": o.steps + 1 + o.appended,
+            "min_safe": min_safe,
+            **_scored(o, np.asarray(d, dtype=np.float64) * np.ones(self.B), fit, lams),
+        }
 
 
 class _RowsRollout(_Rollout):
@@ -1341,18 +1341,15 @@ class _RowsRollout(_Rollout):
             if self.guides is not None:
                 path, dist, search = self.guide_rows
                 guide = _GuideState(self.guides, path[s], dist[s], search[s])
-            if self.blocks is not None:
-                self._chunk(_BlockSet(
-                    self.start[s, 0], self.start[s, 1], self.c_field[s], self.c_vo[s], self.ids[s],
-                    self.blocks, self.world[s], self.shared, self.per_row,
-                    None if self.par is None else self.par[:, s].copy(), self.has_box, guide=guide,
-                ))  # fmt: skip
-                continue
-            self._chunk(_WorkingSet(
-                self.start[s, 0], self.start[s, 1], self.c_field[s], self.c_vo[s], self.ids[s], self.n_obs,
-                self.has_radius, self.shared, shared_obs if self.obs_shared else obs[:, :, s].copy(),
+            rows = _ChunkStart(
+                self.start[s, 0], self.start[s, 1], self.c_field[s], self.c_vo[s], self.ids[s], self.shared,
                 self.per_row, None if self.par is None else self.par[:, s].copy(), self.has_box, guide,
-            ))  # fmt: skip
+            )  # fmt: skip
+            if self.blocks is not None:
+                self._chunk(_BlockSet(rows, self.blocks, self.world[s]))
+                continue
+            rows_obs = shared_obs if self.obs_shared else obs[:, :, s].copy()
+            self._chunk(_WorkingSet(rows, self.n_obs, self.has_radius, rows_obs))
 
 
 def _look(lookahead, search) -> tuple[float, float]:
@@ -1458,11 +1455,18 @@ def rollout(
         run.guides = _Guides([path])
         run.look = look
     run.run(c_field, c_vo, chunk)
-    res = run.result(lams, fit)
-    if path is not None:
-        object.__setattr__(res, "guide", path)
-        object.__setattr__(res, "lookahead", look[0])
-        object.__setattr__(res, "search", look[1])
+    res = RolloutResult(
+        **run.outputs(lams, fit),
+        guide=path,
+        lookahead=look[0],
+        search=look[1],
+        scenario=sc,
+        robot=robot,
+        field=fc,
+        planner=pc,
+        reading=rd,
+    )
+    object.__setattr__(res, "_record", run.record)
     return res
 
 
@@ -1624,6 +1628,17 @@ def _row_values(ids, step, R, margin, band, offset_safe, goal, budget, box, goal
     }  # fmt: skip
 
 
+def _row_constants(u_scs: list, sc_of: np.ndarray, u_robs: list, rob_of: np.ndarray) -> dict[str, np.ndarray]:
+    """:class:`BatchResult`'s per-row constants: each row's robot's ``diameter``, ``step`` and ``margin``, its
+    scenario's ``start`` and ``goal`` ``(B, 2)`` and the ``distance`` between them."""
+    rows = {k: np.array([getattr(r, k) for r in u_robs])[rob_of] for k in ("diameter", "step", "margin")}
+    for k in ("start", "goal"):
+        rows[k] = np.array([getattr(sc, k) for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
+    (sx, sy), (gx, gy) = rows["start"].T, rows["goal"].T
+    rows["distance"] = np.hypot(gx - sx, gy - sy)
+    return rows
+
+
 def _per_row_real(name: str, value, B: int, *, positive: bool) -> np.ndarray:
     """A number or ``(B,)`` numbers, each finite and > 0 (``positive``) or >= 0, as a ``(B,)`` array."""
     try:
@@ -1739,13 +1754,9 @@ def rollout_batch(
     u_robs, rob_of = _per_row("robots", robots, B, _robot)
     rd, lim, fit, pc = _settings(reading, limits, fitness, planner)
     f_list, field_of = _field_rows(field, u_scs, sc_of, B)
-    diameter = np.array([r.diameter for r in u_robs])[rob_of]
-    step = np.array([r.step for r in u_robs])[rob_of]
-    margin = np.array([r.margin for r in u_robs])[rob_of]
-    R = 0.5 * diameter
-    start = np.array([sc.start for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
-    goal = np.array([sc.goal for sc in u_scs], dtype=np.float64).reshape(-1, 2)[sc_of]
-    distance = np.hypot(goal[:, 0] - start[:, 0], goal[:, 1] - start[:, 1])
+    rows = _row_constants(u_scs, sc_of, u_robs, rob_of)
+    start, goal, distance, step, margin = (rows[k] for k in ("start", "goal", "distance", "step", "margin"))
+    R = 0.5 * rows["diameter"]
     # the budgets and the caps, row by row as rollout checks them
     if pc.max_steps is not None:
         budget = np.full(B, float(pc.max_steps))
@@ -1889,28 +1900,15 @@ def rollout_batch(
     min_safe = o.min_rho - offset_safe
     d = o.d_band + closest_term(min_safe, band, fit.w, fit.S)  # 0 where min_safe is inf (no obstacles)
     res = BatchResult(
-        distinct_scenarios=tuple(u_scs),
-        scenario_index=sc_of,
         distinct_robots=tuple(u_robs),
         robot_index=rob_of,
-        distinct_fields=tuple(f_list),
-        field_index=field_of,
-        fitness_config=fit,
         planner=pc,
         reading=rd,
-        lam=lams,
         min_safe=min_safe,
         n_points=o.steps + 1 + o.appended,
-        **_scored(o, np.asarray(d, dtype=np.float64), fit),
-        start=start,
-        goal=goal,
-        distance=distance,
-        diameter=diameter,
-        step=step,
-        margin=margin,
-        distinct_guides=tuple(g_paths),
-        guide_index=path_of,
-        lookahead=np.where(guided, look_d, np.nan),
+        **_scored(o, np.asarray(d, dtype=np.float64), fit, lams),
+        **_distinct_fields((u_scs, sc_of), (f_list, field_of), (g_paths, path_of), look_d),
+        **rows,
         search=np.where(guided, look_s, np.nan),
     )
     object.__setattr__(res, "_record", record)
