@@ -100,18 +100,12 @@ class Trial:
     def row(self) -> dict[str, Any]:
         """A flat dictionary (parameters as columns)."""
         out: dict[str, Any] = {"number": self.number, **self.params}
-        out.update(
-            score=self.score,
-            fitness=self.fitness,
-            alphapath=self.alphapath,
-            d=self.d,
-            min_safe=self.min_safe,
-            success=self.success,
-            collision=self.collision,
-            time=self.time,
-            batch=self.batch,
-        )
+        out.update((name, getattr(self, name)) for name in _ROW_COLUMNS)
         return out
+
+
+#: the columns of :meth:`Trial.row` after the parameters, in the order of the history files
+_ROW_COLUMNS = ("score", "fitness", "alphapath", "d", "min_safe", "success", "collision", "time", "batch")
 
 
 @dataclass

@@ -54,6 +54,7 @@ __all__ = [
     "ScenarioSet",
     "MapScenarios",
     "MAP_OPTIONS",
+    "EpisodeScoring",
     "LambdaTuningConfig",
     "FrozenMapping",
     "make_config",
@@ -818,8 +819,39 @@ _ROBOT_KEYS = ("diameter", "step", "margin")
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class EpisodeScoring:
+    """How the one-step envs (``LambdaTuning-v0``, ``SceneLambda-v0``) score an episode: the planner's path
+    at the chosen λ, its fitness, and a failure's penalty (:func:`vo_gym.core.algorithm2.failure_score`).
+    Their configurations derive from it; its fields are keyword arguments of both envs."""
+
+    failure_penalty: float = DEFAULT_FAILURE_PENALTY
+    collision_blind: bool = False
+    fitness: FitnessConfig = FitnessConfig()
+    field: FieldConfig | None = None
+    planner: PlannerConfig = PlannerConfig()
+    record_path: bool = False
+
+    # derived in _check_scoring
+    #: how a path through an obstacle scores (:data:`vo_gym.core.algorithm2.COLLISIONS`)
+    collisions: str = dataclasses.field(init=False, repr=False, compare=False)
+
+    def _check_scoring(self) -> None:
+        """Check the scoring's fields and set :attr:`collisions` (from the subclass's ``__post_init__``)."""
+        _set(self, "failure_penalty", check_real("failure_penalty", self.failure_penalty, positive=True))
+        for name in ("collision_blind", "record_path"):  # bool("no") would be True
+            _set(self, name, _flag(name, getattr(self, name)))
+        _set(self, "collisions", "allow" if self.collision_blind else "fail")
+        for name, cls, default in (
+            ("fitness", FitnessConfig, FitnessConfig()),
+            ("field", FieldConfig, None),
+            ("planner", PlannerConfig, PlannerConfig()),
+        ):
+            _set(self, name, _config_object(cls, getattr(self, name), name, dicts=False) or default)
+
+
 @dataclasses.dataclass(frozen=True)
-class LambdaTuningConfig:
+class LambdaTuningConfig(EpisodeScoring):
     """The configuration of ``vo_gym/LambdaTuning-v0``
     (:class:`~vo_gym.sim.envs.lambda_tuning.LambdaTuningEnv` and its native vector env). The fields are
     the env's keyword arguments; see the env's docstring."""
@@ -831,12 +863,6 @@ class LambdaTuningConfig:
     randomize: bool = False
     step_le_radius: bool = True
     n_obstacles: int = 10
-    failure_penalty: float = DEFAULT_FAILURE_PENALTY
-    collision_blind: bool = False
-    fitness: FitnessConfig = FitnessConfig()
-    field: FieldConfig | None = None
-    planner: PlannerConfig = PlannerConfig()
-    record_path: bool = False
 
     # derived in __post_init__
     #: each robot value: a fixed number or the (low, high) range it is drawn from
@@ -847,11 +873,9 @@ class LambdaTuningConfig:
     scenarios: tuple[Scenario | str, ...] = dataclasses.field(init=False, repr=False, compare=False)
     #: the robot of every episode when no value is a range (checked once, here), else None
     fixed_robot: RobotConfig | None = dataclasses.field(init=False, repr=False, compare=False)
-    #: how a path through an obstacle scores (:data:`vo_gym.core.algorithm2.COLLISIONS`)
-    collisions: str = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for name in ("randomize", "step_le_radius", "record_path"):  # bool("no") would be True
+        for name in ("randomize", "step_le_radius"):  # bool("no") would be True
             _set(self, name, _flag(name, getattr(self, name)))
         ranges = {}
         for k in _ROBOT_KEYS:
@@ -887,20 +911,7 @@ class LambdaTuningConfig:
                     f"diameter {shown(d)}: a robot of radius {radius:g} m does not fit the random scenarios, "
                     f"whose start and goal keep a robot radius off the walls ({exc})"
                 ) from None
-        _set(self, "failure_penalty", check_real("failure_penalty", self.failure_penalty, positive=True))
-        _set(self, "collision_blind", _flag("collision_blind", self.collision_blind))
-        _set(self, "collisions", "allow" if self.collision_blind else "fail")
-        _set(
-            self,
-            "fitness",
-            _config_object(FitnessConfig, self.fitness, "fitness", dicts=False) or FitnessConfig(),
-        )
-        _set(self, "field", _config_object(FieldConfig, self.field, "field", dicts=False))
-        _set(
-            self,
-            "planner",
-            _config_object(PlannerConfig, self.planner, "planner", dicts=False) or PlannerConfig(),
-        )
+        self._check_scoring()
         fixed = None
         if not any(isinstance(v, tuple) for v in ranges.values()):  # validated (and warned about) once, here
             fixed = RobotConfig(**ranges)

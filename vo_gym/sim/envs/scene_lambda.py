@@ -49,12 +49,18 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 
-from vo_gym.core.algorithm2 import DEFAULT_FAILURE_PENALTY, acceptable, failure_score, penalised_fitness
-from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
+from vo_gym.core.algorithm2 import acceptable, failure_score, penalised_fitness
+from vo_gym.core.config import RobotConfig, check_real
 from vo_gym.core.paper import DEFAULT_ROBOT
 from vo_gym.core.planner import rollout_batch
 from vo_gym.core.scenarios import Scenario
-from vo_gym.sim.envs.config import FrozenMapping, VirtualObstacleConfig, check_reset_options, make_config
+from vo_gym.sim.envs.config import (
+    EpisodeScoring,
+    FrozenMapping,
+    VirtualObstacleConfig,
+    check_reset_options,
+    make_config,
+)
 from vo_gym.sim.envs.native import OneStepVectorEnv, lam_grid
 from vo_gym.sim.guide import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, path_for
 
@@ -90,18 +96,12 @@ _WORLD_FIELDS = (
 _TWO_PI = 2.0 * math.pi
 
 
-def _flag(name: str, value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
-
-
 def _set(obj: Any, name: str, value: Any) -> None:
     object.__setattr__(obj, name, value)
 
 
 @dataclasses.dataclass(frozen=True)
-class SceneLambdaConfig:
+class SceneLambdaConfig(EpisodeScoring):
     """The configuration of ``vo_gym/SceneLambda-v0`` (:class:`SceneLambdaEnv` and its native vector env).
 
     The fields are the env's keyword arguments (see :class:`SceneLambdaEnv`); the scene's and the robot's
@@ -127,28 +127,18 @@ class SceneLambdaConfig:
     lidar_range: float | None = None
     max_goal_distance: float = 10.0
     moving_sensing: str = "lidar"
-    failure_penalty: float = DEFAULT_FAILURE_PENALTY
-    collision_blind: bool = False
-    fitness: FitnessConfig = FitnessConfig()
-    field: FieldConfig | None = None
-    planner: PlannerConfig = PlannerConfig()
-    record_path: bool = False
 
     # derived in __post_init__
     #: VirtualObstacle-v0's configuration of the scenes (its ``sensing`` is ``moving_sensing``; λ the action)
     world: VirtualObstacleConfig = dataclasses.field(init=False, repr=False, compare=False)
     #: the robot (diameter, step, margin)
     robot: RobotConfig = dataclasses.field(init=False, repr=False, compare=False)
-    #: how a path through an obstacle scores (:data:`vo_gym.core.algorithm2.COLLISIONS`)
-    collisions: str = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         beams = check_real("lidar_beams", self.lidar_beams, positive=True, integer=True)
         if self.moving_sensing not in _MOVING_SENSING:
             raise ValueError(f"moving_sensing must be 'lidar' or 'exact', got {self.moving_sensing!r}")
-        _set(self, "failure_penalty", check_real("failure_penalty", self.failure_penalty, positive=True))
-        _set(self, "collision_blind", _flag("collision_blind", self.collision_blind))
-        _set(self, "record_path", _flag("record_path", self.record_path))
+        self._check_scoring()
         world = VirtualObstacleConfig(
             **{name: getattr(self, name) for name in _WORLD_FIELDS},
             scenario_options=self.scenario_options,
@@ -161,7 +151,6 @@ class SceneLambdaConfig:
             _set(self, name, getattr(world, name))
         if self.scenario_options is not None:
             _set(self, "scenario_options", FrozenMapping(self.scenario_options))
-        _set(self, "collisions", "allow" if self.collision_blind else "fail")
 
     # -- spaces ----------------------------------------------------------------------------------------
     def observation_space(self) -> spaces.Box:
