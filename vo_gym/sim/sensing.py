@@ -1067,16 +1067,20 @@ def _indexed_kernel(
                 bins[t] += 1
                 ks[3, i] = 0
             t0 = 0
+            k_open = 0
             for t in range(_BINS):
                 t1 = bins[t]
                 if t1 == t0:
                     continue
-                if t % 8 == 0 and t:  # every eighth of the range: has every beam an echo nearer than this?
-                    top = 0.0
+                if t % 8 == 0 and t and not sc[k_open] >= t / w:
+                    # every eighth of the range, once the beam last found without an echo nearer than this
+                    # has one: is there still such a beam? If not, every circle left is hidden
+                    k_open = -1
                     for kb in range(n_beams):
-                        if sc[kb] > top:
-                            top = sc[kb]
-                    if top < t / w:  # yes: every circle left is hidden
+                        if sc[kb] >= t / w:
+                            k_open = kb
+                            break
+                    if k_open < 0:
                         break
                 for o in range(t0, t1):
                     i = order[o]
