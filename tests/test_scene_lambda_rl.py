@@ -214,7 +214,7 @@ def test_the_verdict_rule():
     _verdicts()
 
 
-def test_the_experiment_steps_write_the_section_and_its_tables(tmp_path):
+def test_the_experiment_steps_write_the_section_and_its_tables(tmp_path, capsys):
     root = tmp_path / "exp"
     exp = Experiment(root=root, train_seeds=(0, 1), n_test=4, static_seeds=3, n_boot=50,
                      overrides=("total_timesteps=1",))  # fmt: skip
@@ -229,7 +229,11 @@ def test_the_experiment_steps_write_the_section_and_its_tables(tmp_path):
     assert st["lambda"] == pytest.approx(grid[int(np.argmin(res.score.mean(axis=0)))])
     assert st["held_out"] == "scene seeds 1000000..1000003" and len(st["oracle"]["score"]) == 4
     recs = scene.evaluate_scene_runs(exp, ["random"], ["sac"], log=lambda *_: None)
-    assert len(recs) == 2 and scene.evaluate_scene_runs(exp, ["random"], ["sac"], log=lambda *_: None) == []
+    assert "scene evaluations" not in capsys.readouterr().err
+    again = scene.evaluate_scene_runs(exp, ["random"], ["sac"], log=lambda *_: None, progress=True)
+    assert len(recs) == 2 and again == []  # (the second: every run's evaluation cached)
+    err = capsys.readouterr().err
+    assert "scene evaluations: 100%" in err and "2/2" in err
     tuner = SceneTuner.from_run(scene.scene_run_dir(exp, "random", "sac", 0))
     lam = tuner.predict_batch(SceneBatch.from_seeds(SceneLambdaConfig(), exp.test_seeds))
     np.testing.assert_allclose(recs[0]["lam"], np.round(lam, 6))

@@ -19,7 +19,9 @@ The tuner and the statistics are those of :mod:`vo_gym.agents.rl.per_scene`.
 
 from __future__ import annotations
 
+import itertools
 import json
+import sys
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -27,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import yaml
+from tqdm import tqdm
 
 from vo_gym.agents.rl.config import apply_overrides, load_config
 from vo_gym.agents.rl.experiment.runs import Experiment, _pending, _train_jobs, is_complete
@@ -215,43 +218,47 @@ def evaluate_scene_runs(
 ) -> list[dict[str, Any]]:
     """Each complete run's policy on the held-out scenes of its kind (one forward pass for all of them,
     then every path at once), cached in the run directory as ``eval-scene.json`` (keyed by the policy's
-    step count and the scenes)."""
+    step count and the scenes). ``progress``: a bar of the runs done, on stderr."""
     done = []
-    for kind in kinds:
-        held: SceneBatch | None = None
-        for algo in algos:
-            for seed in exp.train_seeds:
-                run = scene_run_dir(exp, kind, algo, seed)
-                cfg = scene_run_config(exp, kind, algo, seed)
-                if not is_complete(run, cfg):
-                    log(f"{run}: not trained to its budget, not evaluated")
-                    continue
-                steps = policy_steps(run / "policy.safetensors")
-                path = _eval_path(run)
-                if held is None:
-                    t0 = time.perf_counter()
-                    held, held_what = held_out_scenes(exp, kind)
-                    t_observe = time.perf_counter() - t0  # the first scans: one reset of each scene
-                if path.is_file():
-                    rec = json.loads(path.read_text())
-                    if rec.get("num_timesteps") == steps and rec.get("held_out") == held_what:
-                        continue
-                t0 = time.perf_counter()
-                tuner = SceneTuner.from_run(run)
-                t1 = time.perf_counter()
-                lam = tuner.predict_batch(held)
-                t2 = time.perf_counter()
-                res = held.evaluate(lam)
-                t3 = time.perf_counter()
-                rec = {
-                    "kind": kind, "algo": algo, "seed": int(seed), "num_timesteps": steps,
-                    "held_out": held_what, **outcome_record(res),
-                    "wall_time_s": {"load": round(t1 - t0, 3), "observe": round(t_observe, 3),
-                                    "predict": round(t2 - t1, 4), "paths": round(t3 - t2, 3)},
-                }  # fmt: skip
-                write_text_atomic(path, json.dumps(rec) + "\n")
-                done.append(rec)
-                log(f"{run}: success {np.mean(rec['success']):.1%} on {held_what}")
+    held: SceneBatch | None = None
+    held_kind = None
+    runs = itertools.product(kinds, algos, exp.train_seeds)
+    total = len(kinds) * len(algos) * len(exp.train_seeds)
+    bar = dict(total=total, desc="scene evaluations", unit="run", file=sys.stderr, disable=not progress)
+    for kind, algo, seed in tqdm(runs, **bar):
+        if kind != held_kind:  # the held-out scenes of this kind, made at its first complete run
+            held, held_kind = None, kind
+        run = scene_run_dir(exp, kind, algo, seed)
+        cfg = scene_run_config(exp, kind, algo, seed)
+        if not is_complete(run, cfg):
+            log(f"{run}: not trained to its budget, not evaluated")
+            continue
+        steps = policy_steps(run / "policy.safetensors")
+        path = _eval_path(run)
+        if held is None:
+            t0 = time.perf_counter()
+            held, held_what = held_out_scenes(exp, kind)
+            t_observe = time.perf_counter() - t0  # the first scans: one reset of each scene
+        if path.is_file():
+            rec = json.loads(path.read_text())
+            if rec.get("num_timesteps") == steps and rec.get("held_out") == held_what:
+                continue
+        t0 = time.perf_counter()
+        tuner = SceneTuner.from_run(run)
+        t1 = time.perf_counter()
+        lam = tuner.predict_batch(held)
+        t2 = time.perf_counter()
+        res = held.evaluate(lam)
+        t3 = time.perf_counter()
+        rec = {
+            "kind": kind, "algo": algo, "seed": int(seed), "num_timesteps": steps,
+            "held_out": held_what, **outcome_record(res),
+            "wall_time_s": {"load": round(t1 - t0, 3), "observe": round(t_observe, 3),
+                            "predict": round(t2 - t1, 4), "paths": round(t3 - t2, 3)},
+        }  # fmt: skip
+        write_text_atomic(path, json.dumps(rec) + "\n")
+        done.append(rec)
+        log(f"{run}: success {np.mean(rec['success']):.1%} on {held_what}")
     return done
 
 
