@@ -58,7 +58,7 @@ def pin_one_core() -> int | None:
     if not hasattr(os, "sched_setaffinity"):
         return None
     cpu = min(os.sched_getaffinity(0))
-    os.sched_setaffinity(0, {cpu})
+    pin(str(cpu))
     return cpu
 
 

@@ -229,6 +229,24 @@ def test_sense_indexed_is_bitwise_the_per_circle_functions_on_random_scenes(grou
         )
 
 
+@pytest.mark.parametrize("groups", [False, True])
+@pytest.mark.parametrize(
+    "pair", [((0.0, 1.5), (0.0, -1.5)), ((1.5, 0.0), (-1.5, 0.0)), ((0.0, 3.0), (0.0, -3.0))]
+)
+def test_sense_indexed_breaks_ties_as_the_per_circle_functions(pair, groups):
+    """Two circles at exactly the same distance, the nearest beyond rho0: the nearest is the lowest circle
+    (exact) and the lowest obstacle (laser), whatever order the cells are walked in (1,500 far circles make
+    the cells small, so that the two lie in different cells)."""
+    rng = np.random.default_rng(0)
+    far = rng.uniform(-9, 9, (4000, 2))
+    far = far[np.abs(far).max(axis=1) > 5][:1500]
+    c = np.array([*pair, *far])
+    r = np.array([0.2, 0.2] + [0.05] * len(far))
+    g = np.arange(len(c)) if groups else None
+    assert ObstacleIndex(c, r, g).cell < 1.0
+    _check(c, r, g, NO_WALLS, [(0.0, 0.0)], rho0=0.5)
+
+
 @pytest.mark.parametrize("name", ["barn:0", "barn:150", "map:tb3_sandbox"])
 def test_sense_indexed_is_bitwise_the_per_circle_functions_on_barn_and_maps(name):
     sc = get_scenario(name)

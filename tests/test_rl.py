@@ -1,6 +1,7 @@
 """Training with stable-baselines3 (vo_gym.agents.rl.training, ``vo-gym train``), run configurations,
 loading policies without pickles, and the amortised tuner (vo_gym.agents.rl.amortised)."""
 
+import inspect
 import json
 import warnings
 from pathlib import Path
@@ -254,6 +255,15 @@ def test_train_from_options_gives_the_runs_keywords_to_resolve_run_and_the_other
     assert cfg["seed"] == 3 and cfg["n_envs"] == 2 and out == tmp_path / "r"
     with pytest.raises(ValueError, match="algo must be one of"):
         training.train_from_options(algo="xyz", out=tmp_path / "r")
+    # help() and editors see every keyword; an unknown one is refused before anything runs
+    assert list(inspect.signature(training.train_from_options).parameters) == [
+        "env", "config", "algo", "timesteps", "n_envs", "seed", "overrides", "out",
+        "resume", "trust_pickle", "command", "progress_bar", "verbose", "overwrite",
+    ]  # fmt: skip
+    seen.clear()
+    with pytest.raises(TypeError, match="'bogus'"):
+        training.train_from_options(bogus=1, **options)
+    assert seen == {}
 
 
 def test_every_shipped_configuration_has_a_folder_of_its_own():

@@ -245,6 +245,22 @@ def test_complete_runs_are_skipped_and_logged_without_a_training(tmp_path):
     assert logs == [f"{r}: complete, skipped" for r in runs]
 
 
+def test_the_amortised_runs_refuse_a_collision_blind_configuration_before_anything(tmp_path, monkeypatch):
+    shipped = ex.amortised_config
+
+    def blind(exp, seed, timesteps=None):
+        cfg = shipped(exp, seed, timesteps)
+        cfg["env_kwargs"] = {**cfg["env_kwargs"], "collision_blind": seed == 1000}
+        return cfg
+
+    monkeypatch.setattr(ex.runs, "amortised_config", blind)
+    logs = []
+    exp = ex.Experiment(root=tmp_path, train_seeds=(0, 1000))
+    with pytest.raises(ValueError, match="collision_blind must be false"):
+        ex.train_amortised(exp, log=logs.append)
+    assert logs == [] and not any(tmp_path.iterdir())
+
+
 @pytest.mark.extra("rl")  # safetensors
 def test_the_pending_jobs_are_the_runs_short_of_their_budget(tmp_path):
     from vo_gym.agents.rl.experiment.runs import _pending

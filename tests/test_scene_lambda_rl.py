@@ -214,6 +214,25 @@ def test_the_verdict_rule():
     _verdicts()
 
 
+def test_the_scene_evaluation_gives_each_kinds_runs_that_kinds_held_out_scenes(tmp_path):
+    exp = Experiment(root=tmp_path / "exp", train_seeds=(0,), n_test=3, static_seeds=3, n_boot=20,
+                     overrides=("total_timesteps=1",))  # fmt: skip
+    for kind in ("random", "moving"):
+        run, _, _ = _run(tmp_path, kind, "sac", 0)
+        dest = scene.scene_run_dir(exp, kind, "sac", 0)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        run.rename(dest)
+    recs = scene.evaluate_scene_runs(exp, ["random", "moving"], ["sac"], log=lambda *_: None)
+    assert [r["kind"] for r in recs] == ["random", "moving"]
+    for rec in recs:
+        held, what = scene.held_out_scenes(exp, rec["kind"])
+        lam = SceneTuner.from_run(scene.scene_run_dir(exp, rec["kind"], "sac", 0)).predict_batch(held)
+        assert rec["held_out"] == what
+        np.testing.assert_allclose(rec["lam"], np.round(lam, 6))
+        out = per_scene.outcome_record(held.evaluate(lam))
+        assert {k: rec[k] for k in out} == out
+
+
 def test_the_experiment_steps_write_the_section_and_its_tables(tmp_path, capsys):
     root = tmp_path / "exp"
     exp = Experiment(root=root, train_seeds=(0, 1), n_test=4, static_seeds=3, n_boot=50,

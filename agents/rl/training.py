@@ -674,11 +674,24 @@ _RUN_OPTIONS = tuple(inspect.signature(resolve_run).parameters)
 
 
 def train_from_options(**options: Any) -> TrainResult:
-    """``vo-gym train`` as a function: :func:`resolve_run`'s keywords (``env``, ``config``, ``algo``,
-    ``timesteps``, ``n_envs``, ``seed``, ``overrides``, ``out``) name the run: the configuration of
+    """``vo-gym train`` as a function: :func:`resolve_run`'s keywords name the run: the configuration of
     ``config`` (a name or a YAML file; default the shipped one of ``env``), the options and ``overrides``
     (``key=value``) applied on top, trained in ``out`` (default :func:`default_run_dir`:
-    ``runs/<config or EnvName>/<algo>-seed<seed>``). The other keywords go to :func:`train`."""
+    ``runs/<config or EnvName>/<algo>-seed<seed>``). The other keywords go to :func:`train` (the signature,
+    :data:`_SIGNATURE`, lists both)."""
+    _SIGNATURE.bind(**options)  # (an unknown keyword: the TypeError names it, before anything runs)
     run_options = {key: options.pop(key) for key in _RUN_OPTIONS if key in options}
     cfg, run_dir = resolve_run(**run_options)
     return train(cfg, run_dir, **options)
+
+
+#: what :func:`train_from_options` takes, shown by ``help()`` and editors: :func:`resolve_run`'s keywords,
+#: then :func:`train`'s own
+_SIGNATURE = inspect.Signature(
+    [
+        *inspect.signature(resolve_run).parameters.values(),
+        *(p for name, p in inspect.signature(train).parameters.items() if name not in ("cfg", "out")),
+    ],
+    return_annotation=inspect.signature(train).return_annotation,
+)
+train_from_options.__signature__ = _SIGNATURE  # type: ignore[attr-defined]

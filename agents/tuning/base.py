@@ -25,6 +25,7 @@ import importlib
 import io
 import json
 import math
+import operator
 import sys
 import time
 from abc import ABC, abstractmethod
@@ -67,6 +68,12 @@ def json_number(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+#: What an evaluation measured, in the order of the history files' columns (after the parameters): the fields
+#: of :class:`Trial` that :meth:`Trial.row` flattens and :class:`History` stores as arrays.
+RESULT_FIELDS = ("score", "fitness", "alphapath", "d", "min_safe", "success", "collision", "time", "batch")
+_result_values = operator.attrgetter(*RESULT_FIELDS)
+
+
 @dataclass(frozen=True)
 class Trial:
     """One evaluation of a tuner's history.
@@ -100,12 +107,8 @@ class Trial:
     def row(self) -> dict[str, Any]:
         """A flat dictionary (parameters as columns)."""
         out: dict[str, Any] = {"number": self.number, **self.params}
-        out.update((name, getattr(self, name)) for name in _ROW_COLUMNS)
+        out.update(zip(RESULT_FIELDS, _result_values(self)))
         return out
-
-
-#: the columns of :meth:`Trial.row` after the parameters, in the order of the history files
-_ROW_COLUMNS = ("score", "fitness", "alphapath", "d", "min_safe", "success", "collision", "time", "batch")
 
 
 @dataclass
@@ -262,7 +265,7 @@ class History(Sequence):
     field for every evaluation at once.
     """
 
-    FIELDS = ("score", "fitness", "alphapath", "d", "min_safe", "success", "collision", "time", "batch")
+    FIELDS = RESULT_FIELDS
 
     def __init__(self, names: Sequence[str], first: int = 0) -> None:
         self.names = tuple(names)

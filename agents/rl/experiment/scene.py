@@ -29,7 +29,6 @@ from typing import Any
 
 import numpy as np
 import yaml
-from tqdm import tqdm
 
 from vo_gym.agents.rl.config import apply_overrides, load_config
 from vo_gym.agents.rl.experiment.runs import Experiment, _pending, _train_jobs, is_complete
@@ -219,6 +218,8 @@ def evaluate_scene_runs(
     """Each complete run's policy on the held-out scenes of its kind (one forward pass for all of them,
     then every path at once), cached in the run directory as ``eval-scene.json`` (keyed by the policy's
     step count and the scenes). ``progress``: a bar of the runs done, on stderr."""
+    from tqdm.auto import tqdm  # (the rl extra's: imported where a bar is drawn, as the other bars)
+
     done = []
     held: SceneBatch | None = None
     held_kind = None
@@ -231,7 +232,7 @@ def evaluate_scene_runs(
         run = scene_run_dir(exp, kind, algo, seed)
         cfg = scene_run_config(exp, kind, algo, seed)
         if not is_complete(run, cfg):
-            log(f"{run}: not trained to its budget, not evaluated")
+            log(f"{run}: not trained to its budget yet, not evaluated")
             continue
         steps = policy_steps(run / "policy.safetensors")
         path = _eval_path(run)
