@@ -24,6 +24,8 @@ particular). Everything runs in one process on one thread (``--pin`` also pins i
     python scripts/benchmark_env.py --rounds 3 --seconds 1 --split --scenario barn   # BARN / random
     git show 10c884c:vo_gym/sim/sensing.py > /tmp/sensing_before.py   # the lidar before the per-robot kernels
     python scripts/benchmark_env.py --compare-sensing /tmp/sensing_before.py
+    git show d146d7c:vo_gym/sim/sensing.py > /tmp/sensing_before.py   # the indexed kernel, before
+    python scripts/benchmark_env.py --compare-sensing /tmp/sensing_before.py   # (also: sense_indexed)
     mkdir -p /tmp/gen_before && for f in generators scenarios; do
         git show 10c884c:vo_gym/core/$f.py > /tmp/gen_before/$f.py; done    # before the block draws
     python scripts/benchmark_env.py --compare-generator /tmp/gen_before
@@ -234,6 +236,59 @@ def compare_sensing(path: str, n_obstacles: int) -> None:
         )
         print(f"  this tree  {here:8.1f} us per call")
         print(f"  {path}  {there:8.1f} us per call   ({there / here:.1f} x this tree's time)")
+    if hasattr(other, "sense_indexed"):
+        compare_indexed(other, path)
+
+
+#: the scenarios of the indexed kernel's comparison: BARN's training worlds (no walls: the early exit never
+#: comes) and a map (walls: it does)
+INDEXED_SCENARIOS = ("barn-train", "map:depot")
+
+
+def _indexed_outputs(module, env, robots: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``module.sense_indexed`` on the robots of the native vector env ``env`` as it senses them (the env's
+    arrays, in place), and a copy of what it wrote: the scans, the controller's rows and ``safe``."""
+    cfg = env.config
+    module.sense_indexed(
+        env._atlas, robots, env._islot, env.px, env.py, env.bounds, env._rho0, cfg.sensing == "exact",
+        env.lidar, env.ranges, env.safe, env.c_rho, env.c_ux, env.c_uy, env._rows_n,
+    )  # fmt: skip
+    return tuple(a.copy() for a in (env.ranges, env.c_rho, env.c_ux, env.c_uy, env.safe, env._rows_n))
+
+
+def compare_indexed(other, path: str, n: int = 1024, rounds: int = 15, calls: int = 10) -> None:
+    """The indexed kernel (:func:`vo_gym.sim.sensing.sense_indexed`) of this tree against ``other``'s, on
+    ``n`` robots of the native vector env after 40 random steps: whether both write the same scans, rows and
+    ``safe`` (bit for bit), and the best time of a call in ``rounds`` alternating rounds of ``calls`` calls
+    (CPU time of this thread)."""
+    print(f"\nindexed sensing (sense_indexed), {n} robots after 40 random steps, best of {rounds} rounds:")
+    for name in INDEXED_SCENARIOS:
+        vec = gym.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point", scenario=name)
+        env = vec.unwrapped
+        vec.reset(seed=0)
+        vec.action_space.seed(0)
+        for _ in range(40):
+            vec.step(vec.action_space.sample())
+        ids = np.arange(n)
+        robots = ids[np.argsort(env._islot[ids], kind="stable")]
+        same = all(
+            np.array_equal(a, b)
+            for a, b in zip(_indexed_outputs(sensing, env, robots), _indexed_outputs(other, env, robots))
+        )
+        best = {"here": np.inf, "there": np.inf}
+        for _ in range(rounds):
+            for key, module in (("here", sensing), ("there", other)):
+                t = time.thread_time()
+                for _ in range(calls):
+                    _indexed_outputs(module, env, robots)
+                best[key] = min(best[key], (time.thread_time() - t) / calls)
+        print(f"  {name}: the same outputs: {same}")
+        print(f"    this tree  {1e3 * best['here']:8.3f} ms per call")
+        print(
+            f"    {path}  {1e3 * best['there']:8.3f} ms per call   (this tree takes "
+            f"{best['here'] / best['there']:.3f} x its time)"
+        )
+        vec.close()
 
 
 def _load(path: str, name: str):
@@ -480,7 +535,7 @@ def main(argv: list[str] | None = None) -> int:
         "--compare-sensing",
         metavar="FILE",
         help="also compare the lidar, one robot and 1,024 at once, with the sensing module in FILE (e.g. an "
-        "older vo_gym/sim/sensing.py from git show)",
+        "older vo_gym/sim/sensing.py from git show), and its indexed kernel if it has one",
     )
     p.add_argument(
         "--pymunk-index",

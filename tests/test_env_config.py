@@ -19,6 +19,7 @@ from vo_gym.sim.envs.config import (
 )
 from vo_gym.sim.envs.lambda_tuning import LambdaTuningEnv, LambdaTuningVectorEnv
 from vo_gym.sim.envs.native import lam_grid
+from vo_gym.sim.envs.scene_lambda import SceneLambdaConfig
 from vo_gym.sim.envs.vector import VirtualObstacleVectorEnv
 from vo_gym.sim.envs.virtual_obstacle import VirtualObstacleEnv
 
@@ -280,6 +281,20 @@ def test_lam_grid_gives_the_lams_and_each_ones_row():
     ):
         with pytest.raises(ValueError, match=match):
             lam_grid(bad, 2)
+
+
+@pytest.mark.parametrize("cls", [LambdaTuningConfig, SceneLambdaConfig])
+def test_the_one_step_envs_take_the_scorings_configurations_as_objects_or_dicts(cls):
+    """fitness, field and planner: a config object, a dict of its fields (as VirtualObstacle-v0 takes them),
+    or None; anything else is refused naming the field."""
+    by_dict = cls(fitness={}, field={"eta": 2.0}, planner={"max_steps": 300})
+    by_object = cls(fitness=FitnessConfig(), field=FieldConfig(eta=2.0), planner=PlannerConfig(max_steps=300))
+    for name in ("fitness", "field", "planner"):
+        assert getattr(by_dict, name) == getattr(by_object, name)
+    assert cls().fitness == FitnessConfig() and cls().field is None and cls().planner == PlannerConfig()
+    for name in ("fitness", "field", "planner"):
+        with pytest.raises(ValueError, match=f"^{name} must be a "):
+            cls(**{name: 3})
 
 
 def test_reset_options_are_none_or_a_dict_of_scenario_and_scenario_options():

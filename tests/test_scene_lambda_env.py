@@ -324,6 +324,13 @@ def test_bad_actions_and_calls():
     for bad in (np.array([np.nan]), np.array([0.1, 0.2]), "x"):
         with pytest.raises(ValueError, match="action"):
             env.step(bad)
+    # the single env refuses what its vector env refuses (one check, vo_gym.sim.envs.native.lam_action)
+    for bad, match in (
+        (True, "a boolean is not a number"), (np.array([True]), "a boolean is not a number"),
+        ("0.5", "got '0.5'"), ([[0.5]], r"shape \(1, 1\)"),
+    ):  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            env.step(bad)
     env.step(np.array([0.2], np.float32))
     with pytest.raises(ResetNeeded, match="one step"):
         env.step(np.array([0.2], np.float32))
@@ -365,3 +372,26 @@ def test_the_three_native_vector_envs_take_gym_make_vecs_arguments_alike():
         ):
             with pytest.raises(ValueError, match=match):
                 cls(**kwargs)
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize("which", ["LambdaTuning", "SceneLambda"])
+def test_a_failed_autoreset_leaves_either_one_step_vector_env_needing_a_reset(which, mode, monkeypatch):
+    from vo_gym.sim.envs.lambda_tuning import LambdaTuningVectorEnv
+
+    v = (LambdaTuningVectorEnv if which == "LambdaTuning" else SceneLambdaVectorEnv)(2, autoreset_mode=mode)
+    v.reset(seed=0)
+
+    def fail(*args, **kwargs):
+        raise RuntimeError("no episode")
+
+    monkeypatch.setattr(v, "_reset_rows", fail)
+    lam = np.full((2, 1), 0.5)
+    with pytest.raises(RuntimeError, match="no episode"):  # the autoreset: this step (same) or the next
+        for _ in range(2):
+            v.step(lam)
+    with pytest.raises(ResetNeeded, match="reset"):
+        v.step(lam)
+    monkeypatch.undo()
+    v.reset(seed=0)
+    assert v.step(lam)[2].all()

@@ -845,7 +845,8 @@ _ATAN_ERROR = 1.2e-5
 @njit(inline="always")
 def _poly_atan2(y, x):  # pragma: no cover - compiled
     """``atan2(y, x)`` within :data:`_ATAN_ERROR` (Abramowitz and Stegun 4.4.49 on the octants),
-    ``(x, y) != 0``. Written with selects, not branches, so that a loop over many points vectorises."""
+    ``(x, y) != 0``. (Written with selects rather than branches: a loop over many points runs without a
+    branch to mispredict.)"""
     ax = abs(x)
     ay = abs(y)
     steep = ax < ay
@@ -955,12 +956,11 @@ def _indexed_kernel(
     touched = np.empty(max_groups, dtype=np.int64)
     seen = np.empty(max_groups, dtype=np.int64)
     # the circles in the laser's range, as exact_geometry gives them (rows ex, ey, dist, rho, r, then the
-    # centre's sector and the half-width bound of _hidden), their
-    # indices, and the scan's scratch
+    # centre's sector and the half-width bound of _hidden), their indices, and the scan's scratch
     ge = np.empty((7, max_circles))
     g_ex, g_ey, g_dist, g_rho, g_r, g_u, g_w = ge[0], ge[1], ge[2], ge[3], ge[4], ge[5], ge[6]
     gi = np.empty(max_circles, dtype=np.int64)
-    ks = np.empty((4, max_circles), dtype=np.intp)
+    ks = np.empty((3, max_circles), dtype=np.intp)  # the sectors of the circles on the scan: k0, k1, kc
     order = np.empty(max_circles, dtype=np.int64)
     bins = np.empty(_BINS + 1, dtype=np.int64)
     need = 0
@@ -1050,7 +1050,7 @@ def _indexed_kernel(
         if use_lidar and inside < 0 and n_c:
             # the first echoes, nearest circles first (a counting sort on rho in _BINS bins of the range),
             # skipping the circles already hidden, until every beam has an echo nearer than the next bin
-            for i in range(n_c):  # (no branches: a loop the compiler vectorises)
+            for i in range(n_c):  # (the centres' sectors and half-widths, once, out of the bins' loop)
                 g_u[i] = _poly_atan2(-g_ey[i], -g_ex[i]) * per_rad
                 g_w[i] = g_r[i] / g_rho[i]  # >= r / sqrt(d^2 - r^2) = tan(asin(r / d)) >= asin(r / d)
             for t in range(_BINS + 1):
@@ -1065,7 +1065,6 @@ def _indexed_kernel(
                 t = int(ge[3, i] * w)
                 order[bins[t]] = i
                 bins[t] += 1
-                ks[3, i] = 0
             t0 = 0
             k_open = 0
             for t in range(_BINS):
@@ -1093,7 +1092,7 @@ def _indexed_kernel(
                     if not _hidden(u, g_w[i], rh, sc, per_rad, half, margin):
                         kc, k0, k1 = _span_near(u, gx, gy, r_i, d, per_rad, half, margin)
                         _echo_span(gx, gy, r_i, rh, kc, k0, k1, sc, cos, sin, par)
-                        ks[0, i], ks[1, i], ks[2, i], ks[3, i] = k0, k1, kc, 1
+                        ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
                         order[n_e] = i  # (the bins already visited: order's slots before o are free)
                         n_e += 1
                 t0 = t1

@@ -13,6 +13,7 @@ import dataclasses
 from typing import Any, TypeVar
 
 from vo_gym.agents.rl.evaluate import AdaptiveOptions, AmortisedOptions, evaluate_run, parse_seed_list
+from vo_gym.agents.rl.seeds import AMORTISED_HELD_OUT_SEED
 from vo_gym.agents.rl.training import command_line
 from vo_gym.app.commands import (
     add_command,
@@ -30,13 +31,13 @@ policy, the best static lambda (tuning harness and env grid), a default lambda a
 LambdaTuning-v0 (amortised lambda): regret against the per-configuration optimum."""
 
 
-#: the options of the amortised mode, the fields of :class:`AmortisedOptions` (their defaults its own):
-#: type and help
+#: the options of the amortised mode, the fields of :class:`AmortisedOptions` (their defaults its own, shown
+#: in the help): type, help and what the help adds after the default
 _AMORTISED = {
-    "configs": (int, "held-out configurations (default 200)"),
-    "config_seed": (int, "their seed (default 2000000)"),
-    "resolution": (float, "dense grid of the optimum (default 0.001)"),
-    "static_configs": (int, "training configurations for the single static lambda (default 200; 0: none)"),
+    "configs": (int, "held-out configurations", ""),
+    "config_seed": (int, "their seed", ""),
+    "resolution": (float, "dense grid of the optimum", ""),
+    "static_configs": (int, "training configurations for the single static lambda", "; 0: none"),
 }
 
 
@@ -92,8 +93,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--no-plot", action="store_true", help="no figure")
     a = p.add_argument_group("amortised mode")
     defaults = AmortisedOptions()
-    for name, (kind, text) in _AMORTISED.items():
-        a.add_argument(f"--{name.replace('_', '-')}", type=kind, default=getattr(defaults, name), help=text)
+    for name, (kind, text, note) in _AMORTISED.items():
+        value = getattr(defaults, name)
+        shown = AMORTISED_HELD_OUT_SEED if value is None else value  # (config_seed's None: the held-out seed)
+        a.add_argument(
+            f"--{name.replace('_', '-')}", type=kind, default=value, help=f"{text} (default {shown}{note})"
+        )
     add_progress_argument(p)
     add_overwrite_argument(p, "the report's files in --out")
     add_trust_pickle_argument(p, "allow a run that has only SB3 zips")

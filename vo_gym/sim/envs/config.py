@@ -847,7 +847,7 @@ class EpisodeScoring:
             ("field", FieldConfig, None),
             ("planner", PlannerConfig, PlannerConfig()),
         ):
-            _set(self, name, _config_object(cls, getattr(self, name), name, dicts=False) or default)
+            _set(self, name, _config_object(cls, getattr(self, name), name, dicts=True) or default)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -12,7 +12,6 @@ rollout per step, as Gymnasium's ``cartpole.py`` keeps ``CartPoleVectorEnv`` bes
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -23,11 +22,11 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 
 from vo_gym.core.algorithm2 import acceptable, penalised_fitness
-from vo_gym.core.config import FieldConfig, RobotConfig, real_array
+from vo_gym.core.config import FieldConfig, RobotConfig
 from vo_gym.core.planner import BatchResult, RolloutResult, rollout, rollout_batch
 from vo_gym.core.scenarios import Scenario
 from vo_gym.sim.envs.config import LambdaTuningConfig, make_config
-from vo_gym.sim.envs.native import OneStepVectorEnv
+from vo_gym.sim.envs.native import OneStepVectorEnv, lam_action
 
 __all__ = [
     "LambdaTuningEnv",
@@ -384,15 +383,6 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
             "scenario": self.scenario.name,
         }
 
-    def _check_action(self, action: Any) -> float:
-        a = real_array("action", action, what="lam, a number or an array of shape (1,)")
-        if a.shape not in ((), (1,)):
-            raise ValueError(f"action must be lam, of shape (1,), got shape {a.shape}")
-        a = a.reshape(1)
-        if not math.isfinite(a[0]):
-            raise ValueError(f"action must be a finite lam in [0, 1], got {a[0]!r}")
-        return float(np.clip(a[0], 0.0, 1.0))
-
     def step(self, action: Any):
         if self._obs is None:
             raise ResetNeeded("call reset() before step()")
@@ -401,7 +391,7 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
                 "the episode has ended (LambdaTuning-v0 episodes are one step): call reset() before step(), "
                 "or evaluate() to score several lam on one configuration"
             )
-        lam = self._check_action(action)
+        lam = lam_action(action)
         cfg = self.config
         record = cfg.record_path or self.render_mode is not None
         res = self._rollout(np.array([lam]), record)
@@ -545,7 +535,6 @@ class LambdaTuningVectorEnv(OneStepVectorEnv):
         A generator is made from its seed when it is first drawn from (the same state as made at once).
         """
         cfg = self.config
-        self._started = False  # until every env has its episode
         for i, seed in zip(ids.tolist(), seeds):
             if seed is not None:
                 self._rngs[i], self._seeds[i] = None, int(seed)
@@ -562,7 +551,6 @@ class LambdaTuningVectorEnv(OneStepVectorEnv):
         if ids.size:
             scs, robots = [self._scenarios[i] for i in ids], [self._robots[i] for i in ids]
             self._obs[ids] = observe(cfg.field, scs, robots)
-        self._started = True
 
     def _rollout(self, rows: np.ndarray, lam: np.ndarray, record: bool) -> BatchResult:
         scenarios, robots = [self._scenarios[i] for i in rows], [self._robots[i] for i in rows]

@@ -5,6 +5,7 @@ the seed each env gets at a reset, and the episode loop of the one-step ones (:c
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -78,6 +79,19 @@ def vector_seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | 
     if isinstance(seed, Sequence) and not isinstance(seed, str) and len(seed) == n:
         return list(seed)
     raise ValueError(f"seed must be None, an int or a list of {n} seeds, got {seed!r}")
+
+
+def lam_action(action: Any) -> float:
+    """A one-step env's action checked: λ as a number or an array of shape ``(1,)``, finite, clipped to
+    ``[0, 1]`` (the single envs'; their vector envs check each row alike, :meth:`OneStepVectorEnv._actions`
+    and ``_check_lam``)."""
+    a = real_array("action", action, what="lam, a number or an array of shape (1,)")
+    if a.shape not in ((), (1,)):
+        raise ValueError(f"action must be lam, of shape (1,), got shape {a.shape}")
+    a = a.reshape(1)
+    if not math.isfinite(a[0]):
+        raise ValueError(f"action must be a finite lam in [0, 1], got {a[0]!r}")
+    return float(np.clip(a[0], 0.0, 1.0))
 
 
 def lam_grid(lams: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -179,11 +193,16 @@ class OneStepVectorEnv(NativeVectorEnv):
         options = self._reset_options(options, [seeds[i] for i in ids])
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's envs seed it
-        self._started = False  # until every env has its episode
         self._autoreset[ids] = False
-        self._reset_rows(ids, [seeds[i] for i in ids], options)
-        self._started = True
+        self._renew(ids, [seeds[i] for i in ids], options)
         return self._obs.copy(), self._reset_infos(ids)
+
+    def _renew(self, ids: np.ndarray, seeds: Sequence[int | None], options: Any) -> None:
+        """:meth:`_reset_rows`, the envs not started until every one has its episode (a reset or an autoreset
+        that fails leaves them needing a reset)."""
+        self._started = False
+        self._reset_rows(ids, seeds, options)
+        self._started = True
 
     def step(self, actions: Any):
         if not self._started:
@@ -206,14 +225,14 @@ class OneStepVectorEnv(NativeVectorEnv):
             final_obs = np.full(N, None, dtype=object)
             for i in range(N):
                 final_obs[i] = self._obs[i].copy()
-            self._reset_rows(ids, [None] * ids.size, None)
+            self._renew(ids, [None] * ids.size, None)
             infos = self._reset_infos(ids)
             infos["final_obs"], infos["_final_obs"] = final_obs, terminated.copy()
             infos["final_info"], infos["_final_info"] = ended, terminated.copy()
         else:
             back = np.flatnonzero(resetting)
             if back.size:
-                self._reset_rows(back, [None] * back.size, None)
+                self._renew(back, [None] * back.size, None)
             infos = {**ended, **self._reset_infos(np.arange(N))}
             self._autoreset = terminated | truncated
         return self._obs.copy(), rewards, terminated, truncated, infos

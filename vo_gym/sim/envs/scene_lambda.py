@@ -58,10 +58,11 @@ from vo_gym.sim.envs.config import (
     EpisodeScoring,
     FrozenMapping,
     VirtualObstacleConfig,
+    _set,
     check_reset_options,
     make_config,
 )
-from vo_gym.sim.envs.native import OneStepVectorEnv, lam_grid
+from vo_gym.sim.envs.native import OneStepVectorEnv, lam_action, lam_grid
 from vo_gym.sim.guide import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, path_for
 
 __all__ = [
@@ -94,10 +95,6 @@ _WORLD_FIELDS = (
     "max_goal_distance", "guide", "lookahead", "lookahead_search",
 )  # fmt: skip
 _TWO_PI = 2.0 * math.pi
-
-
-def _set(obj: Any, name: str, value: Any) -> None:
-    object.__setattr__(obj, name, value)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -629,7 +626,7 @@ class SceneLambdaEnv(gym.Env[np.ndarray, np.ndarray]):
                 "the episode has ended (SceneLambda-v0 episodes are one step): call reset() before step(), "
                 "or evaluate() to score several lam on one scene"
             )
-        lam = _check_action(action)
+        lam = lam_action(action)
         res = self._batch.evaluate(np.array([lam]), record_paths=self.config.record_path)
         self._done, self.outcome = True, res
         info = {**self._reset_info(), **_step_info(res, 0)}
@@ -645,18 +642,6 @@ class SceneLambdaEnv(gym.Env[np.ndarray, np.ndarray]):
         arr = np.asarray(lams, dtype=np.float64).reshape(1, -1)
         res = self._batch.evaluate(arr, record_paths=record_paths).reshape(-1)
         return -res.score, res
-
-
-def _check_action(action: Any) -> float:
-    try:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"action must be lam, a number or an array of shape (1,), got {action!r}") from exc
-    if a.shape != (1,):
-        raise ValueError(f"action must be lam, of shape (1,), got shape {np.shape(action)}")
-    if not math.isfinite(a[0]):
-        raise ValueError(f"action must be a finite lam in [0, 1], got {a[0]!r}")
-    return float(np.clip(a[0], 0.0, 1.0))
 
 
 #: The info entries of a step (besides the reset's), their types as the single env gives them.
