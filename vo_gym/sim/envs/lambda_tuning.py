@@ -289,8 +289,8 @@ class LambdaTuningEnv(gym.Env[np.ndarray, np.ndarray]):
     - `n_obstacles` (int; 10): obstacles of `"random"` scenarios.
     - `failure_penalty` (float; 1000): F charged when the goal is not reached.
     - `collision_blind` (bool; `False`): the paper's reward, a path through an obstacle counts with its F.
-    - `fitness`, `field`, `planner` (FitnessConfig, FieldConfig, PlannerConfig; the defaults): the paper's
-      weights, the gains (default the scenario's own) and the step budget.
+    - `fitness`, `field`, `planner` (FitnessConfig, FieldConfig, PlannerConfig, or a dict of its fields; the
+      defaults): the paper's weights, the gains (default the scenario's own) and the step budget.
     - `record_path` (bool; `False`): put the path in `info`.
     - `render_mode` (None or `"rgb_array"`; `None`): `"rgb_array"` draws the last path (matplotlib).
 
