@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli import error_line
 
-from vo_gym.app.cli import main
 from vo_gym.core import datafiles, generators
 from vo_gym.core.config import check_lambdas, check_real, real_array, shown
 from vo_gym.core.scenarios import Scenario, get_scenario, load_scenario
@@ -19,18 +19,6 @@ from vo_gym.core.scenarios import Scenario, get_scenario, load_scenario
 ROBOT = ["--diameter", "0.3", "--margin", "0.113", "--step", "0.1"]
 HUGE = int("1" + "0" * 400)  # beyond a float
 BEYOND_DIGITS = "1" + "0" * 5000  # beyond Python's int-string digit limit (4300)
-
-
-def _one_line(capsys, argv: list[str], match: str, code: int | None = None) -> str:
-    """``vo-gym ARGV`` fails with one line ``vo-gym CMD: error: ...`` holding ``match``; returns it."""
-    rc = main(argv)
-    _, err = capsys.readouterr()
-    lines = err.strip().splitlines()
-    assert rc != 0 and (code is None or rc == code), (rc, err)
-    assert len(lines) == 1 and "Traceback" not in err, err
-    assert lines[0].startswith(f"vo-gym {argv[0]}: error: "), lines[0]
-    assert match in lines[0], lines[0]
-    return lines[0]
 
 
 def _write(tmp_path: Path, name: str, text: str) -> str:
@@ -44,7 +32,7 @@ def _scenario_json(**changes) -> dict:
 
 
 # -- numbers ------------------------------------------------------------------------------------------
-def test_check_real_refuses_an_integer_too_large_for_a_float_in_one_line():
+def test_check_real_refuses_an_integer_too_large_for_a_float_inerror_line():
     # was: OverflowError: int too large to convert to float
     with pytest.raises(ValueError, match=r"x must be finite, got an integer of about 401 digits \(too large"):
         check_real("x", HUGE)
@@ -111,7 +99,7 @@ def test_a_broken_scenario_file_is_one_line_naming_it(tmp_path, capsys, name, te
         load_scenario(path)
     msg = str(exc.value)
     assert match in msg and "\n" not in msg and f"scenario file {str(path)!r}" in msg, msg
-    _one_line(capsys, ["check-lambda", "--lam", "0.5", "--scenario", str(path)], match)
+    error_line(capsys, ["check-lambda", "--lam", "0.5", "--scenario", str(path)], match)
 
 
 def test_a_scenario_file_obeys_the_generators_obstacle_cap(tmp_path, monkeypatch):
@@ -186,7 +174,7 @@ def _no_draw(monkeypatch):
 )
 def test_random_scenario_counts_are_capped_before_a_draw(capsys, monkeypatch, argv, match):
     _no_draw(monkeypatch)
-    _one_line(capsys, argv, match, code=2)
+    error_line(capsys, argv, match, code=2)
 
 
 def test_random_scenarios_refuses_a_count_and_a_seed_before_drawing(monkeypatch):
@@ -219,7 +207,7 @@ def test_the_work_of_a_tuning_or_report_is_capped_before_it_starts(capsys, monke
         raise AssertionError("the planner ran before the request was refused")
 
     monkeypatch.setattr(objective, "rollout_batch", refuse)
-    line = _one_line(capsys, argv, match, code=2)
+    line = error_line(capsys, argv, match, code=2)
     assert "vo_gym.agents.tuning.objective.MAX_PATH_STEPS" in line
 
 
@@ -241,7 +229,7 @@ def test_raising_the_work_cap_lets_a_tuning_run(paper_a3, paper_robot, monkeypat
 def test_a_table_row_beyond_the_cap_is_refused_before_anything_is_written(capsys, tmp_path):
     out = tmp_path / "t" / "tab"
     argv = ["table", "--diameters", "0.3", "--steps", "1e-5,0.1", "--margins", "0.1", "--out", str(out)]
-    _one_line(
+    error_line(
         capsys, [*argv, "--workers", "1", "--no-plot"], "a row of the table (step 1e-05) may take up to"
     )
     assert not out.parent.exists()
@@ -262,7 +250,7 @@ def test_the_tuner_benchmark_is_bounded_before_it_starts(capsys, tmp_path, monke
         raise AssertionError("the benchmark started before it was refused")
 
     monkeypatch.setattr(benchmark, "make_problems", refuse)
-    _one_line(capsys, ["benchmark-tuners", "--out", str(tmp_path / "b"), *extra], match, code=2)
+    error_line(capsys, ["benchmark-tuners", "--out", str(tmp_path / "b"), *extra], match, code=2)
     assert not (tmp_path / "b").exists()
 
 

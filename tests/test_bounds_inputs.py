@@ -12,7 +12,7 @@ import os
 import gymnasium as gym
 import numpy as np
 import pytest
-from test_bounds import _one_line
+from _cli import error_line
 
 import vo_gym  # noqa: F401  (registers the envs)
 from vo_gym.core import io
@@ -20,10 +20,10 @@ from vo_gym.core.config import shown
 
 
 # -- CLI arguments ------------------------------------------------------------------------------------
-def test_play_refuses_a_negative_seed_in_one_line(capsys, tmp_path):
+def test_play_refuses_a_negative_seed_inerror_line(capsys, tmp_path):
     # was: gymnasium's "Seed must be greater or equal to zero" traceback, after the env was made
     out = tmp_path / "x.gif"
-    _one_line(
+    error_line(
         capsys, ["play", "--seed", "-1", "--out", str(out)], "--seed must be a whole number in [0, 2**63)", 2
     )
     assert not out.exists()
@@ -42,7 +42,7 @@ def test_play_refuses_a_negative_seed_in_one_line(capsys, tmp_path):
 )
 def test_an_empty_out_is_refused_by_every_command(capsys, tmp_path, monkeypatch, argv):
     monkeypatch.chdir(tmp_path)
-    _one_line(capsys, [*argv, "--out", ""], "--out must name a file or directory, got ''", 2)
+    error_line(capsys, [*argv, "--out", ""], "--out must name a file or directory, got ''", 2)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -75,7 +75,7 @@ def test_a_full_disk_is_one_cli_line_naming_the_file(capsys, tmp_path, monkeypat
     # was: "vo-gym reproduce: error: No space left on device", no file named
     _full_disk(monkeypatch)
     out = tmp_path / "r"
-    line = _one_line(
+    line = error_line(
         capsys, ["reproduce", "--no-figures", "--no-readings", "--quiet", "--out", str(out)], "", 1
     )
     assert f"{str(out / 'table.md')!r}: No space left on device" in line, line
@@ -179,7 +179,7 @@ RL = pytest.mark.extra("rl")
 )
 def test_train_refuses_a_bad_configuration_value_before_anything_is_made(capsys, tmp_path, override, match):
     out = tmp_path / "run"
-    _one_line(capsys, ["train", "--out", str(out), "--set", override], match, 2)
+    error_line(capsys, ["train", "--out", str(out), "--set", override], match, 2)
     assert not out.exists()
 
 
@@ -187,7 +187,7 @@ def test_train_refuses_a_bad_configuration_value_before_anything_is_made(capsys,
 def test_train_refuses_a_buffer_beyond_its_memory_cap_before_writing_the_run(capsys, tmp_path):
     # within buffer_size's range, but 10.8 GiB for the env's spaces: refused before config.yml is written
     out = tmp_path / "run"
-    _one_line(
+    error_line(
         capsys,
         ["train", "--out", str(out), "--set", "hyperparams.buffer_size=100000000"],
         "needs 10.8 GiB, beyond the cap of 4 GiB (vo_gym.agents.rl.schema.MAX_BUFFER_BYTES)",
@@ -198,7 +198,7 @@ def test_train_refuses_a_buffer_beyond_its_memory_cap_before_writing_the_run(cap
 
 @RL
 def test_train_on_an_env_without_a_configuration_speaks_of_config(capsys, tmp_path):
-    line = _one_line(capsys, ["train", "--env", "CartPole-v1", "--out", str(tmp_path / "r")], "--env", 2)
+    line = error_line(capsys, ["train", "--env", "CartPole-v1", "--out", str(tmp_path / "r")], "--env", 2)
     assert "pass --config FILE.yml" in line
 
 
@@ -245,7 +245,7 @@ def test_play_refuses_a_recording_beyond_its_frame_memory(capsys, tmp_path, monk
         raise AssertionError("the episode was played before the recording was refused")
 
     monkeypatch.setattr(play, "_play", refuse)
-    line = _one_line(capsys, ["play", "--out", str(tmp_path / "p.gif"), *extra], match, 2)
+    line = error_line(capsys, ["play", "--out", str(tmp_path / "p.gif"), *extra], match, 2)
     assert "vo_gym.app.commands.play.MAX_GIF_BYTES" in line
     assert not list(tmp_path.iterdir())
 
@@ -280,7 +280,7 @@ def test_max_budget_is_the_largest_episode_budget():
     ],
 )
 def test_evaluate_refuses_its_counts_before_loading_the_run(capsys, tmp_path, option, value, match):
-    _one_line(capsys, ["evaluate", "--run", str(tmp_path / "nowhere"), option, value], match, 2)
+    error_line(capsys, ["evaluate", "--run", str(tmp_path / "nowhere"), option, value], match, 2)
 
 
 def test_play_refuses_an_unwritable_out_before_the_episode(capsys, tmp_path, monkeypatch):
@@ -292,11 +292,11 @@ def test_play_refuses_an_unwritable_out_before_the_episode(capsys, tmp_path, mon
     monkeypatch.setattr(play, "_play", refuse)
     (tmp_path / "afile").write_text("")
     # was: the episode played, then "File exists" (and imageio's "Exception ignored" traceback)
-    _one_line(capsys, ["play", "--out", str(tmp_path / "afile" / "x.gif")], "is a file, not a directory", 2)
+    error_line(capsys, ["play", "--out", str(tmp_path / "afile" / "x.gif")], "is a file, not a directory", 2)
     ro = tmp_path / "ro"
     ro.mkdir()
     monkeypatch.setattr(io.os, "access", lambda path, mode: str(path) != str(ro))  # as for a non-root user
-    _one_line(
+    error_line(
         capsys, ["play", "--out", str(ro / "d" / "x.gif")], f"the directory {str(ro)!r} is not writable", 2
     )
     assert list(ro.iterdir()) == []

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from _cli import error_line
 
 import vo_gym.agents.tuning.table as table
 from vo_gym.agents.tuning.journal import TABLE_SUFFIXES, table_files
@@ -17,15 +18,6 @@ from vo_gym.core.io import ExistingFileError, check_new_files, save_atomic, stem
 
 ROBOT = "--diameter 0.3 --margin 0.113 --step 0.1".split()
 GRID_TABLE = "table --diameters 0.3 --steps 0.1 --margins 0.113 --resolution 0.1 --no-plot --out".split()
-
-
-def _one_line_error(capsys, argv: list[str], match: str) -> str:
-    """``vo-gym ARGV`` fails with one line on stderr containing ``match``; returns that line."""
-    rc = main(argv)
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc != 0 and len(err) == 1 and "Traceback" not in err[0], err
-    assert err[0].startswith(f"vo-gym {argv[0]}: error: ") and match in err[0], err[0]
-    return err[0]
 
 
 def _files(folder: Path) -> dict[str, bytes]:
@@ -122,7 +114,7 @@ def test_a_table_refuses_a_file_of_its_names_that_it_did_not_write(capsys, tmp_p
     mine = tmp_path / name
     mine.write_text("a file of the user's\n")
     argv = [a for a in [*GRID_TABLE, str(tmp_path / "t")] if not (plot and a == "--no-plot")]
-    _one_line_error(capsys, argv, repr(str(mine)))
+    error_line(capsys, argv, repr(str(mine)))
     assert _files(tmp_path) == {name: b"a file of the user's\n"}  # untouched, and nothing else written
     assert main([*argv, "--overwrite"]) == 0
     assert (tmp_path / "t.meta.json").exists() and (tmp_path / "t.csv").read_text().startswith("diameter,")
@@ -141,7 +133,7 @@ def test_a_finished_table_run_again_resumes_its_own_files(capsys, tmp_path):
     assert main([*GRID_TABLE, str(tmp_path / "t")]) == 0
     assert main([*GRID_TABLE, str(tmp_path / "t")]) == 0  # its own files (t.meta.json says so)
     assert "0 computed now, 1 from an earlier run" in capsys.readouterr().out
-    line = _one_line_error(capsys, [*GRID_TABLE, str(tmp_path / "t"), "--margins", "0.2"], "other settings")
+    line = error_line(capsys, [*GRID_TABLE, str(tmp_path / "t"), "--margins", "0.2"], "other settings")
     assert "--overwrite" in line
     assert main([*GRID_TABLE, str(tmp_path / "t"), "--margins", "0.2", "--overwrite"]) == 0
     assert json.loads((tmp_path / "t.meta.json").read_text())["margins"] == [0.2]
@@ -150,7 +142,7 @@ def test_a_finished_table_run_again_resumes_its_own_files(capsys, tmp_path):
 
 def test_a_refused_ray_table_leaves_nothing_behind(capsys, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # Ray not installed: ``import ray`` fails
-    _one_line_error(capsys, [*GRID_TABLE, str(tmp_path / "t"), "--ray", "local"], "--ray needs Ray")
+    error_line(capsys, [*GRID_TABLE, str(tmp_path / "t"), "--ray", "local"], "--ray needs Ray")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -222,7 +214,7 @@ def test_tune_refuses_to_replace_a_file_before_it_tunes(capsys, tmp_path, option
     mine = tmp_path / name
     mine.write_text("the user's\n")
     argv = ["tune", *ROBOT, "--resolution", "0.1", option, str(mine)]
-    _one_line_error(capsys, argv, f"{str(mine)!r} exists")
+    error_line(capsys, argv, f"{str(mine)!r} exists")
     assert capsys.readouterr().out == "" and mine.read_text() == "the user's\n"
     assert main([*argv, "--overwrite"]) == 0 and mine.read_bytes() != b"the user's\n"
     capsys.readouterr()
@@ -230,19 +222,19 @@ def test_tune_refuses_to_replace_a_file_before_it_tunes(capsys, tmp_path, option
 
 def test_tune_refuses_one_file_for_both_outputs(capsys, tmp_path):
     f = str(tmp_path / "x.csv")
-    _one_line_error(capsys, ["tune", *ROBOT, "--plot", f, "--history", f], "name the same file")
+    error_line(capsys, ["tune", *ROBOT, "--plot", f, "--history", f], "name the same file")
 
 
 def test_benchmark_tuners_refuses_an_existing_result_before_it_runs(capsys, tmp_path):
     (tmp_path / "table.md").write_text("notes of the user's\n")
     argv = ["benchmark-tuners", "--out", str(tmp_path), "--tuners", "grid", "--random", "0", "--seeds", "1"]
-    _one_line_error(capsys, [*argv, "--workers", "1"], "table.md' exists")
+    error_line(capsys, [*argv, "--workers", "1"], "table.md' exists")
     assert _files(tmp_path) == {"table.md": b"notes of the user's\n"}
 
 
 def test_reproduce_refuses_an_existing_result_before_it_computes(capsys, tmp_path):
     (tmp_path / "table.csv").write_text("the user's\n")
-    _one_line_error(capsys, ["reproduce", "--out", str(tmp_path), "--no-figures"], "table.csv' exists")
+    error_line(capsys, ["reproduce", "--out", str(tmp_path), "--no-figures"], "table.csv' exists")
     assert _files(tmp_path) == {"table.csv": b"the user's\n"}
     assert main(["reproduce", "--out", str(tmp_path), "--no-figures", "--overwrite", "--quiet"]) == 0
     assert (tmp_path / "table.csv").read_text().startswith("robot")
@@ -274,7 +266,7 @@ def test_rl_experiment_summary_refuses_to_replace_a_file(capsys, tmp_path):
         "--episodes-dir",
         "",
     ]
-    _one_line_error(capsys, argv, "summary.json' exists")
+    error_line(capsys, argv, "summary.json' exists")
     assert out.read_text() == "the user's\n"
     assert main([*argv, "--overwrite"]) == 0
     assert json.loads(out.read_text())["settings"]["train_seeds"] == [0, 1000, 2000]
