@@ -423,3 +423,19 @@ def test_bad_input_is_one_line(call, words):
     with pytest.raises(ValueError) as err:
         call()
     assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_path_cap_is_the_global_paths_and_read_at_each_call(monkeypatch):
+    """The cap on a path's points is vo_gym.core.global_path.MAX_PATH_POINTS, read when DWA is called: a
+    lower value refuses a path that the default takes, in both the kernel and the reference."""
+    import vo_gym.core.global_path as global_path
+
+    path = [[0.2, 0.0], [0.4, 0.0], [0.6, 0.0], [0.8, 0.0]]
+    s = make_state(0.0, 0.0, 0.0)
+    dwa_command(s, SMALL, [1, 0], path, FREE)
+    monkeypatch.setattr(global_path, "MAX_PATH_POINTS", 3)
+    for call in (dwa_command, dwa_reference):
+        with pytest.raises(
+            ValueError, match=r"at most 3 points \(vo_gym\.core\.global_path\.MAX_PATH_POINTS\), got 4$"
+        ):
+            call(s, SMALL, [1, 0], path, FREE)

@@ -64,6 +64,7 @@ from typing import Any
 
 import numpy as np
 
+from vo_gym.core import global_path
 from vo_gym.core.config import _Config, check_real
 from vo_gym.core.diffdrive import THETA, DiffDriveConfig, V, W, X, Y, arc_pose, check_state, reachable
 from vo_gym.core.geometry import segment_distance_sq
@@ -72,7 +73,6 @@ __all__ = [
     "DWAConfig",
     "MAX_SAMPLES",
     "MAX_TRAJECTORY_WORK",
-    "MAX_PATH_POINTS",
     "INFLATION_MAX_COST",
     "dynamic_window",
     "inflation_cost",
@@ -84,8 +84,6 @@ __all__ = [
 MAX_SAMPLES: int = 1000
 #: The most trajectory points (samples times points per trajectory) one robot's decision may cost.
 MAX_TRAJECTORY_WORK: int = 10_000_000
-#: The most points a global path may hold (a path across a 1 km map at 1 cm spacing).
-MAX_PATH_POINTS: int = 100_000
 #: The largest inflation cost of an admissible point (costmap_2d's cost just outside the inscribed radius).
 INFLATION_MAX_COST: float = 252.0
 #: The elements of one chunk's arrays (robots are processed in chunks of about this many points).
@@ -310,9 +308,10 @@ def _one_path(p: Any, name: str) -> np.ndarray:
         raise ValueError(f"{name} must be an (M, 2) array of points, got {p!r}") from exc
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 1:
         raise ValueError(f"{name} must be an (M, 2) array of points, M >= 1, got shape {arr.shape}")
-    if arr.shape[0] > MAX_PATH_POINTS:
+    cap = global_path.MAX_PATH_POINTS  # read at the call, so that raising it takes effect
+    if arr.shape[0] > cap:
         raise ValueError(
-            f"{name} must hold at most {MAX_PATH_POINTS:,} points (vo_gym.core.dwa.MAX_PATH_POINTS), got "
+            f"{name} must hold at most {cap:,} points (vo_gym.core.global_path.MAX_PATH_POINTS), got "
             f"{arr.shape[0]:,}"
         )
     if not np.isfinite(arr).all():

@@ -50,6 +50,7 @@ __all__ = [
     "DEFAULT_SPACING",
     "DEFAULT_PAD",
     "MAX_GRID_CELLS",
+    "MAX_PATH_POINTS",
 ]
 
 #: The side of a grid cell when the scenario has no map of its own (metres).
@@ -61,6 +62,9 @@ DEFAULT_SPACING: float = 0.1
 DEFAULT_PAD: float = 1.0
 #: The most cells of one grid (4 million: a 100 m square at 0.05 m).
 MAX_GRID_CELLS: int = 4_000_000
+#: The most points a global path may hold (a path across a 1 km map at 1 cm spacing): the cap on a path
+#: given to :func:`vo_gym.core.dwa.dwa_command`.
+MAX_PATH_POINTS: int = 100_000
 
 
 @dataclass(frozen=True, eq=False)
