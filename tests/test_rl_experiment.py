@@ -237,7 +237,7 @@ def test_complete_runs_are_skipped_and_logged_without_a_training(tmp_path):
         _complete(ex.amortised_dir(exp, seed), ex.amortised_config(exp, seed))
     logs = []
     assert ex.train_runs(exp, ["ppo-residual"], "random", log=logs.append) == []
-    assert scene.train_scene_runs(exp, ["random"], ["td3"], log=logs.append) == []
+    assert scene.train_scene_runs(scene.SceneRuns(exp, ["random"], ["td3"]), log=logs.append) == []
     assert ex.train_amortised(exp, log=logs.append) == []
     runs = [ex.run_dir(exp, "ppo-residual", "random", s) for s in exp.train_seeds]
     runs += [scene.scene_run_dir(exp, "random", "td3", s) for s in exp.train_seeds]

@@ -222,7 +222,7 @@ def test_the_scene_evaluation_gives_each_kinds_runs_that_kinds_held_out_scenes(t
         dest = scene.scene_run_dir(exp, kind, "sac", 0)
         dest.parent.mkdir(parents=True, exist_ok=True)
         run.rename(dest)
-    recs = scene.evaluate_scene_runs(exp, ["random", "moving"], ["sac"], log=lambda *_: None)
+    recs = scene.evaluate_scene_runs(scene.SceneRuns(exp, ["random", "moving"], ["sac"]), log=lambda *_: None)
     assert [r["kind"] for r in recs] == ["random", "moving"]
     for rec in recs:
         held, what = scene.held_out_scenes(exp, rec["kind"])
@@ -242,21 +242,22 @@ def test_the_experiment_steps_write_the_section_and_its_tables(tmp_path, capsys)
         dest = scene.scene_run_dir(exp, "random", "sac", seed)
         dest.parent.mkdir(parents=True, exist_ok=True)
         run.rename(dest)
+    runs = scene.SceneRuns(exp, "random", ["sac"])
     st = scene.measure_scene_static(exp, "random", log=lambda *_: None)
     train = SceneBatch.from_seeds(SceneLambdaConfig(), [0, 1, 2])
     grid, res = per_scene.grid_outcomes(train, 0.01)
     assert st["lambda"] == pytest.approx(grid[int(np.argmin(res.score.mean(axis=0)))])
     assert st["held_out"] == "scene seeds 1000000..1000003" and len(st["oracle"]["score"]) == 4
-    recs = scene.evaluate_scene_runs(exp, ["random"], ["sac"], log=lambda *_: None)
+    recs = scene.evaluate_scene_runs(runs, log=lambda *_: None)
     assert "scene evaluations" not in capsys.readouterr().err
-    again = scene.evaluate_scene_runs(exp, ["random"], ["sac"], log=lambda *_: None, progress=True)
+    again = scene.evaluate_scene_runs(runs, log=lambda *_: None, progress=True)
     assert len(recs) == 2 and again == []  # (the second: every run's evaluation cached)
     err = capsys.readouterr().err
     assert "scene evaluations: 100%" in err and "2/2" in err
     tuner = SceneTuner.from_run(scene.scene_run_dir(exp, "random", "sac", 0))
     lam = tuner.predict_batch(SceneBatch.from_seeds(SceneLambdaConfig(), exp.test_seeds))
     np.testing.assert_allclose(recs[0]["lam"], np.round(lam, 6))
-    section = scene.scene_summary(exp, ["random"], ["sac"])
+    section = scene.scene_summary(runs)
     (kind,) = section["kinds"]
     assert kind["static"]["lambda"] == st["lambda"] and kind["methods"][0]["runs"] == 2
     # the section goes into the summary beside the others; a second write needs overwrite
@@ -284,6 +285,29 @@ def test_the_experiment_steps_write_the_section_and_its_tables(tmp_path, capsys)
         write_scene_docs(section, tmp_path / "bare.md")
     with pytest.raises(ValueError, match="scene kind"):
         scene.check_kind("forest")
+
+
+def test_scene_runs_are_kinds_by_algorithms_by_seeds_checked_when_made(tmp_path):
+    exp = Experiment(root=tmp_path, train_seeds=(0, 7))
+    runs = scene.SceneRuns(exp, ["moving", "random"], "td3")
+    assert (runs.kinds, runs.algos, len(runs)) == (("moving", "random"), ("td3",), 4)
+    assert list(runs) == [
+        ("moving", "td3", 0),
+        ("moving", "td3", 7),
+        ("random", "td3", 0),
+        ("random", "td3", 7),
+    ]
+    every = scene.SceneRuns(exp, None, [])
+    assert (every.kinds, every.algos) == (scene.SCENE_KINDS, scene.SCENE_ALGOS) and len(every) == 12
+    other = Experiment(root=tmp_path / "earlier", train_seeds=(3,))
+    assert list(runs.of(other)) == [("moving", "td3", 3), ("random", "td3", 3)] and runs.exp is exp
+    for kinds, algos, words in [
+        (["random", "forest"], None, "scene kind 'forest' is not one of ['random', 'moving', 'barn']"),
+        (None, ["sac", "ppo"], "algorithm 'ppo' is not one of ['sac', 'td3'] for the per-scene runs"),
+    ]:
+        with pytest.raises(ValueError) as err:
+            scene.SceneRuns(exp, kinds, algos)
+        assert str(err.value) == words
 
 
 def test_tune_amortised_prints_the_runs_lambda_beside_the_grids(tmp_path, capsys):

@@ -4,7 +4,7 @@ best static λ and the per-scene oracle (``vo-gym rl-experiment scene-*``).
 Each scene kind of :data:`SCENE_KINDS` has a shipped configuration per algorithm
 (``agents/rl/hyperparams/SceneLambda-v0[-moving|-barn][-td3].yml``). The steps, each resumable:
 
-- ``scene-train`` (:func:`train_scene_runs`): every (kind, algorithm, seed) run in
+- ``scene-train`` (:func:`train_scene_runs`): every (kind, algorithm, seed) run of a :class:`SceneRuns` in
   ``<root>/scene/<kind>/<algo>/seed<seed>``, one at a time (never two trainings at once on this machine);
 - ``scene-static`` (:func:`measure_scene_static`): the held-out scenes with every λ of the grid (the oracle
   of each scene) and the best static λ of the training scenes, cached in ``<root>/scene/static-<kind>.json``;
@@ -19,11 +19,13 @@ The tuner and the statistics are those of :mod:`vo_gym.agents.rl.per_scene`.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +56,7 @@ __all__ = [
     "scene_run_dir",
     "scene_run_config",
     "check_kind",
+    "SceneRuns",
     "train_scene_runs",
     "GRID_RESOLUTION",
     "kind_env_kwargs",
@@ -105,23 +108,50 @@ def scene_run_config(exp: Experiment, kind: str, algo: str, seed: int) -> dict[s
     return apply_overrides(cfg, [f"seed={int(seed)}", *exp.overrides])
 
 
-def train_scene_runs(
-    exp: Experiment,
-    kinds: Sequence[str],
-    algos: Sequence[str] = SCENE_ALGOS,
-    *,
-    log: Any = print,
-    progress: bool = False,
-) -> list[dict[str, Any]]:
-    """Train every (kind, algorithm, seed) run, one after the other (complete runs skipped, the others
-    started or resumed). Returns one record per run trained now."""
-    runs = (
+def _names(value: str | Sequence[str] | None) -> tuple[str, ...]:
+    return () if value is None else (value,) if isinstance(value, str) else tuple(value)
+
+
+@dataclass(frozen=True)
+class SceneRuns:
+    """The per-scene runs one step works on: every (kind, algorithm, seed) of ``kinds`` x ``algos`` x
+    ``exp.train_seeds``, in that order (iterate it for the triples).
+
+    ``kinds`` and ``algos`` (a name or a sequence of names, kept as tuples) are checked when it is made,
+    before any work (one-line ``ValueError``); ``None`` or empty: all of :data:`SCENE_KINDS` or
+    :data:`SCENE_ALGOS`.
+    """
+
+    exp: Experiment
+    kinds: tuple[str, ...] = SCENE_KINDS
+    algos: tuple[str, ...] = SCENE_ALGOS
+
+    def __post_init__(self) -> None:
+        kinds = tuple(check_kind(k) for k in _names(self.kinds)) or SCENE_KINDS
+        algos = tuple(_check_algo(a) for a in _names(self.algos)) or SCENE_ALGOS
+        object.__setattr__(self, "kinds", kinds)
+        object.__setattr__(self, "algos", algos)
+
+    def __iter__(self) -> Iterator[tuple[str, str, int]]:
+        return itertools.product(self.kinds, self.algos, self.exp.train_seeds)
+
+    def __len__(self) -> int:
+        return len(self.kinds) * len(self.algos) * len(self.exp.train_seeds)
+
+    def of(self, exp: Experiment) -> SceneRuns:
+        """The same kinds and algorithms in another experiment (``--extra-root``)."""
+        return dataclasses.replace(self, exp=exp)
+
+
+def train_scene_runs(runs: SceneRuns, *, log: Any = print, progress: bool = False) -> list[dict[str, Any]]:
+    """Train every run of ``runs``, one after the other (complete runs skipped, the others started or
+    resumed). Returns one record per run trained now."""
+    exp = runs.exp
+    jobs = (
         (scene_run_config(exp, kind, algo, seed), scene_run_dir(exp, kind, algo, seed))
-        for kind in kinds
-        for algo in algos
-        for seed in exp.train_seeds
+        for kind, algo, seed in runs
     )
-    return _train_jobs(_pending(runs, log), 1, log, progress=progress, desc="scene runs")
+    return _train_jobs(_pending(jobs, log), 1, log, progress=progress, desc="scene runs")
 
 
 # -- the scenes of each kind ------------------------------------------------------------------------------
@@ -207,25 +237,17 @@ def _eval_path(run: Path) -> Path:
     return run / "eval-scene.json"
 
 
-def evaluate_scene_runs(
-    exp: Experiment,
-    kinds: Sequence[str],
-    algos: Sequence[str] = SCENE_ALGOS,
-    *,
-    log: Any = print,
-    progress: bool = False,
-) -> list[dict[str, Any]]:
+def evaluate_scene_runs(runs: SceneRuns, *, log: Any = print, progress: bool = False) -> list[dict[str, Any]]:
     """Each complete run's policy on the held-out scenes of its kind (one forward pass for all of them,
     then every path at once), cached in the run directory as ``eval-scene.json`` (keyed by the policy's
     step count and the scenes). ``progress``: a bar of the runs done, on stderr."""
     from tqdm.auto import tqdm  # (the rl extra's: imported where a bar is drawn, as the other bars)
 
+    exp = runs.exp
     done = []
     held: SceneBatch | None = None
     held_kind = None
-    runs = itertools.product(kinds, algos, exp.train_seeds)
-    total = len(kinds) * len(algos) * len(exp.train_seeds)
-    bar = dict(total=total, desc="scene evaluations", unit="run", file=sys.stderr, disable=not progress)
+    bar = dict(total=len(runs), desc="scene evaluations", unit="run", file=sys.stderr, disable=not progress)
     for kind, algo, seed in tqdm(runs, **bar):
         if kind != held_kind:  # the held-out scenes of this kind, made at its first complete run
             held, held_kind = None, kind
@@ -287,10 +309,10 @@ def _run_entry(rec: Mapping[str, Any], run: Path) -> dict[str, Any]:
     }
 
 
-def scene_summary(
-    exp: Experiment, kinds: Sequence[str], algos: Sequence[str] = SCENE_ALGOS
-) -> dict[str, Any]:
-    """The ``per_scene_lambda`` section of ``rl-summary.json`` from the cached grids and evaluations."""
+def scene_summary(runs: SceneRuns) -> dict[str, Any]:
+    """The ``per_scene_lambda`` section of ``rl-summary.json`` from the cached grids and evaluations of
+    ``runs``."""
+    exp = runs.exp
     out: dict[str, Any] = {
         "env_id": "vo_gym/SceneLambda-v0",
         "train_seeds": list(exp.train_seeds),
@@ -298,7 +320,7 @@ def scene_summary(
         "n_boot": exp.n_boot,
         "kinds": [],
     }
-    for kind in kinds:
+    for kind in runs.kinds:
         path = _static_path(exp, kind)
         if not path.is_file():
             raise ValueError(f"no grid of {kind!r} scenes in {str(path)!r}: run the scene-static step first")
@@ -320,8 +342,8 @@ def scene_summary(
             "grid_s_per_1000_scene_lambda": round(st["wall_time_s"]["held_out_grid"] / rows * 1000, 3),
             "methods": [],
         }
-        for algo in algos:
-            recs, runs = [], []
+        for algo in runs.algos:
+            recs, entries = [], []
             for seed in exp.train_seeds:
                 run = scene_run_dir(exp, kind, algo, seed)
                 p = _eval_path(run)
@@ -333,13 +355,13 @@ def scene_summary(
                 ):
                     continue
                 recs.append(rec)
-                runs.append(_run_entry(rec, run))
+                entries.append(_run_entry(rec, run))
             if not recs:
                 continue
             cmp = compare(recs, st["static"], st["oracle"], n_boot=exp.n_boot)
             evals = [r["wall_time_s"] for r in recs]
             per_1000 = float(np.mean([(e["observe"] + e["predict"] + e["paths"]) / n * 1000 for e in evals]))
-            trains = [r["train"].get("wall_time_s") for r in runs if r["train"]]
+            trains = [r["train"].get("wall_time_s") for r in entries if r["train"]]
             saved = yaml.safe_load(
                 (scene_run_dir(exp, kind, algo, recs[0]["seed"]) / "config.yml").read_text()
             )
@@ -355,7 +377,7 @@ def scene_summary(
                 "predict_s_per_1000_scenes": round(
                     float(np.mean([e["predict"] / n * 1000 for e in evals])), 4
                 ),
-                "seeds": runs,
+                "seeds": entries,
             })  # fmt: skip
         out["kinds"].append(entry)
     return out

@@ -174,24 +174,20 @@ def _scene_step(
 ) -> str:
     from vo_gym.agents.rl.experiment import scene
 
-    kinds = list(scene.SCENE_KINDS) if not kinds else [scene.check_kind(k) for k in kinds]
-    algos = list(scene.SCENE_ALGOS) if not algos else list(algos)
-    for k in kinds:
-        for a in algos:
-            scene.scene_config_name(k, a)  # checks the names before any work
+    runs = scene.SceneRuns(exp, kinds, algos)  # checks the names before any work
     if step == "scene-train":
-        scene.train_scene_runs(exp, kinds, algos, log=log, progress=progress)
+        scene.train_scene_runs(runs, log=log, progress=progress)
         return ""
     if step == "scene-static":
-        for k in kinds:
+        for k in runs.kinds:
             scene.measure_scene_static(exp, k, log=log, progress=progress)
         return ""
     if step == "scene-evaluate":
-        scene.evaluate_scene_runs(exp, kinds, algos, log=log, progress=progress)
+        scene.evaluate_scene_runs(runs, log=log, progress=progress)
         return ""
-    section = scene.scene_summary(exp, kinds, algos)
+    section = scene.scene_summary(runs)
     if extra is not None:  # earlier runs of other configurations, kept beside (--extra-root)
-        section["earlier"] = {"root": str(extra.root), **scene.scene_summary(extra, kinds, algos)}
+        section["earlier"] = {"root": str(extra.root), **scene.scene_summary(runs.of(extra))}
     scene.write_scene_summary(section, out, overwrite=overwrite)
     log(f"wrote the per_scene_lambda section of {out}")
     if docs:
