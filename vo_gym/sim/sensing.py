@@ -744,6 +744,9 @@ def pymunk_scan(
 
 _NO_TABLE = np.zeros((6, 0))
 _BINS = 64  # the bins of the range in which the indexed scan sorts the circles by distance
+# an obstacle's nearest circle before any is found: above every circle index, so that the first circle found
+# wins the comparison "nearer, or as near with a lower index" (its distance is inf until then)
+_UNSET = np.iinfo(np.int64).max
 _NO_PARAMS = np.array([math.inf, 1.0, 0.0, 1.0, 0.0])
 
 
@@ -921,6 +924,23 @@ def _sort_head(a, n):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
+def _before(v, i, w, j):  # pragma: no cover - compiled
+    """Whether ``(v, i)`` comes before ``(w, j)``: nearer, or as near with a lower index (every tie of the
+    indexed scan is broken so: the nearest circle, an obstacle's nearest circle, the nearest obstacle)."""
+    return v < w or (v == w and i < j)
+
+
+@njit(inline="always")
+def _list_once(grp, circ, listed, n):  # pragma: no cover - compiled
+    """``listed[:n]`` with obstacle ``grp`` appended the first time it is found (``circ[grp]`` still
+    :data:`_UNSET`); returns the new ``n``."""
+    if circ[grp] == _UNSET:
+        listed[n] = grp
+        return n + 1
+    return n
+
+
+@njit(inline="always")
 def _exact_row(x, y, cx, cy, g, rho, out_rho, out_ux, out_uy, k):  # pragma: no cover - compiled
     """Row ``k``: distance ``rho`` and the unit vector from circle ``g`` towards the robot
     (``e * (1 / |e|)``)."""
@@ -947,11 +967,12 @@ def _indexed_kernel(
     cos = tab[0]
     sin = tab[1]
     # per obstacle: the exact nearest circle (gbest, gcirc) and the laser's smallest return (lbest, lcirc,
-    # lbeam); touched lists which entries are set, so that only those are reset after each robot
+    # lbeam), _UNSET and inf until one is found; touched and seen list which entries are set, so that only
+    # those are reset after each robot
     gbest = np.full(max_groups, np.inf)
-    gcirc = np.full(max_groups, -1, dtype=np.int64)
+    gcirc = np.full(max_groups, _UNSET, dtype=np.int64)
     lbest = np.full(max_groups, np.inf)
-    lcirc = np.full(max_groups, -1, dtype=np.int64)
+    lcirc = np.full(max_groups, _UNSET, dtype=np.int64)
     lbeam = np.full(max_groups, -1, dtype=np.int64)
     touched = np.empty(max_groups, dtype=np.int64)
     seen = np.empty(max_groups, dtype=np.int64)
@@ -1024,17 +1045,13 @@ def _indexed_kernel(
                         b = y - cy[g]
                         d = math.sqrt(a * a + b * b)
                         rh = d - r[g]
-                        if rh < best or (rh == best and g < best_c):  # (ties: the lowest index)
+                        if _before(rh, g, best, best_c):
                             best = rh
                             best_c = g
                         if exact and rh <= r0:
                             grp = gid[g]
-                            if gcirc[grp] < 0:
-                                touched[nt] = grp
-                                nt += 1
-                                gbest[grp] = rh
-                                gcirc[grp] = g
-                            elif rh < gbest[grp] or (rh == gbest[grp] and g < gcirc[grp]):
+                            nt = _list_once(grp, gcirc, touched, nt)
+                            if _before(rh, g, gbest[grp], gcirc[grp]):
                                 gbest[grp] = rh
                                 gcirc[grp] = g
                         if use_lidar and rh < max_range:
@@ -1120,22 +1137,13 @@ def _indexed_kernel(
                         continue
                     g = gi[i]
                     grp = gid[g]
-                    if lcirc[grp] < 0:
-                        seen[ns] = grp
-                        ns += 1
+                    ns = _list_once(grp, lcirc, seen, ns)
+                    if _before(v, g, lbest[grp], lcirc[grp]):
                         lbest[grp] = v
                         lcirc[grp] = g
                         lbeam[grp] = kb
-                    elif v < lbest[grp] or (v == lbest[grp] and g < lcirc[grp]):
-                        lbest[grp] = v
-                        lcirc[grp] = g
-                        lbeam[grp] = kb
-                    if (
-                        near_g < 0
-                        or lbest[grp] < lbest[near_g]
-                        or (lbest[grp] == lbest[near_g] and grp < near_g)
-                    ):
-                        near_g = grp  # (ties: the lowest obstacle)
+                    if near_g < 0 or _before(lbest[grp], grp, lbest[near_g], near_g):
+                        near_g = grp
         # the controller's rows
         cnt = 0
         rr = rows_rho[q]
@@ -1191,10 +1199,10 @@ def _indexed_kernel(
         for t in range(nt):
             grp = touched[t]
             gbest[grp] = np.inf
-            gcirc[grp] = -1
+            gcirc[grp] = _UNSET
         for t in range(ns):
             grp = seen[t]
             lbest[grp] = np.inf
-            lcirc[grp] = -1
+            lcirc[grp] = _UNSET
             lbeam[grp] = -1
     return need
