@@ -841,7 +841,7 @@ def sense_indexed(
 
 #: a bound on the error of :func:`_poly_atan2`, radians (Abramowitz and Stegun 4.4.49 state 1e-5; with the
 #: coefficients rounded as they print them the largest error on [0, 1] is 1.149e-5, at 0.396); in sectors
-#: it is ``_ATAN_ERROR * n_beams / 2 pi``, and the margins of _hidden and _span_near are three times that
+#: it is ``_ATAN_ERROR * n_beams / 2 pi``, and the margins of _hidden_span and _span_near are three times that
 _ATAN_ERROR = 1.2e-5
 
 
@@ -863,27 +863,35 @@ def _poly_atan2(y, x):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
-def _hidden(u, w, rho_i, scan, per_rad, half, margin):  # pragma: no cover - compiled
-    """Whether every beam whose sector may meet a circle (surface ``rho_i > 0`` away, centre at ``u`` sectors
-    within ``margin``, half-width at most ``w`` radians) already has an echo nearer than ``rho_i``: then the
-    circle changes no echo and is nowhere the first echo (its every hit is at least ``rho_i`` away, and
-    echoes only get nearer). ``u`` from :func:`_poly_atan2` and ``w = r / rho >= asin(r / d)`` make the
-    sectors tested a superset of :func:`_span`'s."""
+def _hidden_span(u, w, n_beams, per_rad, half, margin):  # pragma: no cover - compiled
+    """The sectors that :func:`_hidden` tests for a circle whose centre is at ``u`` sectors within ``margin``
+    and whose half-width is at most ``w`` radians: ``(k0, m)``, the sectors ``k0 .. k0 + m`` (wrapped;
+    ``0 <= k0 < n_beams``), every sector where ``m >= n_beams``. ``u`` from :func:`_poly_atan2` and
+    ``w = r / rho >= asin(r / d)`` make them a superset of :func:`_span`'s. (No branch: the circles' spans
+    are computed in one loop, which the compiler vectorises.)"""
+    # (a half-width beyond half the circle is every sector: capped there, the integers stay small)
+    a = min((w + half) * per_rad + margin, 0.5 * n_beams + 1.0)
+    lo = math.ceil(u - a)
+    k0 = int(lo)
+    k0 = k0 + n_beams if k0 < 0 else k0
+    k0 = k0 + n_beams if k0 < 0 else k0  # (u >= -n / 2 and a <= n / 2 + 1: k0 >= -n - 1)
+    return k0, int(math.floor(u + a) - lo)
+
+
+@njit(inline="always")
+def _hidden(k0, m, rho_i, scan):  # pragma: no cover - compiled
+    """Whether every beam whose sector may meet a circle (surface ``rho_i > 0`` away; the sectors ``k0, m`` of
+    :func:`_hidden_span`) already has an echo nearer than ``rho_i``: then the circle changes no echo and is
+    nowhere the first echo (its every hit is at least ``rho_i`` away, and echoes only get nearer)."""
     n_beams = scan.shape[0]
-    a = (w + half) * per_rad + margin
-    k0 = int(math.ceil(u - a))
-    k1 = int(math.floor(u + a))
-    if k1 - k0 >= n_beams:  # every beam
+    if m >= n_beams:  # every beam
         for kk in range(n_beams):
             if not scan[kk] < rho_i:
                 return False
         return True
-    for k in range(k0, k1 + 1):
-        kk = k
-        while kk < 0:
-            kk += n_beams
-        while kk >= n_beams:
-            kk -= n_beams
+    for j in range(m + 1):
+        kk = k0 + j
+        kk = kk - n_beams if kk >= n_beams else kk
         if not scan[kk] < rho_i:
             return False
     return True
@@ -953,7 +961,7 @@ def _exact_row(x, y, cx, cy, g, rho, out_rho, out_ux, out_uy, k):  # pragma: no 
     out_uy[k] = b * inv
 
 
-@njit()
+@njit(error_model="numpy")  # (no division by zero: its checks would keep loops from vectorising)
 def _indexed_kernel(
     robots, px, py, slots, bounds, rho0, exact, use_lidar, cx, cy, r, gid, items, cell_start, fpar,
     ipar, scan, safe, rows_rho, rows_ux, rows_uy, counts, group_range, group_beam, tab, par, max_groups,
@@ -977,10 +985,11 @@ def _indexed_kernel(
     touched = np.empty(max_groups, dtype=np.int64)
     seen = np.empty(max_groups, dtype=np.int64)
     # the circles in the laser's range, as exact_geometry gives them (rows ex, ey, dist, rho, r, then the
-    # centre's sector and the half-width bound of _hidden), their indices, and the scan's scratch
-    ge = np.empty((7, max_circles))
-    g_ex, g_ey, g_dist, g_rho, g_r, g_u, g_w = ge[0], ge[1], ge[2], ge[3], ge[4], ge[5], ge[6]
+    # centre's sector), their indices, and the scan's scratch
+    ge = np.empty((6, max_circles))
+    g_ex, g_ey, g_dist, g_rho, g_r, g_u = ge[0], ge[1], ge[2], ge[3], ge[4], ge[5]
     gi = np.empty(max_circles, dtype=np.int64)
+    hk = np.empty((3, max_circles), dtype=np.int64)  # per circle: _hidden_span's k0 and m, its distance's bin
     ks = np.empty((3, max_circles), dtype=np.intp)  # the sectors of the circles on the scan: k0, k1, kc
     order = np.empty(max_circles, dtype=np.int64)
     bins = np.empty(_BINS + 1, dtype=np.int64)
@@ -1067,19 +1076,22 @@ def _indexed_kernel(
         if use_lidar and inside < 0 and n_c:
             # the first echoes, nearest circles first (a counting sort on rho in _BINS bins of the range),
             # skipping the circles already hidden, until every beam has an echo nearer than the next bin
-            for i in range(n_c):  # (the centres' sectors and half-widths, once, out of the bins' loop)
-                g_u[i] = _poly_atan2(-g_ey[i], -g_ex[i]) * per_rad
-                g_w[i] = g_r[i] / g_rho[i]  # >= r / sqrt(d^2 - r^2) = tan(asin(r / d)) >= asin(r / d)
+            w = _BINS / max_range
+            for i in range(n_c):  # the centres' sectors, the sectors to test and the bins, in one loop
+                u = _poly_atan2(-g_ey[i], -g_ex[i]) * per_rad
+                g_u[i] = u
+                # r / rho >= r / sqrt(d^2 - r^2) = tan(asin(r / d)) >= asin(r / d)
+                hk[0, i], hk[1, i] = _hidden_span(u, g_r[i] / g_rho[i], n_beams, per_rad, half, margin)
+                hk[2, i] = int(g_rho[i] * w)
             for t in range(_BINS + 1):
                 bins[t] = 0
-            w = _BINS / max_range
             n_e = 0  # the circles on the scan, listed at the start of order
             for i in range(n_c):
-                bins[int(ge[3, i] * w) + 1] += 1
+                bins[hk[2, i] + 1] += 1
             for t in range(_BINS):
                 bins[t + 1] += bins[t]
             for i in range(n_c):
-                t = int(ge[3, i] * w)
+                t = hk[2, i]
                 order[bins[t]] = i
                 bins[t] += 1
             t0 = 0
@@ -1106,7 +1118,7 @@ def _indexed_kernel(
                     rh = g_rho[i]
                     d = g_dist[i]
                     u = g_u[i]
-                    if not _hidden(u, g_w[i], rh, sc, per_rad, half, margin):
+                    if not _hidden(hk[0, i], hk[1, i], rh, sc):
                         kc, k0, k1 = _span_near(u, gx, gy, r_i, d, per_rad, half, margin)
                         _echo_span(gx, gy, r_i, rh, kc, k0, k1, sc, cos, sin, par)
                         ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
