@@ -80,6 +80,8 @@ class ObstacleIndex:
         gid: each circle's obstacle as a rank ``0..G-1`` (increasing with the ids), int64 ``(n,)``.
         group_ids: the ids of the ranks, ``(G,)``.
         items: the circle indices cell after cell, increasing within a cell, int64 ``(n,)``;
+        packed: the circles' ``x, y, r`` in the order of ``items`` (rows of a float64 ``(3, n)``), so that the
+            circles of a row of cells lie side by side;
         cell_start: ``items[cell_start[c]:cell_start[c + 1]]`` are the circles of cell ``c = j * nx + i``
             (column ``i``, row ``j``), int64 ``(nx * ny + 1,)``.
         x0, y0: the lower-left corner of cell (0, 0); cell: the side of a cell; rmax: the largest radius;
@@ -126,7 +128,17 @@ class ObstacleIndex:
         self.items = np.argsort(cells, kind="stable").astype(np.int64)  # by cell, then by index
         counts = np.bincount(cells, minlength=self.nx * self.ny)
         self.cell_start = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
-        for arr in (self.cx, self.cy, self.r, self.gid, self.group_ids, self.items, self.cell_start):
+        self.packed = np.stack([self.cx[self.items], self.cy[self.items], self.r[self.items]])
+        for arr in (
+            self.cx,
+            self.cy,
+            self.r,
+            self.gid,
+            self.group_ids,
+            self.items,
+            self.packed,
+            self.cell_start,
+        ):
             arr.setflags(write=False)
         self._params = np.array([x0, y0, cell, self.rmax])
         self._ints = np.array([self.nx, self.ny], dtype=np.int64)
@@ -199,10 +211,10 @@ def index_for(scenario: Scenario) -> ObstacleIndex:
 
 class IndexAtlas:
     """Several :class:`ObstacleIndex` concatenated, for kernels that sense robots on different scenarios in
-    one call: circle arrays (``cx, cy, r, gid``) and cell arrays (``items``, ``cell_start``) one index after
-    the other, and per index ``fpar`` (``x0, y0, cell, rmax``) and ``ipar`` (the offsets of its circles and
-    its cells, ``nx``, ``ny``, its number of obstacles, its number of circles). :meth:`slot` adds an index
-    (once) and returns its row; the arrays are rebuilt when one is added (rarely: once per distinct
+    one call: circle arrays (``cx, cy, r, gid``) and cell arrays (``items``, ``packed``, ``cell_start``) one
+    index after the other, and per index ``fpar`` (``x0, y0, cell, rmax``) and ``ipar`` (the offsets of its
+    circles and its cells, ``nx``, ``ny``, its number of obstacles, its number of circles). :meth:`slot` adds
+    an index (once) and returns its row; the arrays are rebuilt when one is added (rarely: once per distinct
     scenario)."""
 
     def __init__(self) -> None:
@@ -230,6 +242,7 @@ class IndexAtlas:
         self.cx, self.cy, self.r = cat("cx", np.float64), cat("cy", np.float64), cat("r", np.float64)
         self.gid, self.items = cat("gid", np.int64), cat("items", np.int64)
         self.cell_start = cat("cell_start", np.int64)
+        self.packed = np.concatenate([i.packed for i in ix], axis=1) if ix else np.zeros((3, 0))
         self.fpar = np.array([[i.x0, i.y0, i.cell, i.rmax] for i in ix], dtype=np.float64).reshape(-1, 4)
         ipar = np.zeros((len(ix), 6), dtype=np.int64)
         circ = cells = 0

@@ -817,9 +817,9 @@ def sense_indexed(
             use_lidar,
             atlas.cx,
             atlas.cy,
-            atlas.r,
             atlas.gid,
             atlas.items,
+            atlas.packed,
             atlas.cell_start,
             atlas.fpar,
             atlas.ipar,
@@ -841,7 +841,7 @@ def sense_indexed(
 
 #: a bound on the error of :func:`_poly_atan2`, radians (Abramowitz and Stegun 4.4.49 state 1e-5; with the
 #: coefficients rounded as they print them the largest error on [0, 1] is 1.149e-5, at 0.396); in sectors
-#: it is ``_ATAN_ERROR * n_beams / 2 pi``, and the margins of _hidden_span and _span_near are three times that
+#: it is ``_ATAN_ERROR * n_beams / 2 pi``, and the margins of _span_fast are three times that
 _ATAN_ERROR = 1.2e-5
 
 
@@ -863,26 +863,11 @@ def _poly_atan2(y, x):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
-def _hidden_span(u, w, n_beams, per_rad, half, margin):  # pragma: no cover - compiled
-    """The sectors that :func:`_hidden` tests for a circle whose centre is at ``u`` sectors within ``margin``
-    and whose half-width is at most ``w`` radians: ``(k0, m)``, the sectors ``k0 .. k0 + m`` (wrapped;
-    ``0 <= k0 < n_beams``), every sector where ``m >= n_beams``. ``u`` from :func:`_poly_atan2` and
-    ``w = r / rho >= asin(r / d)`` make them a superset of :func:`_span`'s. (No branch: the circles' spans
-    are computed in one loop, which the compiler vectorises.)"""
-    # (a half-width beyond half the circle is every sector: capped there, the integers stay small)
-    a = min((w + half) * per_rad + margin, 0.5 * n_beams + 1.0)
-    lo = math.ceil(u - a)
-    k0 = int(lo)
-    k0 = k0 + n_beams if k0 < 0 else k0
-    k0 = k0 + n_beams if k0 < 0 else k0  # (u >= -n / 2 and a <= n / 2 + 1: k0 >= -n - 1)
-    return k0, int(math.floor(u + a) - lo)
-
-
-@njit(inline="always")
 def _hidden(k0, m, rho_i, scan):  # pragma: no cover - compiled
-    """Whether every beam whose sector may meet a circle (surface ``rho_i > 0`` away; the sectors ``k0, m`` of
-    :func:`_hidden_span`) already has an echo nearer than ``rho_i``: then the circle changes no echo and is
-    nowhere the first echo (its every hit is at least ``rho_i`` away, and echoes only get nearer)."""
+    """Whether every beam whose sector meets a circle (surface ``rho_i > 0`` away; its sectors ``k0 .. k0 +
+    m`` of :func:`_span`, ``0 <= k0 < n_beams``, wrapped; every sector where ``m >= n_beams``) already has an
+    echo nearer than ``rho_i``: then the circle changes no echo and is nowhere the first echo (its every hit
+    is at least ``rho_i`` away, and echoes only get nearer)."""
     n_beams = scan.shape[0]
     if m >= n_beams:  # every beam
         for kk in range(n_beams):
@@ -898,21 +883,31 @@ def _hidden(k0, m, rho_i, scan):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
-def _span_near(u, gx, gy, r, d, per_rad, half, margin):  # pragma: no cover - compiled
-    """:func:`_span` exactly, from ``u``, the centre's sector within ``margin / 3`` (:func:`_poly_atan2`):
-    where ``u``, and ``u`` minus and plus the half-width (``asin`` also from the polynomial), lie farther
-    than ``margin`` from where their rounding changes, the rounded values are those of the exact ``t`` and
-    ``a``; else (about one circle in a hundred) :func:`_span` itself."""
+def _span_fast(u, r, d, per_rad, half, margin):  # pragma: no cover - compiled
+    """:func:`_span`'s ``(kc, k0, k1)`` from ``u``, the centre's sector within ``margin / 3``
+    (:func:`_poly_atan2`), and whether they are sure: where ``u``, and ``u`` minus and plus the half-width
+    (``asin`` also from the polynomial), lie farther than ``margin`` from where their rounding changes, the
+    rounded values are those of the exact ``t`` and ``a``; else (about one circle in a hundred) they are to be
+    taken from :func:`_span` itself. (No branch: the circles' spans are computed in one loop, which the
+    compiler vectorises.)"""
     x = r / d
     a = (_poly_atan2(x, math.sqrt(1.0 - x * x)) + half) * per_rad
     lo = u - a
     hi = u + a
-    if (
-        abs(u - math.floor(u) - 0.5) > margin
-        and abs(lo - math.floor(lo + 0.5)) > margin
-        and abs(hi - math.floor(hi + 0.5)) > margin
-    ):
-        return int(math.floor(u + 0.5)), int(math.ceil(lo)), int(math.floor(hi))
+    sure = (
+        (abs(u - math.floor(u) - 0.5) > margin)
+        & (abs(lo - math.floor(lo + 0.5)) > margin)
+        & (abs(hi - math.floor(hi + 0.5)) > margin)
+    )
+    return int(math.floor(u + 0.5)), int(math.ceil(lo)), int(math.floor(hi)), sure
+
+
+@njit(inline="always")
+def _span_near(u, gx, gy, r, d, per_rad, half, margin):  # pragma: no cover - compiled
+    """:func:`_span` exactly, from ``u`` (:func:`_span_fast`, else :func:`_span`)."""
+    kc, k0, k1, sure = _span_fast(u, r, d, per_rad, half, margin)
+    if sure:
+        return kc, k0, k1
     return _span(gx, gy, r, d, per_rad, half)
 
 
@@ -948,6 +943,26 @@ def _list_once(grp, circ, listed, n):  # pragma: no cover - compiled
     return n
 
 
+@njit(error_model="numpy")
+def _circles_of(x, y, packed, items, coff, p0, ge, gi, e0, e1):  # pragma: no cover - compiled
+    """Entries ``e0 .. e1 - 1`` of ``ge`` (rows ex, ey, dist, rho, r) and ``gi``: the circles ``p0 ..`` of
+    ``packed`` as :func:`exact_geometry` gives them for the robot at ``(x, y)``, and their indices. (A
+    function of its own: the compiler vectorises its loop, which it does not inside the kernel.)"""
+    pk_x, pk_y, pk_r = packed[0], packed[1], packed[2]
+    g_ex, g_ey, g_dist, g_rho, g_r = ge[0], ge[1], ge[2], ge[3], ge[4]
+    for e in range(e0, e1):
+        p = p0 + e - e0
+        a = x - pk_x[p]
+        b = y - pk_y[p]
+        d = math.sqrt(a * a + b * b)
+        g_ex[e] = a
+        g_ey[e] = b
+        g_dist[e] = d
+        g_rho[e] = d - pk_r[p]
+        g_r[e] = pk_r[p]
+        gi[e] = coff + items[p]
+
+
 @njit(inline="always")
 def _exact_row(x, y, cx, cy, g, rho, out_rho, out_ux, out_uy, k):  # pragma: no cover - compiled
     """Row ``k``: distance ``rho`` and the unit vector from circle ``g`` towards the robot
@@ -963,7 +978,7 @@ def _exact_row(x, y, cx, cy, g, rho, out_rho, out_ux, out_uy, k):  # pragma: no 
 
 @njit(error_model="numpy")  # (no division by zero: its checks would keep loops from vectorising)
 def _indexed_kernel(
-    robots, px, py, slots, bounds, rho0, exact, use_lidar, cx, cy, r, gid, items, cell_start, fpar,
+    robots, px, py, slots, bounds, rho0, exact, use_lidar, cx, cy, gid, items, packed, cell_start, fpar,
     ipar, scan, safe, rows_rho, rows_ux, rows_uy, counts, group_range, group_beam, tab, par, max_groups,
     max_circles,
 ):  # pragma: no cover - compiled  # fmt: skip
@@ -984,15 +999,16 @@ def _indexed_kernel(
     lbeam = np.full(max_groups, -1, dtype=np.int64)
     touched = np.empty(max_groups, dtype=np.int64)
     seen = np.empty(max_groups, dtype=np.int64)
-    # the circles in the laser's range, as exact_geometry gives them (rows ex, ey, dist, rho, r, then the
-    # centre's sector), their indices, and the scan's scratch
-    ge = np.empty((6, max_circles))
-    g_ex, g_ey, g_dist, g_rho, g_r, g_u = ge[0], ge[1], ge[2], ge[3], ge[4], ge[5]
+    # the circles the walk visits, as exact_geometry gives them (rows ex, ey, dist, rho, r), their indices,
+    # their sectors (_span's k0, k1, kc), and the bins of their distances
+    ge = np.empty((5, max_circles))
+    g_ex, g_ey, g_dist, g_rho, g_r = ge[0], ge[1], ge[2], ge[3], ge[4]
     gi = np.empty(max_circles, dtype=np.int64)
-    hk = np.empty((3, max_circles), dtype=np.int64)  # per circle: _hidden_span's k0 and m, its distance's bin
-    ks = np.empty((3, max_circles), dtype=np.intp)  # the sectors of the circles on the scan: k0, k1, kc
+    ks = np.empty((3, max_circles), dtype=np.intp)
+    sure = np.empty(max_circles, dtype=np.bool_)
+    t_bin = np.empty(max_circles, dtype=np.int64)
     order = np.empty(max_circles, dtype=np.int64)
-    bins = np.empty(_BINS + 1, dtype=np.int64)
+    bins = np.empty(_BINS + 2, dtype=np.int64)
     need = 0
     for o_q in range(robots.shape[0]):
         q = robots[o_q]
@@ -1048,12 +1064,15 @@ def _indexed_kernel(
                         i_a = i_b = ci - k if sg == 0 else ci + k
                         if i_a < 0 or i_a >= nx:
                             continue
-                    for p in range(cell_start[row + i_a], cell_start[row + i_b + 1]):
-                        g = coff + items[coff + p]
-                        a = x - cx[g]
-                        b = y - cy[g]
-                        d = math.sqrt(a * a + b * b)
-                        rh = d - r[g]
+                    # the cells' circles lie side by side in packed: their geometry in one loop without a
+                    # branch (vectorised), then what each changes
+                    p0 = coff + cell_start[row + i_a]
+                    e0 = n_c
+                    n_c += coff + cell_start[row + i_b + 1] - p0
+                    _circles_of(x, y, packed, items, coff, p0, ge, gi, e0, n_c)
+                    for e in range(e0, n_c):
+                        rh = g_rho[e]
+                        g = gi[e]
                         if _before(rh, g, best, best_c):
                             best = rh
                             best_c = g
@@ -1063,35 +1082,29 @@ def _indexed_kernel(
                             if _before(rh, g, gbest[grp], gcirc[grp]):
                                 gbest[grp] = rh
                                 gcirc[grp] = g
-                        if use_lidar and rh < max_range:
-                            if rh <= 0.0 and (inside < 0 or g < inside):
-                                inside = g
-                            ge[0, n_c] = a
-                            ge[1, n_c] = b
-                            ge[2, n_c] = d
-                            ge[3, n_c] = rh
-                            ge[4, n_c] = r[g]
-                            gi[n_c] = g
-                            n_c += 1
+                        if rh <= 0.0 and (inside < 0 or g < inside):
+                            inside = g
         if use_lidar and inside < 0 and n_c:
             # the first echoes, nearest circles first (a counting sort on rho in _BINS bins of the range),
             # skipping the circles already hidden, until every beam has an echo nearer than the next bin
             w = _BINS / max_range
-            for i in range(n_c):  # the centres' sectors, the sectors to test and the bins, in one loop
+            for i in range(n_c):  # the circles' sectors and bins, in one loop
                 u = _poly_atan2(-g_ey[i], -g_ex[i]) * per_rad
-                g_u[i] = u
-                # r / rho >= r / sqrt(d^2 - r^2) = tan(asin(r / d)) >= asin(r / d)
-                hk[0, i], hk[1, i] = _hidden_span(u, g_r[i] / g_rho[i], n_beams, per_rad, half, margin)
-                hk[2, i] = int(g_rho[i] * w)
-            for t in range(_BINS + 1):
+                kc, k0, k1, sure[i] = _span_fast(u, g_r[i], g_dist[i], per_rad, half, margin)
+                ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
+                t_bin[i] = int(min(g_rho[i] * w, _BINS))  # (_BINS: beyond the range, never visited)
+            for i in range(n_c):
+                if not sure[i] and t_bin[i] < _BINS:
+                    ks[2, i], ks[0, i], ks[1, i] = _span(-g_ex[i], -g_ey[i], g_r[i], g_dist[i], per_rad, half)
+            for t in range(_BINS + 2):
                 bins[t] = 0
             n_e = 0  # the circles on the scan, listed at the start of order
             for i in range(n_c):
-                bins[hk[2, i] + 1] += 1
-            for t in range(_BINS):
+                bins[t_bin[i] + 1] += 1
+            for t in range(_BINS + 1):
                 bins[t + 1] += bins[t]
             for i in range(n_c):
-                t = hk[2, i]
+                t = t_bin[i]
                 order[bins[t]] = i
                 bins[t] += 1
             t0 = 0
@@ -1112,16 +1125,12 @@ def _indexed_kernel(
                         break
                 for o in range(t0, t1):
                     i = order[o]
-                    gx = -g_ex[i]
-                    gy = -g_ey[i]
-                    r_i = g_r[i]
                     rh = g_rho[i]
-                    d = g_dist[i]
-                    u = g_u[i]
-                    if not _hidden(hk[0, i], hk[1, i], rh, sc):
-                        kc, k0, k1 = _span_near(u, gx, gy, r_i, d, per_rad, half, margin)
-                        _echo_span(gx, gy, r_i, rh, kc, k0, k1, sc, cos, sin, par)
-                        ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
+                    k0 = ks[0, i]
+                    k1 = ks[1, i]
+                    kw = k0 + n_beams if k0 < 0 else k0
+                    if not _hidden(kw + n_beams if kw < 0 else kw, k1 - k0, rh, sc):  # (k0 >= -2 n_beams)
+                        _echo_span(-g_ex[i], -g_ey[i], g_r[i], rh, ks[2, i], k0, k1, sc, cos, sin, par)
                         order[n_e] = i  # (the bins already visited: order's slots before o are free)
                         n_e += 1
                 t0 = t1
