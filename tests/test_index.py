@@ -256,6 +256,22 @@ def test_sense_indexed_is_bitwise_the_per_circle_functions_on_barn_and_maps(name
     _check(sc.centers, sc.radii, sc.groups, sc.bounds or NO_WALLS, points)
 
 
+@pytest.mark.parametrize("spot", [(0.0, 0.0), (0.3, -0.2), (9.5, 9.5)])
+def test_sense_indexed_finds_the_nearest_circle_in_the_cells_it_cuts_off(spot):
+    """The laser's square of cells is cut to a disc around the robot; with no circle within the range, the
+    nearest lies in a cut-off corner (four circles on the diagonals, the others far) and is still found (with
+    the rows and the empty scan it gives), as where the robot is off the grid."""
+    rng = np.random.default_rng(2)
+    far = rng.uniform(-9, 9, (6000, 2))
+    far = far[np.abs(far).max(axis=1) > 6][:3000]
+    x, y = spot
+    diag = np.array([(x + 1.3, y + 1.3), (x - 1.3, y + 1.3), (x + 1.3, y - 1.3), (x - 1.3, y - 1.4)])
+    c = np.array([*diag, *far])
+    r = np.full(len(c), 0.05)
+    assert ObstacleIndex(c, r).cell < 0.6  # (cells small enough for the square to reach past its disc)
+    _check(c, r, None, NO_WALLS, [spot], rho0=0.4, lidars=(Lidar(36, 1.0), Lidar(90, 1.2)))
+
+
 def test_sense_indexed_with_many_beams_culls_exactly():
     """The culling's margins scale with the beams: 3600 beams (the cap) give the per-circle scan exactly."""
     sc = get_scenario("barn:40")

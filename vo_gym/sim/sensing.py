@@ -963,6 +963,27 @@ def _circles_of(x, y, packed, items, coff, p0, ge, gi, e0, e1):  # pragma: no co
         gi[e] = coff + items[p]
 
 
+@njit()
+def _nearest_in(x, y, packed, items, cell_start, coff, celloff, nx, ny, ci, cj, k):  # pragma: no cover
+    """The nearest of the circles in the square of cells ``ci - k .. ci + k`` by ``cj - k .. cj + k`` (of the
+    scenario at ``coff, celloff``) to ``(x, y)``, as :func:`_circles_of` computes their distances:
+    ``(rho, index)`` (ties: the lowest index), ``(inf, -1)`` for none."""
+    best = np.inf
+    best_c = -1
+    for j in range(max(cj - k, 0), min(cj + k, ny - 1) + 1):
+        row = celloff + j * nx
+        p0 = coff + cell_start[row + max(ci - k, 0)]
+        for p in range(p0, coff + cell_start[row + min(ci + k, nx - 1) + 1]):
+            a = x - packed[0, p]
+            b = y - packed[1, p]
+            rh = math.sqrt(a * a + b * b) - packed[2, p]
+            g = coff + items[p]
+            if _before(rh, g, best, best_c):
+                best = rh
+                best_c = g
+    return best, best_c
+
+
 @njit(inline="always")
 def _exact_row(x, y, cx, cy, g, rho, out_rho, out_ux, out_uy, k):  # pragma: no cover - compiled
     """Row ``k``: distance ``rho`` and the unit vector from circle ``g`` towards the robot
@@ -1043,6 +1064,13 @@ def _indexed_kernel(
                 k_box -= 1
             while k_box < k_last and k_box * cell + edge - rmax < max_range:
                 k_box += 1
+        # the square's rows are cut to the cells that reach within rc of the robot (a disc): the circles of
+        # the others lie beyond the laser's range and rho0, and are only wanted for the nearest (best) if it
+        # is not nearer than all of them (then the square is walked again for it alone)
+        reach = max(max_range, r0) if exact else max_range
+        tol = 1e-9 * (1.0 + abs(x) + abs(y) + reach + rmax)
+        rc = reach + rmax + tol
+        cut = False
         for k in range(max(k_first, k_box), k_last + 1):
             if k > 0 and k > k_box:
                 # the centres of ring k lie at least k - 1 cells and the robot's distance to its own cell's
@@ -1057,6 +1085,17 @@ def _indexed_kernel(
                     i_a = max(ci - k, 0)
                     i_b = min(ci + k, nx - 1)
                     n_seg = 1
+                    if k == k_box and k > 0:
+                        dy = max(y0 + j * cell - tol - y, y - (y0 + (j + 1) * cell + tol), 0.0)
+                        hw = math.sqrt(max(rc * rc - dy * dy, 0.0)) + tol
+                        c_lo = int(math.floor(min(max((x - hw - x0) / cell, -1e12), 1e12)))
+                        c_hi = int(math.floor(min(max((x + hw - x0) / cell, -1e12), 1e12)))
+                        if dy >= rc or c_lo > i_a or c_hi < i_b:
+                            cut = True
+                            i_a = max(i_a, c_lo)
+                            i_b = min(i_b, c_hi)
+                            if dy >= rc or i_a > i_b:
+                                continue
                 else:  # a row between: the ring's two side cells
                     n_seg = 2
                 for sg in range(n_seg):
@@ -1084,6 +1123,9 @@ def _indexed_kernel(
                                 gcirc[grp] = g
                         if rh <= 0.0 and (inside < 0 or g < inside):
                             inside = g
+            if cut and not best < rc - rmax - tol:  # (the circles cut off are at least rc - rmax away)
+                best, best_c = _nearest_in(x, y, packed, items, cell_start, coff, celloff, nx, ny, ci, cj, k)
+                cut = False
         if use_lidar and inside < 0 and n_c:
             # the first echoes, nearest circles first (a counting sort on rho in _BINS bins of the range),
             # skipping the circles already hidden, until every beam has an echo nearer than the next bin
@@ -1093,9 +1135,6 @@ def _indexed_kernel(
                 kc, k0, k1, sure[i] = _span_fast(u, g_r[i], g_dist[i], per_rad, half, margin)
                 ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
                 t_bin[i] = int(min(g_rho[i] * w, _BINS))  # (_BINS: beyond the range, never visited)
-            for i in range(n_c):
-                if not sure[i] and t_bin[i] < _BINS:
-                    ks[2, i], ks[0, i], ks[1, i] = _span(-g_ex[i], -g_ey[i], g_r[i], g_dist[i], per_rad, half)
             for t in range(_BINS + 2):
                 bins[t] = 0
             n_e = 0  # the circles on the scan, listed at the start of order
@@ -1125,6 +1164,9 @@ def _indexed_kernel(
                         break
                 for o in range(t0, t1):
                     i = order[o]
+                    if not sure[i]:  # (about one circle in a hundred)
+                        kc, k0, k1 = _span(-g_ex[i], -g_ey[i], g_r[i], g_dist[i], per_rad, half)
+                        ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
                     rh = g_rho[i]
                     k0 = ks[0, i]
                     k1 = ks[1, i]
