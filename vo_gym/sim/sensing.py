@@ -744,6 +744,9 @@ def pymunk_scan(
 
 _NO_TABLE = np.zeros((6, 0))
 _BINS = 64  # the bins of the range in which the indexed scan sorts the circles by distance
+# an obstacle's nearest circle before any is found: above every circle index, so that the first circle found
+# wins the comparison "nearer, or as near with a lower index" (its distance is inf until then)
+_UNSET = np.iinfo(np.int64).max
 _NO_PARAMS = np.array([math.inf, 1.0, 0.0, 1.0, 0.0])
 
 
@@ -814,9 +817,9 @@ def sense_indexed(
             use_lidar,
             atlas.cx,
             atlas.cy,
-            atlas.r,
             atlas.gid,
             atlas.items,
+            atlas.packed,
             atlas.cell_start,
             atlas.fpar,
             atlas.ipar,
@@ -838,7 +841,7 @@ def sense_indexed(
 
 #: a bound on the error of :func:`_poly_atan2`, radians (Abramowitz and Stegun 4.4.49 state 1e-5; with the
 #: coefficients rounded as they print them the largest error on [0, 1] is 1.149e-5, at 0.396); in sectors
-#: it is ``_ATAN_ERROR * n_beams / 2 pi``, and the margins of _hidden and _span_near are three times that
+#: it is ``_ATAN_ERROR * n_beams / 2 pi``, and the margins of _span_fast are three times that
 _ATAN_ERROR = 1.2e-5
 
 
@@ -860,48 +863,51 @@ def _poly_atan2(y, x):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
-def _hidden(u, w, rho_i, scan, per_rad, half, margin):  # pragma: no cover - compiled
-    """Whether every beam whose sector may meet a circle (surface ``rho_i > 0`` away, centre at ``u`` sectors
-    within ``margin``, half-width at most ``w`` radians) already has an echo nearer than ``rho_i``: then the
-    circle changes no echo and is nowhere the first echo (its every hit is at least ``rho_i`` away, and
-    echoes only get nearer). ``u`` from :func:`_poly_atan2` and ``w = r / rho >= asin(r / d)`` make the
-    sectors tested a superset of :func:`_span`'s."""
+def _hidden(k0, m, rho_i, scan):  # pragma: no cover - compiled
+    """Whether every beam whose sector meets a circle (surface ``rho_i > 0`` away; its sectors ``k0 .. k0 +
+    m`` of :func:`_span`, ``0 <= k0 < n_beams``, wrapped; every sector where ``m >= n_beams``) already has an
+    echo nearer than ``rho_i``: then the circle changes no echo and is nowhere the first echo (its every hit
+    is at least ``rho_i`` away, and echoes only get nearer)."""
     n_beams = scan.shape[0]
-    a = (w + half) * per_rad + margin
-    k0 = int(math.ceil(u - a))
-    k1 = int(math.floor(u + a))
-    if k1 - k0 >= n_beams:  # every beam
+    if m >= n_beams:  # every beam
         for kk in range(n_beams):
             if not scan[kk] < rho_i:
                 return False
         return True
-    for k in range(k0, k1 + 1):
-        kk = k
-        while kk < 0:
-            kk += n_beams
-        while kk >= n_beams:
-            kk -= n_beams
+    for j in range(m + 1):
+        kk = k0 + j
+        kk = kk - n_beams if kk >= n_beams else kk
         if not scan[kk] < rho_i:
             return False
     return True
 
 
 @njit(inline="always")
-def _span_near(u, gx, gy, r, d, per_rad, half, margin):  # pragma: no cover - compiled
-    """:func:`_span` exactly, from ``u``, the centre's sector within ``margin / 3`` (:func:`_poly_atan2`):
-    where ``u``, and ``u`` minus and plus the half-width (``asin`` also from the polynomial), lie farther
-    than ``margin`` from where their rounding changes, the rounded values are those of the exact ``t`` and
-    ``a``; else (about one circle in a hundred) :func:`_span` itself."""
+def _span_fast(u, r, d, per_rad, half, margin):  # pragma: no cover - compiled
+    """:func:`_span`'s ``(kc, k0, k1)`` from ``u``, the centre's sector within ``margin / 3``
+    (:func:`_poly_atan2`), and whether they are sure: where ``u``, and ``u`` minus and plus the half-width
+    (``asin`` also from the polynomial), lie farther than ``margin`` from where their rounding changes, the
+    rounded values are those of the exact ``t`` and ``a``; else (about one circle in a hundred) they are to be
+    taken from :func:`_span` itself. (No branch: the circles' spans are computed in one loop, which the
+    compiler vectorises.)"""
     x = r / d
     a = (_poly_atan2(x, math.sqrt(1.0 - x * x)) + half) * per_rad
     lo = u - a
     hi = u + a
-    if (
-        abs(u - math.floor(u) - 0.5) > margin
-        and abs(lo - math.floor(lo + 0.5)) > margin
-        and abs(hi - math.floor(hi + 0.5)) > margin
-    ):
-        return int(math.floor(u + 0.5)), int(math.ceil(lo)), int(math.floor(hi))
+    sure = (
+        (abs(u - math.floor(u) - 0.5) > margin)
+        & (abs(lo - math.floor(lo + 0.5)) > margin)
+        & (abs(hi - math.floor(hi + 0.5)) > margin)
+    )
+    return int(math.floor(u + 0.5)), int(math.ceil(lo)), int(math.floor(hi)), sure
+
+
+@njit(inline="always")
+def _span_near(u, gx, gy, r, d, per_rad, half, margin):  # pragma: no cover - compiled
+    """:func:`_span` exactly, from ``u`` (:func:`_span_fast`, else :func:`_span`)."""
+    kc, k0, k1, sure = _span_fast(u, r, d, per_rad, half, margin)
+    if sure:
+        return kc, k0, k1
     return _span(gx, gy, r, d, per_rad, half)
 
 
@@ -921,6 +927,64 @@ def _sort_head(a, n):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
+def _before(v, i, w, j):  # pragma: no cover - compiled
+    """Whether ``(v, i)`` comes before ``(w, j)``: nearer, or as near with a lower index (every tie of the
+    indexed scan is broken so: the nearest circle, an obstacle's nearest circle, the nearest obstacle)."""
+    return v < w or (v == w and i < j)
+
+
+@njit(inline="always")
+def _list_once(grp, circ, listed, n):  # pragma: no cover - compiled
+    """``listed[:n]`` with obstacle ``grp`` appended the first time it is found (``circ[grp]`` still
+    :data:`_UNSET`); returns the new ``n``."""
+    if circ[grp] == _UNSET:
+        listed[n] = grp
+        return n + 1
+    return n
+
+
+@njit(error_model="numpy")
+def _circles_of(x, y, packed, items, coff, p0, ge, gi, e0, e1):  # pragma: no cover - compiled
+    """Entries ``e0 .. e1 - 1`` of ``ge`` (rows ex, ey, dist, rho, r) and ``gi``: the circles ``p0 ..`` of
+    ``packed`` as :func:`exact_geometry` gives them for the robot at ``(x, y)``, and their indices. (A
+    function of its own: the compiler vectorises its loop, which it does not inside the kernel.)"""
+    pk_x, pk_y, pk_r = packed[0], packed[1], packed[2]
+    g_ex, g_ey, g_dist, g_rho, g_r = ge[0], ge[1], ge[2], ge[3], ge[4]
+    for e in range(e0, e1):
+        p = p0 + e - e0
+        a = x - pk_x[p]
+        b = y - pk_y[p]
+        d = math.sqrt(a * a + b * b)
+        g_ex[e] = a
+        g_ey[e] = b
+        g_dist[e] = d
+        g_rho[e] = d - pk_r[p]
+        g_r[e] = pk_r[p]
+        gi[e] = coff + items[p]
+
+
+@njit()
+def _nearest_in(x, y, packed, items, cell_start, coff, celloff, nx, ny, ci, cj, k):  # pragma: no cover
+    """The nearest of the circles in the square of cells ``ci - k .. ci + k`` by ``cj - k .. cj + k`` (of the
+    scenario at ``coff, celloff``) to ``(x, y)``, as :func:`_circles_of` computes their distances:
+    ``(rho, index)`` (ties: the lowest index), ``(inf, -1)`` for none."""
+    best = np.inf
+    best_c = -1
+    for j in range(max(cj - k, 0), min(cj + k, ny - 1) + 1):
+        row = celloff + j * nx
+        p0 = coff + cell_start[row + max(ci - k, 0)]
+        for p in range(p0, coff + cell_start[row + min(ci + k, nx - 1) + 1]):
+            a = x - packed[0, p]
+            b = y - packed[1, p]
+            rh = math.sqrt(a * a + b * b) - packed[2, p]
+            g = coff + items[p]
+            if _before(rh, g, best, best_c):
+                best = rh
+                best_c = g
+    return best, best_c
+
+
+@njit(inline="always")
 def _exact_row(x, y, cx, cy, g, rho, out_rho, out_ux, out_uy, k):  # pragma: no cover - compiled
     """Row ``k``: distance ``rho`` and the unit vector from circle ``g`` towards the robot
     (``e * (1 / |e|)``)."""
@@ -933,9 +997,9 @@ def _exact_row(x, y, cx, cy, g, rho, out_rho, out_ux, out_uy, k):  # pragma: no 
     out_uy[k] = b * inv
 
 
-@njit()
+@njit(error_model="numpy")  # (no division by zero: its checks would keep loops from vectorising)
 def _indexed_kernel(
-    robots, px, py, slots, bounds, rho0, exact, use_lidar, cx, cy, r, gid, items, cell_start, fpar,
+    robots, px, py, slots, bounds, rho0, exact, use_lidar, cx, cy, gid, items, packed, cell_start, fpar,
     ipar, scan, safe, rows_rho, rows_ux, rows_uy, counts, group_range, group_beam, tab, par, max_groups,
     max_circles,
 ):  # pragma: no cover - compiled  # fmt: skip
@@ -947,22 +1011,25 @@ def _indexed_kernel(
     cos = tab[0]
     sin = tab[1]
     # per obstacle: the exact nearest circle (gbest, gcirc) and the laser's smallest return (lbest, lcirc,
-    # lbeam); touched lists which entries are set, so that only those are reset after each robot
+    # lbeam), _UNSET and inf until one is found; touched and seen list which entries are set, so that only
+    # those are reset after each robot
     gbest = np.full(max_groups, np.inf)
-    gcirc = np.full(max_groups, -1, dtype=np.int64)
+    gcirc = np.full(max_groups, _UNSET, dtype=np.int64)
     lbest = np.full(max_groups, np.inf)
-    lcirc = np.full(max_groups, -1, dtype=np.int64)
+    lcirc = np.full(max_groups, _UNSET, dtype=np.int64)
     lbeam = np.full(max_groups, -1, dtype=np.int64)
     touched = np.empty(max_groups, dtype=np.int64)
     seen = np.empty(max_groups, dtype=np.int64)
-    # the circles in the laser's range, as exact_geometry gives them (rows ex, ey, dist, rho, r, then the
-    # centre's sector and the half-width bound of _hidden), their indices, and the scan's scratch
-    ge = np.empty((7, max_circles))
-    g_ex, g_ey, g_dist, g_rho, g_r, g_u, g_w = ge[0], ge[1], ge[2], ge[3], ge[4], ge[5], ge[6]
+    # the circles the walk visits, as exact_geometry gives them (rows ex, ey, dist, rho, r), their indices,
+    # their sectors (_span's k0, k1, kc), and the bins of their distances
+    ge = np.empty((5, max_circles))
+    g_ex, g_ey, g_dist, g_rho, g_r = ge[0], ge[1], ge[2], ge[3], ge[4]
     gi = np.empty(max_circles, dtype=np.int64)
-    ks = np.empty((3, max_circles), dtype=np.intp)  # the sectors of the circles on the scan: k0, k1, kc
+    ks = np.empty((3, max_circles), dtype=np.intp)
+    sure = np.empty(max_circles, dtype=np.bool_)
+    t_bin = np.empty(max_circles, dtype=np.int64)
     order = np.empty(max_circles, dtype=np.int64)
-    bins = np.empty(_BINS + 1, dtype=np.int64)
+    bins = np.empty(_BINS + 2, dtype=np.int64)
     need = 0
     for o_q in range(robots.shape[0]):
         q = robots[o_q]
@@ -997,6 +1064,13 @@ def _indexed_kernel(
                 k_box -= 1
             while k_box < k_last and k_box * cell + edge - rmax < max_range:
                 k_box += 1
+        # the square's rows are cut to the cells that reach within rc of the robot (a disc): the circles of
+        # the others lie beyond the laser's range and rho0, and are only wanted for the nearest (best) if it
+        # is not nearer than all of them (then the square is walked again for it alone)
+        reach = max(max_range, r0) if exact else max_range
+        tol = 1e-9 * (1.0 + abs(x) + abs(y) + reach + rmax)
+        rc = reach + rmax + tol
+        cut = False
         for k in range(max(k_first, k_box), k_last + 1):
             if k > 0 and k > k_box:
                 # the centres of ring k lie at least k - 1 cells and the robot's distance to its own cell's
@@ -1011,6 +1085,17 @@ def _indexed_kernel(
                     i_a = max(ci - k, 0)
                     i_b = min(ci + k, nx - 1)
                     n_seg = 1
+                    if k == k_box and k > 0:
+                        dy = max(y0 + j * cell - tol - y, y - (y0 + (j + 1) * cell + tol), 0.0)
+                        hw = math.sqrt(max(rc * rc - dy * dy, 0.0)) + tol
+                        c_lo = int(math.floor(min(max((x - hw - x0) / cell, -1e12), 1e12)))
+                        c_hi = int(math.floor(min(max((x + hw - x0) / cell, -1e12), 1e12)))
+                        if dy >= rc or c_lo > i_a or c_hi < i_b:
+                            cut = True
+                            i_a = max(i_a, c_lo)
+                            i_b = min(i_b, c_hi)
+                            if dy >= rc or i_a > i_b:
+                                continue
                 else:  # a row between: the ring's two side cells
                     n_seg = 2
                 for sg in range(n_seg):
@@ -1018,51 +1103,47 @@ def _indexed_kernel(
                         i_a = i_b = ci - k if sg == 0 else ci + k
                         if i_a < 0 or i_a >= nx:
                             continue
-                    for p in range(cell_start[row + i_a], cell_start[row + i_b + 1]):
-                        g = coff + items[coff + p]
-                        a = x - cx[g]
-                        b = y - cy[g]
-                        d = math.sqrt(a * a + b * b)
-                        rh = d - r[g]
-                        if rh < best or (rh == best and g < best_c):  # (ties: the lowest index)
+                    # the cells' circles lie side by side in packed: their geometry in one loop without a
+                    # branch (vectorised), then what each changes
+                    p0 = coff + cell_start[row + i_a]
+                    e0 = n_c
+                    n_c += coff + cell_start[row + i_b + 1] - p0
+                    _circles_of(x, y, packed, items, coff, p0, ge, gi, e0, n_c)
+                    for e in range(e0, n_c):
+                        rh = g_rho[e]
+                        g = gi[e]
+                        if _before(rh, g, best, best_c):
                             best = rh
                             best_c = g
                         if exact and rh <= r0:
                             grp = gid[g]
-                            if gcirc[grp] < 0:
-                                touched[nt] = grp
-                                nt += 1
+                            nt = _list_once(grp, gcirc, touched, nt)
+                            if _before(rh, g, gbest[grp], gcirc[grp]):
                                 gbest[grp] = rh
                                 gcirc[grp] = g
-                            elif rh < gbest[grp] or (rh == gbest[grp] and g < gcirc[grp]):
-                                gbest[grp] = rh
-                                gcirc[grp] = g
-                        if use_lidar and rh < max_range:
-                            if rh <= 0.0 and (inside < 0 or g < inside):
-                                inside = g
-                            ge[0, n_c] = a
-                            ge[1, n_c] = b
-                            ge[2, n_c] = d
-                            ge[3, n_c] = rh
-                            ge[4, n_c] = r[g]
-                            gi[n_c] = g
-                            n_c += 1
+                        if rh <= 0.0 and (inside < 0 or g < inside):
+                            inside = g
+            if cut and not best < rc - rmax - tol:  # (the circles cut off are at least rc - rmax away)
+                best, best_c = _nearest_in(x, y, packed, items, cell_start, coff, celloff, nx, ny, ci, cj, k)
+                cut = False
         if use_lidar and inside < 0 and n_c:
             # the first echoes, nearest circles first (a counting sort on rho in _BINS bins of the range),
             # skipping the circles already hidden, until every beam has an echo nearer than the next bin
-            for i in range(n_c):  # (the centres' sectors and half-widths, once, out of the bins' loop)
-                g_u[i] = _poly_atan2(-g_ey[i], -g_ex[i]) * per_rad
-                g_w[i] = g_r[i] / g_rho[i]  # >= r / sqrt(d^2 - r^2) = tan(asin(r / d)) >= asin(r / d)
-            for t in range(_BINS + 1):
-                bins[t] = 0
             w = _BINS / max_range
+            for i in range(n_c):  # the circles' sectors and bins, in one loop
+                u = _poly_atan2(-g_ey[i], -g_ex[i]) * per_rad
+                kc, k0, k1, sure[i] = _span_fast(u, g_r[i], g_dist[i], per_rad, half, margin)
+                ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
+                t_bin[i] = int(min(g_rho[i] * w, _BINS))  # (_BINS: beyond the range, never visited)
+            for t in range(_BINS + 2):
+                bins[t] = 0
             n_e = 0  # the circles on the scan, listed at the start of order
             for i in range(n_c):
-                bins[int(ge[3, i] * w) + 1] += 1
-            for t in range(_BINS):
+                bins[t_bin[i] + 1] += 1
+            for t in range(_BINS + 1):
                 bins[t + 1] += bins[t]
             for i in range(n_c):
-                t = int(ge[3, i] * w)
+                t = t_bin[i]
                 order[bins[t]] = i
                 bins[t] += 1
             t0 = 0
@@ -1083,16 +1164,15 @@ def _indexed_kernel(
                         break
                 for o in range(t0, t1):
                     i = order[o]
-                    gx = -g_ex[i]
-                    gy = -g_ey[i]
-                    r_i = g_r[i]
-                    rh = g_rho[i]
-                    d = g_dist[i]
-                    u = g_u[i]
-                    if not _hidden(u, g_w[i], rh, sc, per_rad, half, margin):
-                        kc, k0, k1 = _span_near(u, gx, gy, r_i, d, per_rad, half, margin)
-                        _echo_span(gx, gy, r_i, rh, kc, k0, k1, sc, cos, sin, par)
+                    if not sure[i]:  # (about one circle in a hundred)
+                        kc, k0, k1 = _span(-g_ex[i], -g_ey[i], g_r[i], g_dist[i], per_rad, half)
                         ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
+                    rh = g_rho[i]
+                    k0 = ks[0, i]
+                    k1 = ks[1, i]
+                    kw = k0 + n_beams if k0 < 0 else k0
+                    if not _hidden(kw + n_beams if kw < 0 else kw, k1 - k0, rh, sc):  # (k0 >= -2 n_beams)
+                        _echo_span(-g_ex[i], -g_ey[i], g_r[i], rh, ks[2, i], k0, k1, sc, cos, sin, par)
                         order[n_e] = i  # (the bins already visited: order's slots before o are free)
                         n_e += 1
                 t0 = t1
@@ -1120,22 +1200,13 @@ def _indexed_kernel(
                         continue
                     g = gi[i]
                     grp = gid[g]
-                    if lcirc[grp] < 0:
-                        seen[ns] = grp
-                        ns += 1
+                    ns = _list_once(grp, lcirc, seen, ns)
+                    if _before(v, g, lbest[grp], lcirc[grp]):
                         lbest[grp] = v
                         lcirc[grp] = g
                         lbeam[grp] = kb
-                    elif v < lbest[grp] or (v == lbest[grp] and g < lcirc[grp]):
-                        lbest[grp] = v
-                        lcirc[grp] = g
-                        lbeam[grp] = kb
-                    if (
-                        near_g < 0
-                        or lbest[grp] < lbest[near_g]
-                        or (lbest[grp] == lbest[near_g] and grp < near_g)
-                    ):
-                        near_g = grp  # (ties: the lowest obstacle)
+                    if near_g < 0 or _before(lbest[grp], grp, lbest[near_g], near_g):
+                        near_g = grp
         # the controller's rows
         cnt = 0
         rr = rows_rho[q]
@@ -1191,10 +1262,10 @@ def _indexed_kernel(
         for t in range(nt):
             grp = touched[t]
             gbest[grp] = np.inf
-            gcirc[grp] = -1
+            gcirc[grp] = _UNSET
         for t in range(ns):
             grp = seen[t]
             lbest[grp] = np.inf
-            lcirc[grp] = -1
+            lcirc[grp] = _UNSET
             lbeam[grp] = -1
     return need
