@@ -468,17 +468,20 @@ def _check_shape(name: str, a: np.ndarray, shape: tuple[int, ...]) -> None:
 
 
 @njit(inline="always")
+def _geometry(px, py, cx, cy, r):  # pragma: no cover - compiled
+    """``e = q - c``, ``dist = sqrt(ex * ex + ey * ey)``, ``rho = dist - r`` of one circle: the core
+    planner's operations."""
+    a = px - cx
+    b = py - cy
+    d = math.sqrt(a * a + b * b)
+    return a, b, d, d - r
+
+
+@njit(inline="always")
 def _geometry_row(px, py, cx, cy, radii, ex, ey, dist, rho):  # pragma: no cover - compiled
-    """``e = q - c``, ``dist = sqrt(ex * ex + ey * ey)``, ``rho = dist - r``: the core planner's
-    operations."""
+    """:func:`_geometry` of every circle."""
     for i in range(cx.shape[0]):
-        a = px - cx[i]
-        b = py - cy[i]
-        d = math.sqrt(a * a + b * b)
-        ex[i] = a
-        ey[i] = b
-        dist[i] = d
-        rho[i] = d - radii[i]
+        ex[i], ey[i], dist[i], rho[i] = _geometry(px, py, cx[i], cy[i], radii[i])
 
 
 @njit(inline="always")
@@ -946,19 +949,13 @@ def _list_once(grp, circ, listed, n):  # pragma: no cover - compiled
 @njit(error_model="numpy")
 def _circles_of(x, y, packed, items, coff, p0, ge, gi, e0, e1):  # pragma: no cover - compiled
     """Entries ``e0 .. e1 - 1`` of ``ge`` (rows ex, ey, dist, rho, r) and ``gi``: the circles ``p0 ..`` of
-    ``packed`` as :func:`exact_geometry` gives them for the robot at ``(x, y)``, and their indices. (A
+    ``packed`` as :func:`_geometry` gives them for the robot at ``(x, y)``, and their indices. (A
     function of its own: the compiler vectorises its loop, which it does not inside the kernel.)"""
     pk_x, pk_y, pk_r = packed[0], packed[1], packed[2]
     g_ex, g_ey, g_dist, g_rho, g_r = ge[0], ge[1], ge[2], ge[3], ge[4]
     for e in range(e0, e1):
         p = p0 + e - e0
-        a = x - pk_x[p]
-        b = y - pk_y[p]
-        d = math.sqrt(a * a + b * b)
-        g_ex[e] = a
-        g_ey[e] = b
-        g_dist[e] = d
-        g_rho[e] = d - pk_r[p]
+        g_ex[e], g_ey[e], g_dist[e], g_rho[e] = _geometry(x, y, pk_x[p], pk_y[p], pk_r[p])
         g_r[e] = pk_r[p]
         gi[e] = coff + items[p]
 
@@ -974,9 +971,7 @@ def _nearest_in(x, y, packed, items, cell_start, coff, celloff, nx, ny, ci, cj, 
         row = celloff + j * nx
         p0 = coff + cell_start[row + max(ci - k, 0)]
         for p in range(p0, coff + cell_start[row + min(ci + k, nx - 1) + 1]):
-            a = x - packed[0, p]
-            b = y - packed[1, p]
-            rh = math.sqrt(a * a + b * b) - packed[2, p]
+            rh = _geometry(x, y, packed[0, p], packed[1, p], packed[2, p])[3]
             g = coff + items[p]
             if _before(rh, g, best, best_c):
                 best = rh
