@@ -213,7 +213,8 @@ def test_sigterm_during_the_write_leaves_the_old_recording(tmp_path, hang_timeou
         "def slow(self, arg):\n"
         "    real(self, arg)\n"  # the real write into the temporary (the GIF's whole, the MP4's first frame)
         "    print('writing', flush=True)\n"
-        "    time.sleep(3600)\n"  # ended by the signal only
+        "    while True:\n"  # ended by the signal only; short sleeps, because a signal that the kernel hands
+        "        time.sleep(0.05)\n"  # to another of the child's threads does not wake a sleeping main thread
         f"play.{what} = slow\n"
         "argv = ['play', '--size', '64', '--max-steps', '3', '--overwrite', '--out']\n"
         f"sys.exit(cli.main([*argv, {str(out)!r}]))\n"

@@ -348,7 +348,8 @@ def test_sigterm_unwinds_the_command_and_leaves_no_temporary(tmp_path, hang_time
         "def slow(fh):\n"
         "    fh.write(b'part')\n"
         "    print('writing', flush=True)\n"
-        "    time.sleep(3600)\n"  # ended by the signal only: a finished sleep would exit 0
+        "    while True:\n"  # ended by the signal only; short sleeps, because a signal that the kernel hands
+        "        time.sleep(0.05)\n"  # to another of the child's threads does not wake a sleeping main thread
         "def run(args):\n"
         f"    write_atomic({str(tmp_path / 'a6.png')!r}, slow)\n"
         "    return 0\n"
