@@ -225,7 +225,7 @@ def test_the_grid_is_capped():
         distance_field("barn:0", 0.001)
     assert str(exc.value).startswith("the grid of scenario 'barn:0' at resolution 0.001 m would have")
     assert str(exc.value).endswith(
-        f"more than MAX_GRID_CELLS = {gp.MAX_GRID_CELLS}: use a coarser resolution"
+        f"more than {gp.MAX_GRID_CELLS:,} (vo_gym.core.global_path.MAX_GRID_CELLS): use a coarser resolution"
     )
     with pytest.raises(ValueError, match="MAX_GRID_CELLS"):
         plan_global_path("barn:0", 0.2, resolution=1e-4)

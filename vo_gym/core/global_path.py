@@ -169,7 +169,7 @@ def _rasterise(sc: Scenario, resolution: float, pad: float) -> tuple[np.ndarray,
     if fx * fy > MAX_GRID_CELLS:
         raise ValueError(
             f"the grid of scenario {sc.name!r} at resolution {h:g} m would have {fx:.0f} x {fy:.0f} cells, "
-            f"more than MAX_GRID_CELLS = {MAX_GRID_CELLS}: use a coarser resolution"
+            f"more than {MAX_GRID_CELLS:,} (vo_gym.core.global_path.MAX_GRID_CELLS): use a coarser resolution"
         )
     nx, ny = max(1, math.ceil(fx - 1e-9)), max(1, math.ceil(fy - 1e-9))
     xs = xmin + (np.arange(nx) + 0.5) * h
