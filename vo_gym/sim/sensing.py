@@ -800,6 +800,15 @@ def sense_indexed(
     Returns the most rows a robot needed; where that exceeds ``rows_rho.shape[1]`` the rows of that robot
     are incomplete and the caller calls again with more. Robots on one scenario are best listed together
     (its circles stay in the cache): the native vector env lists them by scenario.
+
+    How (each step gives what the per-circle functions give, bit for bit): with the laser, the cells within
+    its reach are walked as one square cut to a disc, row by row, the circles of a row read side by side
+    (``IndexAtlas.packed``) in a loop the compiler vectorises (:func:`_geometry`); every visited circle's
+    sectors (:func:`_span`'s, from the polynomial angle where its rounding is sure) and the bin of its
+    distance are computed in a second vectorised loop; then the circles are visited nearest first (a
+    counting sort), those already hidden behind nearer echoes skipped (:func:`_hidden`), the others echoed;
+    last, each echoed circle's reading. The kernel is compiled without Python's checks of a division by
+    zero (``error_model="numpy"``; none can occur), which would keep the loops from vectorising.
     """
     if lidar is None:
         tab, par, use_lidar = _NO_TABLE, _NO_PARAMS, False
