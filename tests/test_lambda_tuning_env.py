@@ -189,6 +189,37 @@ def test_bad_configuration_raises_naming_it():
         LambdaTuningEnv().step(np.array([0.5], dtype=np.float32))
 
 
+def fails(call) -> str:
+    """The message of the ValueError that ``call()`` raises."""
+    with pytest.raises(ValueError) as exc:
+        call()
+    return str(exc.value)
+
+
+def test_a_step_whose_rollout_budget_is_too_large_is_refused_when_the_env_is_made():
+    """The rollouts' cap (WorkLimits.max_budget, 10,000,000 steps at the budget factor 10) refused a tiny step
+    only at the first env.step; now the worst episode is checked when the env is made, and an episode given
+    to reset when it is reset. paper-a3 is 2.5 m from start to goal: the step must be >= 2.5e-6 m."""
+    expected = (
+        "step 2.23e-313 m with planner.max_steps=None on scenario 'paper-a3' (2.5 m from start to goal) "
+        "exceeds the rollouts' step budget of 10,000,000 (vo_gym.core.planner.WorkLimits.max_budget): the "
+        "step must be >= 2.5e-06 m"
+    )
+    assert fails(lambda: gym.make(ENV_ID, step=2.2250738585e-313)) == expected
+    # a range: its smallest step (and with step_le_radius, a radius below it) is what a draw can give
+    assert "step 1e-09 m" in fails(lambda: LambdaTuningEnv(step=(1e-9, 0.1)))
+    assert "step 1e-07 m" in fails(lambda: LambdaTuningEnv(step=(0.05, 0.1), diameter=(2e-7, 0.5)))
+    random = fails(lambda: LambdaTuningEnv(scenario="random", step=1e-6))
+    assert "random scenarios (at most) (7.778 m" in random
+    assert "planner.max_steps must be <= 10,000,000" in fails(
+        lambda: LambdaTuningEnv(planner={"max_steps": 10**8})
+    )
+    LambdaTuningEnv(step=2.5e-6)  # the smallest step accepted (its budget is the cap)
+    env = LambdaTuningEnv()
+    assert "step 1e-09 m" in fails(lambda: env.reset(seed=0, options={"step": 1e-9}))
+    env.reset(seed=0, options={"step": 0.05})
+
+
 def test_observations_stay_in_the_space_over_random_episodes():
     env = gym.make(ENV_ID, randomize=True, scenario="random", n_obstacles=12)
     env.reset(seed=3)

@@ -39,10 +39,12 @@ from vo_gym.core.dwa import DWAConfig
 from vo_gym.core.generators import (
     check_obstacle_count,
     check_random_arguments,
+    max_start_goal_distance,
     moving_scenario,
     random_scenario,
 )
 from vo_gym.core.paper import DEFAULT_ROBOT
+from vo_gym.core.planner import WorkLimits
 from vo_gym.core.scenarios import SCENARIO_SETS, Scenario, get_scenario, scenario_names, scenario_set
 from vo_gym.sim.guide import DEFAULT_LOOKAHEAD, DEFAULT_SEARCH, GUIDES
 from vo_gym.sim.world import Controller
@@ -912,10 +914,39 @@ class LambdaTuningConfig(EpisodeScoring):
                     f"whose start and goal keep a robot radius off the walls ({exc})"
                 ) from None
         self._check_scoring()
+        # the rollouts' step budget (WorkLimits.max_budget), for the worst episode: the smallest step a draw
+        # can give over the longest start-goal distance, so that no rollout refuses it later
+        step, d = ranges["step"], ranges["diameter"]
+        least = step[0] if isinstance(step, tuple) else step
+        if isinstance(step, tuple) and self.step_le_radius:
+            least = min(least, 0.5 * (d[0] if isinstance(d, tuple) else d))
+        for sc in self.scenarios:
+            if isinstance(sc, str):  # random scenarios (a wall clearance of at least 0.25 m)
+                self.check_budget(least, max_start_goal_distance(), "random scenarios (at most)")
+            else:
+                self.check_budget(least, sc.distance, f"scenario {sc.name!r}")
         fixed = None
         if not any(isinstance(v, tuple) for v in ranges.values()):  # validated (and warned about) once, here
             fixed = RobotConfig(**ranges)
         _set(self, "fixed_robot", fixed)
+
+    def check_budget(self, step: float, distance: float, what: str) -> None:
+        """Refuse (one line) a ``step`` whose rollout step budget for ``distance`` exceeds the cap of
+        :class:`vo_gym.core.planner.WorkLimits` (this env's rollouts use the default limits)."""
+        limits = WorkLimits()
+        try:
+            limits.budget(self.planner, step, distance)
+        except ValueError:
+            how = (
+                f"planner.max_steps must be <= {limits.max_budget:,}"
+                if self.planner.max_steps is not None
+                else f"the step must be >= {self.planner.budget_factor * distance / limits.max_budget:.3g} m"
+            )
+            raise ValueError(
+                f"step {step:.3g} m with planner.max_steps={self.planner.max_steps!r} on {what} "
+                f"({distance:.4g} m from start to goal) exceeds the rollouts' step budget of "
+                f"{limits.max_budget:,} (vo_gym.core.planner.WorkLimits.max_budget): {how}"
+            ) from None
 
     def _draw(self, rng: np.random.Generator, name: str, radius: float | None = None) -> float:
         v = self.ranges[name]
@@ -958,7 +989,10 @@ class LambdaTuningConfig(EpisodeScoring):
             s = options["step"] if "step" in options else self._draw(rng, "step", 0.5 * d)
             m = options["margin"] if "margin" in options else self._draw(rng, "margin")
             robot = RobotConfig(diameter=d, step=s, margin=m)
-        return robot, self._draw_scenario(rng, options.get("scenario"), robot.radius)
+        scenario = self._draw_scenario(rng, options.get("scenario"), robot.radius)
+        if options:  # (a drawn episode was checked when the env was made)
+            self.check_budget(robot.step, scenario.distance, f"scenario {scenario.name!r}")
+        return robot, scenario
 
     def planning(self) -> dict[str, Any]:
         """How an episode's path is planned and scored: the keyword arguments ``field``, ``fitness`` and
