@@ -746,7 +746,7 @@ def pymunk_scan(
 # ---------------------------------------------------------------------------------------------------
 
 _NO_TABLE = np.zeros((6, 0))
-_BINS = 64  # the bins of the range in which the indexed scan sorts the circles by distance
+_BINS = 64  # the bins of the range in which the indexed scan lists the circles by distance
 # an obstacle's nearest circle before any is found: above every circle index, so that the first circle found
 # wins the comparison "nearer, or as near with a lower index" (its distance is inf until then)
 _UNSET = np.iinfo(np.int64).max
@@ -805,10 +805,10 @@ def sense_indexed(
     its reach are walked as one square cut to a disc, row by row, the circles of a row read side by side
     (``IndexAtlas.packed``) in a loop the compiler vectorises (:func:`_geometry`); every visited circle's
     sectors (:func:`_span`'s, from the polynomial angle where its rounding is sure) and the bin of its
-    distance are computed in a second vectorised loop; then the circles are visited nearest first (a
-    counting sort), those already hidden behind nearer echoes skipped (:func:`_hidden`), the others echoed;
-    last, each echoed circle's reading. The kernel is compiled without Python's checks of a division by
-    zero (``error_model="numpy"``; none can occur), which would keep the loops from vectorising.
+    distance are computed in a second vectorised loop; then the circles are visited nearest first (a list
+    per bin of distance), those already hidden behind nearer echoes skipped (:func:`_hidden`), the others
+    echoed; last, each echoed circle's reading. The kernel is compiled without Python's checks of a
+    division by zero (``error_model="numpy"``; none can occur), which would keep the loops from vectorising.
     """
     if lidar is None:
         tab, par, use_lidar = _NO_TABLE, _NO_PARAMS, False
@@ -1033,6 +1033,7 @@ def _indexed_kernel(
     sure = np.empty(max_circles, dtype=np.bool_)
     t_bin = np.empty(max_circles, dtype=np.int64)
     order = np.empty(max_circles, dtype=np.int64)
+    nxt = np.empty(max_circles, dtype=np.int64)
     bins = np.empty(_BINS + 2, dtype=np.int64)
     need = 0
     for o_q in range(robots.shape[0]):
@@ -1131,8 +1132,8 @@ def _indexed_kernel(
                 best, best_c = _nearest_in(x, y, packed, items, cell_start, coff, celloff, nx, ny, ci, cj, k)
                 cut = False
         if use_lidar and inside < 0 and n_c:
-            # the first echoes, nearest circles first (a counting sort on rho in _BINS bins of the range),
-            # skipping the circles already hidden, until every beam has an echo nearer than the next bin
+            # the first echoes, nearest circles first (a list of the circles in each of _BINS bins of the
+            # range), skipping those already hidden, until every beam has an echo nearer than the next bin
             w = _BINS / max_range
             for i in range(n_c):  # the circles' sectors and bins, in one loop
                 u = _poly_atan2(-g_ey[i], -g_ex[i]) * per_rad
@@ -1140,21 +1141,15 @@ def _indexed_kernel(
                 ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
                 t_bin[i] = int(min(g_rho[i] * w, _BINS))  # (_BINS: beyond the range, never visited)
             for t in range(_BINS + 2):
-                bins[t] = 0
+                bins[t] = -1
             n_e = 0  # the circles on the scan, listed at the start of order
-            for i in range(n_c):
-                bins[t_bin[i] + 1] += 1
-            for t in range(_BINS + 1):
-                bins[t + 1] += bins[t]
-            for i in range(n_c):
+            for i in range(n_c - 1, -1, -1):  # (a list per bin, in the order of the circles)
                 t = t_bin[i]
-                order[bins[t]] = i
-                bins[t] += 1
-            t0 = 0
+                nxt[i] = bins[t]
+                bins[t] = i
             k_open = 0
             for t in range(_BINS):
-                t1 = bins[t]
-                if t1 == t0:
+                if bins[t] < 0:
                     continue
                 if t % 8 == 0 and t and not sc[k_open] >= t / w:
                     # every eighth of the range, once the beam last found without an echo nearer than this
@@ -1166,8 +1161,8 @@ def _indexed_kernel(
                             break
                     if k_open < 0:
                         break
-                for o in range(t0, t1):
-                    i = order[o]
+                i = bins[t]
+                while i >= 0:
                     if not sure[i]:  # (about one circle in a hundred)
                         kc, k0, k1 = _span(-g_ex[i], -g_ey[i], g_r[i], g_dist[i], per_rad, half)
                         ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
@@ -1177,9 +1172,9 @@ def _indexed_kernel(
                     kw = k0 + n_beams if k0 < 0 else k0
                     if not _hidden(kw + n_beams if kw < 0 else kw, k1 - k0, rh, sc):  # (k0 >= -2 n_beams)
                         _echo_span(-g_ex[i], -g_ey[i], g_r[i], rh, ks[2, i], k0, k1, sc, cos, sin, par)
-                        order[n_e] = i  # (the bins already visited: order's slots before o are free)
+                        order[n_e] = i
                         n_e += 1
-                t0 = t1
+                    i = nxt[i]
         safe[q] = best
         # the laser's readings per obstacle
         ns = 0
