@@ -314,6 +314,15 @@ def test_the_polynomial_atan2_is_within_its_stated_error():
     assert np.abs(got - np.arctan2(xy[:, 1], xy[:, 0])).max() < _ATAN_ERROR
 
 
+def test_the_asin_series_is_within_its_stated_error():
+    from vo_gym.sim.sensing import _ASIN_ERROR, _asin_series
+
+    x = np.linspace(0.0, 0.5, 20001)
+    got = np.array([_asin_series(v) for v in x])
+    assert np.abs(got - np.arcsin(x)).max() < _ASIN_ERROR
+    assert _asin_series(0.0) == 0.0
+
+
 def test_the_fast_span_is_the_exact_span():
     """_span_near rounds the polynomial's angles only where the rounding is decided: always _span's values."""
     from vo_gym.sim.sensing import _span, _span_near

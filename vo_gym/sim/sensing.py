@@ -855,6 +855,11 @@ def sense_indexed(
 #: coefficients rounded as they print them the largest error on [0, 1] is 1.149e-5, at 0.396); in sectors
 #: it is ``_ATAN_ERROR * n_beams / 2 pi``, and the margins of _span_fast are three times that
 _ATAN_ERROR = 1.2e-5
+#: asin's series to x^13, ``sum_n (2n)! / (4^n (n!)^2 (2n + 1)) x^(2n + 1)``: for ``0 <= x <= 1/2`` it is
+#: within _ASIN_ERROR of asin (the next term, 143/10240 x^15, over 1 - x^2: 5.7e-7), well within the
+#: margins that _ATAN_ERROR sets
+_ASIN = (1.0, 1.0 / 6.0, 3.0 / 40.0, 5.0 / 112.0, 35.0 / 1152.0, 63.0 / 2816.0, 231.0 / 13312.0)
+_ASIN_ERROR = 6e-7
 
 
 @njit(inline="always")
@@ -895,19 +900,28 @@ def _hidden(k0, m, rho_i, scan):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
+def _asin_series(x):  # pragma: no cover - compiled
+    """``asin(x)`` within :data:`_ASIN_ERROR` for ``0 <= x <= 1/2`` (its series to ``x^13``)."""
+    z = x * x
+    s = z * (_ASIN[5] + z * _ASIN[6])
+    return x * (1.0 + z * (_ASIN[1] + z * (_ASIN[2] + z * (_ASIN[3] + z * (_ASIN[4] + s)))))
+
+
+@njit(inline="always")
 def _span_fast(u, r, d, per_rad, half, margin):  # pragma: no cover - compiled
     """:func:`_span`'s ``(kc, k0, k1)`` from ``u``, the centre's sector within ``margin / 3``
-    (:func:`_poly_atan2`), and whether they are sure: where ``u``, and ``u`` minus and plus the half-width
-    (``asin`` also from the polynomial), lie farther than ``margin`` from where their rounding changes, the
-    rounded values are those of the exact ``t`` and ``a``; else (about one circle in a hundred) they are to be
-    taken from :func:`_span` itself. (No branch: the circles' spans are computed in one loop, which the
-    compiler vectorises.)"""
+    (:func:`_poly_atan2`), and whether they are sure: where ``x = r / d <= 1/2`` and ``u``, and ``u`` minus
+    and plus the half-width (``asin(x)`` from its series, :data:`_ASIN_ERROR`), lie farther than ``margin``
+    from where their rounding changes, the rounded values are those of the exact ``t`` and ``a``; else
+    (about one circle in a hundred on BARN's worlds) they are to be taken from :func:`_span` itself. (No
+    branch: the circles' spans are computed in one loop, which the compiler vectorises.)"""
     x = r / d
-    a = (_poly_atan2(x, math.sqrt(1.0 - x * x)) + half) * per_rad
+    a = (_asin_series(x) + half) * per_rad
     lo = u - a
     hi = u + a
     sure = (
-        (abs(u - math.floor(u) - 0.5) > margin)
+        (x <= 0.5)
+        & (abs(u - math.floor(u) - 0.5) > margin)
         & (abs(lo - math.floor(lo + 0.5)) > margin)
         & (abs(hi - math.floor(hi + 0.5)) > margin)
     )
