@@ -1140,11 +1140,13 @@ def _indexed_kernel(
                             if _before(rh, g, gbest[grp], gcirc[grp]):
                                 gbest[grp] = rh
                                 gcirc[grp] = g
-                        if rh <= 0.0 and (inside < 0 or g < inside):
-                            inside = g
             if cut and not best < rc - rmax - tol:  # (the circles cut off are at least rc - rmax away)
                 best, best_c = _nearest_in(x, y, packed, items, cell_start, coff, celloff, nx, ny, ci, cj, k)
                 cut = False
+        if use_lidar and best <= 0.0:  # the sensor inside a circle: the lowest such (each one was visited)
+            for e in range(n_c):
+                if g_rho[e] <= 0.0 and (inside < 0 or gi[e] < inside):
+                    inside = gi[e]
         if use_lidar and inside < 0 and n_c:
             # the first echoes, nearest circles first (a list of the circles in each of _BINS bins of the
             # range), skipping those already hidden, until every beam has an echo nearer than the next bin
