@@ -1194,7 +1194,6 @@ def _indexed_kernel(
         safe[q] = best
         # the laser's readings per obstacle
         ns = 0
-        near_g = -1
         if use_lidar:
             if inside >= 0:
                 kb = _inside_reading(x - cx[inside], y - cy[inside], sc, par)
@@ -1204,7 +1203,6 @@ def _indexed_kernel(
                 lbest[grp] = 0.0
                 lcirc[grp] = inside
                 lbeam[grp] = kb
-                near_g = grp
             else:
                 for o in range(n_e):
                     i = order[o]
@@ -1220,8 +1218,6 @@ def _indexed_kernel(
                         lbest[grp] = v
                         lcirc[grp] = g
                         lbeam[grp] = kb
-                    if near_g < 0 or _before(lbest[grp], grp, lbest[near_g], near_g):
-                        near_g = grp
         # the controller's rows
         cnt = 0
         rr = rows_rho[q]
@@ -1252,7 +1248,11 @@ def _indexed_kernel(
                     ru[cnt] = -cos[lbeam[grp]]
                     rv[cnt] = -sin[lbeam[grp]]
                 cnt += 1
-            if near_g >= 0 and lbest[near_g] > r0:
+            if nw == 0 and ns:  # none within rho0: the nearest seen obstacle (ties: the lowest obstacle)
+                near_g = seen[0]
+                for t in range(1, ns):
+                    if _before(lbest[seen[t]], seen[t], lbest[near_g], near_g):
+                        near_g = seen[t]
                 if cnt < K:
                     rr[cnt] = lbest[near_g]
                     ru[cnt] = -cos[lbeam[near_g]]
