@@ -1240,6 +1240,13 @@ def _indexed_kernel(
                 if lbest[seen[t]] <= r0:
                     touched[nw] = seen[t]
                     nw += 1
+            if nw == 0 and ns:  # none within rho0: the nearest seen one alone (ties: the lowest obstacle)
+                near_g = seen[0]
+                for t in range(1, ns):
+                    if _before(lbest[seen[t]], seen[t], lbest[near_g], near_g):
+                        near_g = seen[t]
+                touched[0] = near_g
+                nw = 1
             _sort_head(touched, nw)
             for t in range(nw):
                 grp = touched[t]
@@ -1247,16 +1254,6 @@ def _indexed_kernel(
                     rr[cnt] = lbest[grp]
                     ru[cnt] = -cos[lbeam[grp]]
                     rv[cnt] = -sin[lbeam[grp]]
-                cnt += 1
-            if nw == 0 and ns:  # none within rho0: the nearest seen obstacle (ties: the lowest obstacle)
-                near_g = seen[0]
-                for t in range(1, ns):
-                    if _before(lbest[seen[t]], seen[t], lbest[near_g], near_g):
-                        near_g = seen[t]
-                if cnt < K:
-                    rr[cnt] = lbest[near_g]
-                    ru[cnt] = -cos[lbeam[near_g]]
-                    rv[cnt] = -sin[lbeam[near_g]]
                 cnt += 1
         for t in range(cnt, K):
             rr[t] = np.inf
