@@ -324,18 +324,24 @@ def test_the_asin_series_is_within_its_stated_error():
 
 
 def test_the_fast_span_is_the_exact_span():
-    """_span_near rounds the polynomial's angles only where the rounding is decided: always _span's values."""
-    from vo_gym.sim.sensing import _span, _span_near
+    """_span_fast rounds the polynomial's angles only where the rounding is decided: where it says it is sure,
+    always _span's values; it is sure for most circles with r <= d / 2 (the others: _span itself)."""
+    from vo_gym.sim.sensing import _span, _span_fast
 
     rng = np.random.default_rng(8)
     for n_beams in (4, 90, 360, 3600):
         per_rad, half = n_beams / (2 * np.pi), np.pi / n_beams
         margin = 3.0 * 1.2e-5 * per_rad + 1e-9
+        sure_small = small = 0
         for _ in range(4000):
             g = rng.normal(size=2) * rng.choice([0.1, 1.0, 5.0])
             d = float(np.hypot(*g))
             r = float(rng.uniform(0.0, 0.999) * d)
             u = _poly_atan2(g[1], g[0]) * per_rad
-            assert _span_near(u, g[0], g[1], r, d, per_rad, half, margin) == _span(
-                g[0], g[1], r, d, per_rad, half
-            )
+            kc, k0, k1, sure = _span_fast(u, r, d, per_rad, half, margin)
+            if sure:
+                assert (kc, k0, k1) == _span(g[0], g[1], r, d, per_rad, half)
+            if r <= 0.5 * d:
+                small += 1
+                sure_small += bool(sure)
+        assert sure_small >= 0.8 * small > 0  # (the margin grows with the beams: 88 % sure at 3,600)

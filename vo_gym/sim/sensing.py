@@ -929,15 +929,6 @@ def _span_fast(u, r, d, per_rad, half, margin):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
-def _span_near(u, gx, gy, r, d, per_rad, half, margin):  # pragma: no cover - compiled
-    """:func:`_span` exactly, from ``u`` (:func:`_span_fast`, else :func:`_span`)."""
-    kc, k0, k1, sure = _span_fast(u, r, d, per_rad, half, margin)
-    if sure:
-        return kc, k0, k1
-    return _span(gx, gy, r, d, per_rad, half)
-
-
-@njit(inline="always")
 def _sort_head(a, n):  # pragma: no cover - compiled
     """``a[:n]`` sorted in place: an insertion sort up to 32 entries (a few dozen), numpy's sort beyond."""
     if n <= 32:
@@ -1048,7 +1039,7 @@ def _indexed_kernel(
     t_bin = np.empty(max_circles, dtype=np.int64)
     order = np.empty(max_circles, dtype=np.int64)
     nxt = np.empty(max_circles, dtype=np.int64)
-    bins = np.empty(_BINS + 2, dtype=np.int64)
+    bins = np.empty(_BINS + 1, dtype=np.int64)  # the first circle of each bin's list (-1: none)
     need = 0
     for o_q in range(robots.shape[0]):
         q = robots[o_q]
@@ -1156,7 +1147,7 @@ def _indexed_kernel(
                 kc, k0, k1, sure[i] = _span_fast(u, g_r[i], g_dist[i], per_rad, half, margin)
                 ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
                 t_bin[i] = int(min(g_rho[i] * w, _BINS))  # (_BINS: beyond the range, never visited)
-            for t in range(_BINS + 2):
+            for t in range(_BINS + 1):
                 bins[t] = -1
             n_e = 0  # the circles on the scan, listed at the start of order
             for i in range(n_c - 1, -1, -1):  # (a list per bin, in the order of the circles)
