@@ -1032,7 +1032,7 @@ def test_sensing_along_episodes_is_the_separate_pieces_and_observations_are_new_
             assert obs[:n].tobytes() == beams.tobytes()
             assert env.reading.ranges.tobytes() == reading.ranges.tobytes()
             assert env.reading.obstacle_beam == reading.obstacle_beam
-            assert (env._c_rho, env._c_ux, env._c_uy) == (srho, ux, uy)
+            assert env._rows == (srho, ux, uy)
             assert info["safe"] == (min(g[3]) - (env.robot.radius + env.robot.margin) if g[3] else math.inf)
             obs, _, te, tr, info = env.step(rng.uniform(0, 1, 1).astype(np.float32))
             kept.append((obs, obs.copy()))

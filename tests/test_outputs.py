@@ -243,13 +243,13 @@ def test_reproduce_refuses_an_existing_result_before_it_computes(capsys, tmp_pat
 
 @pytest.mark.extra("rl")
 def test_evaluate_refuses_an_existing_report_before_it_evaluates(tmp_path):
-    from vo_gym.agents.rl.evaluate import AdaptiveOptions, evaluate_adaptive
+    from vo_gym.agents.rl.evaluate import AdaptiveOptions, ReportTarget, evaluate_adaptive
 
     (tmp_path / "evaluation-paper-a3.json").write_text("{}")
     cfg = {"env_id": "vo_gym/VirtualObstacle-v0", "env_kwargs": {}, "seed": 0, "n_envs": 1}
     cfg.update(eval_seed=10_000, algo="ppo", wrappers=[])
     with pytest.raises(ExistingFileError, match="evaluation-paper-a3.json' exists"):
-        evaluate_adaptive(None, cfg, run="r", out=tmp_path, options=AdaptiveOptions(episodes=2))
+        evaluate_adaptive(None, cfg, ReportTarget("r", tmp_path), AdaptiveOptions(episodes=2))
 
 
 @pytest.mark.extra("rl")

@@ -313,8 +313,8 @@ def test_fast_controller_agrees_with_direction_xy(field):
         n = int(rng.integers(0, 5))
         dgx, dgy, rg, rho, ux, uy = _random_inputs(rng, n)
         lam = float(rng.choice([0.0, 1.0, rng.uniform(0.0, 1.0), rng.uniform(1.0, 4.0)]))
-        a = fast.direction(dgx, dgy, rg, rho, ux, uy, lam)
-        b = core.direction(dgx, dgy, rg, rho, ux, uy, lam)
+        a = fast.direction(dgx, dgy, rg, (rho, ux, uy), lam)
+        b = core.direction(dgx, dgy, rg, (rho, ux, uy), lam)
         assert a[2] == b[2]
         assert a[0] == pytest.approx(b[0], abs=1e-13) and a[1] == pytest.approx(b[1], abs=1e-13)
         if not a[2]:
@@ -328,7 +328,7 @@ def test_controller_matches_step_direction():
     for _ in range(200):
         dgx, dgy, rg, rho, ux, uy = _random_inputs(rng, 3)
         lam = float(rng.uniform(0, 2))
-        dx, dy, stuck = ctrl.direction(dgx, dgy, rg, rho, ux, uy, lam)
+        dx, dy, stuck = ctrl.direction(dgx, dgy, rg, (rho, ux, uy), lam)
         cf, cv = lambda_weights(np.array([lam]))
         d, s = step_direction(
             np.array([[dgx, dgy]]),
@@ -349,16 +349,16 @@ def test_controller_edge_cases():
         c = Controller(field, kernel=kernel)
         # no obstacles: straight at the goal, for any lam including 0
         for lam in (0.0, 0.5, 1.0, 3.0):
-            dx, dy, stuck = c.direction(3.0, 4.0, 5.0, [], [], [], lam)
+            dx, dy, stuck = c.direction(3.0, 4.0, 5.0, ([], [], []), lam)
             assert (dx, dy, stuck) == pytest.approx((0.6, 0.8, False))
         # lam = 0 with the virtual obstacle out of range (rho_vo > rho0): the plain field, no NaN
-        dx, dy, stuck = c.direction(6.0, 0.0, 6.0, [2.5], [0.0], [1.0], 0.0)
+        dx, dy, stuck = c.direction(6.0, 0.0, 6.0, ([2.5], [0.0], [1.0]), 0.0)
         assert not stuck and math.isfinite(dx) and dx > 0
         # an exact zero of the force: attraction 6 against a repulsion of 6, virtual obstacle out of range
-        dx, dy, stuck = c.direction(6.0, 0.0, 6.0, [0.5], [-1.0], [0.0], 0.5)
+        dx, dy, stuck = c.direction(6.0, 0.0, 6.0, ([0.5], [-1.0], [0.0]), 0.5)
         assert stuck and (dx, dy) == (0.0, 0.0)
         # inside an obstacle (rho < 0): a large finite push
-        dx, dy, stuck = c.direction(1.0, 0.0, 1.0, [-0.1], [0.0], [1.0], 0.5)
+        dx, dy, stuck = c.direction(1.0, 0.0, 1.0, ([-0.1], [0.0], [1.0]), 0.5)
         assert not stuck and dy == pytest.approx(1.0, abs=1e-6)
 
 

@@ -60,6 +60,7 @@ __all__ = [
     "AdaptiveOptions",
     "AmortisedOptions",
     "EvaluationReport",
+    "ReportTarget",
     "run_mode",
     "evaluate_run",
     "evaluate_adaptive",
@@ -85,6 +86,27 @@ def _at_least(name: str, v: int | None, low: int = 1, cap: int | None = None, at
 
 
 _EPISODES = "vo_gym.agents.rl.evaluate.MAX_EPISODES"
+
+
+@dataclass(frozen=True)
+class ReportTarget:
+    """What an evaluation's report records and where it goes (both modes).
+
+    Attributes:
+        run: the run evaluated, as recorded (its directory or policy file).
+        out: the folder of the report's files.
+        stem: the files' common name (``None``: ``evaluation-<scenario>`` or ``amortised``).
+        command: the command line recorded in the report.
+        overwrite: replace the report's files if they exist (else refused before anything is evaluated).
+        progress: show a progress bar while the episodes or tunings run.
+    """
+
+    run: str
+    out: str | Path = "runs/evaluation"
+    stem: str | None = None
+    command: str = ""
+    overwrite: bool = False
+    progress: bool = False
 
 
 @dataclass
@@ -214,13 +236,10 @@ def evaluate_run(
     model, cfg = load_run(run_path, which, trust_pickle=trust_pickle)
     mode = run_mode(cfg, mode, run)
     cmd = command(mode) if callable(command) else (command or f"evaluate_run({str(run)!r})")
-    # the keywords of both modes
-    common = {"run": str(run), "out": out, "stem": stem, "command": cmd, "progress": progress}
+    report = ReportTarget(str(run), out, stem, cmd, overwrite=overwrite, progress=progress)
     if mode == "amortised":
-        return evaluate_amortised_run(model, cfg, options=amortised, overwrite=overwrite, **common)
-    return evaluate_adaptive(
-        model, cfg, which=which, name=name, options=adaptive, overwrite=overwrite, **common
-    )
+        return evaluate_amortised_run(model, cfg, report, amortised)
+    return evaluate_adaptive(model, cfg, report, adaptive, which=which, name=name)
 
 
 def _checked(options: Any, default: type) -> Any:
@@ -268,19 +287,16 @@ def _difference_lines(diffs: Sequence[dict[str, Any]]) -> list[str]:
 def evaluate_adaptive(
     model: Any,
     cfg: dict[str, Any],
-    *,
-    run: str,
-    which: str = "final",
-    out: str | Path = "runs/evaluation",
-    stem: str | None = None,
-    name: str | None = None,
+    report: ReportTarget,
     options: AdaptiveOptions | None = None,
-    command: str = "",
-    progress: bool = False,
-    overwrite: bool = False,
+    *,
+    which: str = "final",
+    name: str | None = None,
 ) -> EvaluationReport:
-    """The adaptive mode: ``model`` (trained with ``cfg`` on VirtualObstacle-v0) against static λ."""
+    """The adaptive mode: ``model`` (trained with ``cfg`` on VirtualObstacle-v0) against static λ; ``which``
+    is the policy file's name and ``name`` the learned policy's row in the table."""
     opt = _checked(options, AdaptiveOptions)
+    run, command, progress = report.run, report.command, report.progress
     if cfg["env_id"].split(":")[-1] != "vo_gym/VirtualObstacle-v0":
         raise ValueError(f"--mode adaptive needs a run on vo_gym/VirtualObstacle-v0, got {cfg['env_id']!r}")
     env_kwargs = dict(cfg["env_kwargs"])
@@ -309,10 +325,12 @@ def evaluate_adaptive(
                 )
         else:
             plot = seeds[:4]
-    stem = stem or f"evaluation-{scenario}"
-    out = Path(out)
+    stem = report.stem or f"evaluation-{scenario}"
+    out = Path(report.out)
     names = [f"{stem}.md", f"{stem}.csv", f"{stem}_episodes.csv", f"{stem}.json"]
-    check_new_files([out / n for n in names + ([f"{stem}_paths.png"] if plot else [])], overwrite=overwrite)
+    check_new_files(
+        [out / n for n in names + ([f"{stem}_paths.png"] if plot else [])], overwrite=report.overwrite
+    )
     learned = LearnedPolicy(
         name=name or f"adaptive ({cfg['algo'].upper()})",
         env_kwargs={},
@@ -395,23 +413,16 @@ def evaluate_adaptive(
 
 
 def evaluate_amortised_run(
-    model: Any,
-    cfg: dict[str, Any],
-    *,
-    run: str,
-    out: str | Path = "runs/evaluation",
-    stem: str | None = None,
-    options: AmortisedOptions | None = None,
-    command: str = "",
-    overwrite: bool = False,
-    progress: bool = False,
+    model: Any, cfg: dict[str, Any], report: ReportTarget, options: AmortisedOptions | None = None
 ) -> EvaluationReport:
     """The amortised mode: the regret of ``model`` (trained on LambdaTuning-v0) on held-out robots."""
     opt = _checked(options, AmortisedOptions)
-    stem = stem or "amortised"
-    out = Path(out)
+    run, command, progress = report.run, report.command, report.progress
+    stem = report.stem or "amortised"
+    out = Path(report.out)
     check_new_files(
-        [out / f"{stem}{suffix}" for suffix in (".md", ".csv", "_configs.csv", ".json")], overwrite=overwrite
+        [out / f"{stem}{suffix}" for suffix in (".md", ".csv", "_configs.csv", ".json")],
+        overwrite=report.overwrite,
     )
     tuner = AmortisedTuner(model, cfg)
     try:

@@ -22,7 +22,7 @@ NaN-free directions. Lengths are in metres.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -330,6 +330,34 @@ def _add_repulsion_xy(dx, dy, rho, ux, uy, scale, inv_rho0: float, rho_floor: fl
         dy += mag * uy[j]
 
 
+def _unit(
+    dx: np.ndarray,
+    dy: np.ndarray,
+    c_field: np.ndarray,
+    plain: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(dx, dy) / |(dx, dy)|`` in place, and ``stuck``, where the force is exactly zero (``(0, 0)`` stays).
+
+    Where it is zero with ``c_field == 0`` (lam = 0 with the virtual obstacle out of range) the limit is the
+    plain field: ``plain(lim)`` gives its components at those positions, which replace ``dx, dy`` there.
+    """
+    norm = dx * dx
+    norm += dy * dy
+    stuck = norm == 0
+    if np.logical_or.reduce(stuck):  # stuck.any() without its Python wrapper (the hot path)
+        lim = stuck & (c_field == 0)
+        if lim.any():
+            dx[lim], dy[lim] = plain(lim)
+            norm = dx * dx + dy * dy
+            stuck = norm == 0
+        norm[stuck] = np.inf
+    np.sqrt(norm, out=norm)
+    np.divide(1.0, norm, out=norm)
+    dx *= norm
+    dy *= norm
+    return dx, dy, stuck
+
+
 def direction_xy(
     dgx: np.ndarray,
     dgy: np.ndarray,
@@ -384,26 +412,14 @@ def direction_xy(
     _add_repulsion_xy(
         dx, dy, rho, ux, uy, c_field * fc.eta if fc.eta != 1.0 else c_field, inv_rho0, rho_floor
     )
-    norm = dx * dx
-    norm += dy * dy
-    stuck = norm == 0
-    if np.logical_or.reduce(stuck):  # stuck.any() without its Python wrapper (the hot path)
-        # lam = 0 with the virtual obstacle out of range: the limit is the plain field.
-        lim = stuck & (c_field == 0)
-        if lim.any():
-            gx = fc.zeta * dgx[lim]
-            gy = fc.zeta * dgy[lim]
-            _add_repulsion_xy(gx, gy, rho[:, lim], ux[:, lim], uy[:, lim], fc.eta, inv_rho0, rho_floor)
-            dx[lim] = gx
-            dy[lim] = gy
-            norm = dx * dx + dy * dy
-            stuck = norm == 0
-        norm[stuck] = np.inf
-    np.sqrt(norm, out=norm)
-    np.divide(1.0, norm, out=norm)
-    dx *= norm
-    dy *= norm
-    return dx, dy, stuck
+
+    def plain(lim: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        gx = fc.zeta * dgx[lim]
+        gy = fc.zeta * dgy[lim]
+        _add_repulsion_xy(gx, gy, rho[:, lim], ux[:, lim], uy[:, lim], fc.eta, inv_rho0, rho_floor)
+        return gx, gy
+
+    return _unit(dx, dy, c_field, plain)
 
 
 def step_direction(
@@ -546,22 +562,12 @@ def direction_sums(
         dy -= k * near_y
     dx += scale * sx
     dy += scale * sy
-    norm = dx * dx
-    norm += dy * dy
-    stuck = norm == 0
-    if np.logical_or.reduce(stuck):
-        lim = stuck & (c_field == 0)
-        if lim.any():  # lam = 0 with the virtual obstacle out of range: the plain field
-            dx[lim] = fc.zeta * dgx[lim] + fc.eta * sx[lim]
-            dy[lim] = fc.zeta * dgy[lim] + fc.eta * sy[lim]
-            norm = dx * dx + dy * dy
-            stuck = norm == 0
-        norm[stuck] = np.inf
-    np.sqrt(norm, out=norm)
-    np.divide(1.0, norm, out=norm)
-    dx *= norm
-    dy *= norm
-    return dx, dy, stuck
+    return _unit(
+        dx,
+        dy,
+        c_field,
+        lambda lim: (fc.zeta * dgx[lim] + fc.eta * sx[lim], fc.zeta * dgy[lim] + fc.eta * sy[lim]),
+    )
 
 
 # ---------------------------------------------------------------------------------------------------

@@ -678,21 +678,15 @@ class Controller:
         return self._weights
 
     def direction(
-        self,
-        dgx: float,
-        dgy: float,
-        rho_g: float,
-        rho: Sequence[float],
-        ux: Sequence[float],
-        uy: Sequence[float],
-        lam: float,
+        self, dgx: float, dgy: float, rho_g: float, rows: tuple[Sequence[float], ...], lam: float
     ) -> tuple[float, float, bool]:
         """The unit step direction ``(dx, dy)`` and whether the force is exactly zero (stuck).
 
-        ``dgx, dgy`` is ``q_g - q_r`` and ``rho_g`` its norm (> 0); ``rho, ux, uy`` the sensed
-        distances of the obstacles and the unit vectors from them towards the robot (sequences of
-        length ``n``).
+        ``dgx, dgy`` is ``q_g - q_r`` and ``rho_g`` its norm (> 0); ``rows`` is ``(rho, ux, uy)``, the
+        sensed distances of the obstacles and the unit vectors from them towards the robot (sequences of
+        length ``n``, one entry per obstacle).
         """
+        rho, ux, uy = rows
         c_field, c_vo = self.weights(lam)
         if self.kernel == "core":
             col = lambda v: np.asarray(v, dtype=np.float64).reshape(-1, 1)  # noqa: E731

@@ -253,9 +253,8 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         # what is sensed at the robot's position (_sense)
         self._reading: LidarReading | None = None
         self._rho: list[float] = []  # the true distance to each obstacle's surface
-        self._c_rho: list[float] = []  # the controller's: the sensed distances and unit vectors
-        self._c_ux: list[float] = []
-        self._c_uy: list[float] = []
+        # the controller's rows: the sensed distances and unit vectors (rho, ux, uy), one entry per obstacle
+        self._rows: tuple[list[float], list[float], list[float]] = ([], [], [])
         self._safe = math.inf
         self._rho_min = math.inf  # the smallest true distance (what the world's contact check needs)
         self._obs: np.ndarray | None = None  # the next observation, its beams written by _sense
@@ -372,6 +371,24 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         return obs, float(sum(rewards.values())), terminated, truncated, info
 
     # -- the pieces of a step ----------------------------------------------------------------------
+    def _field_direction(
+        self, px: float, py: float, dgx: float, dgy: float, rho_g: float, lam: float
+    ) -> tuple[float, float, bool]:
+        """The controller's unit direction at ``(px, py)``, ``(dgx, dgy)`` and ``rho_g`` the goal's offset and
+        distance, attracted to the point ahead on the global path if there is one (and not on it). On an
+        exact zero of the force (``stuck``) the robot cannot move: ``stuck`` is set and ``reached`` cleared
+        (the planner ends the path there)."""
+        if self.global_path is not None:
+            ax, ay = self._lx - px, self._ly - py
+            rho_a = math.sqrt(ax * ax + ay * ay)
+            if rho_a > 0.0:
+                dgx, dgy, rho_g = ax, ay, rho_a
+        dx, dy, stuck = self.controller.direction(dgx, dgy, rho_g, self._rows, lam)
+        if stuck:
+            self.stuck = True
+            self.reached = False
+        return dx, dy, stuck
+
     def _simulate(self, lam: float) -> bool:
         """One control step at ``lam``: the controller's direction, the world's move, the sensing.
 
@@ -389,17 +406,8 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         if final:
             tx, ty = self._gx, self._gy
         else:
-            if self.global_path is not None:  # attracted to the point ahead on the global path
-                ax, ay = self._lx - px, self._ly - py
-                rho_a = math.sqrt(ax * ax + ay * ay)
-                if rho_a > 0.0:
-                    dgx, dgy, rho_g = ax, ay, rho_a
-            dx, dy, stuck = self.controller.direction(
-                dgx, dgy, rho_g, self._c_rho, self._c_ux, self._c_uy, lam
-            )
-            if stuck:  # an exact zero of the force: the robot cannot move (the planner ends the path here)
-                self.stuck = True
-                self.reached = False
+            dx, dy, stuck = self._field_direction(px, py, dgx, dgy, rho_g, lam)
+            if stuck:
                 return False
             tx, ty = px + step_len * dx, py + step_len * dy
         contact = world.move_to(tx, ty, self._rho, self._rho_min)
@@ -434,16 +442,8 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         dgx, dgy = self._gx - px, self._gy - py
         rho_g = math.sqrt(dgx * dgx + dgy * dgy)
         if cfg.controller == "apf":
-            ax, ay, rho_a = dgx, dgy, rho_g
-            if self.global_path is not None:  # attracted to the point ahead on the global path
-                lx, ly = self._lx - px, self._ly - py
-                rho_l = math.sqrt(lx * lx + ly * ly)
-                if rho_l > 0.0:
-                    ax, ay, rho_a = lx, ly, rho_l
-            dx, dy, stuck = self.controller.direction(ax, ay, rho_a, self._c_rho, self._c_ux, self._c_uy, lam)
+            dx, dy, stuck = self._field_direction(px, py, dgx, dgy, rho_g, lam)
             if stuck:
-                self.stuck = True
-                self.reached = False
                 return False
             v_cmd, w_cmd = track(s, np.array((dx, dy)), cfg.drive, cfg.tracking_config, goal_distance=rho_g)
         else:
@@ -565,7 +565,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
             srho = rho
             self._reading = None
         self._rho = rho
-        self._c_rho, self._c_ux, self._c_uy = srho, ux, uy
+        self._rows = (srho, ux, uy)
         self._rho_min = min(rho) if rho else math.inf
         self._safe = self._rho_min - self._offset_safe
 
@@ -591,7 +591,7 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
                 break
             rows = self._krows = tuple(np.empty((1, 2 * need)) for _ in range(3))
         k = int(counts[0])
-        self._c_rho, self._c_ux, self._c_uy = (r[0, :k].tolist() for r in rows)
+        self._rows = tuple(r[0, :k].tolist() for r in rows)
         self._rho = None
         self._rho_min = float(safe[0])
         self._safe = self._rho_min - self._offset_safe
@@ -714,9 +714,9 @@ class VirtualObstacleEnv(gym.Env[np.ndarray, np.ndarray]):
         q = np.array(self.world.position)
         goal = np.array((self._lx, self._ly) if self.global_path is not None else (self._gx, self._gy))
         rho_g = float(np.hypot(*(goal - q)))
-        if rho_g == 0 or not self._c_rho:
+        if rho_g == 0 or not self._rows[0]:
             return None
-        rho_vo = virtual_obstacle_distance(rho_g, min(self._c_rho))
+        rho_vo = virtual_obstacle_distance(rho_g, min(self._rows[0]))
         if not np.isfinite(rho_vo):
             return None
         return virtual_obstacle_position(q, goal, rho_vo)
