@@ -50,7 +50,7 @@ import socket
 import sys
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -420,7 +420,7 @@ def make_table(
     ray: str | None = None,
     progress: bool = False,
     plot: bool = True,
-    log=None,
+    log: Callable[[str], None] | None = None,
     batch: bool = True,
     overwrite: bool = False,
 ) -> dict[str, Any]:

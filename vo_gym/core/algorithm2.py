@@ -7,11 +7,14 @@ The whole grid is rolled out in one batched planner call (:func:`vo_gym.core.pla
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from vo_gym.core.config import FieldConfig, FitnessConfig, PlannerConfig, RobotConfig, check_real
+from vo_gym.core.global_path import GlobalPath
 from vo_gym.core.planner import (
     DEFAULT_LOOKAHEAD,
     DEFAULT_SEARCH,
@@ -245,7 +248,7 @@ def algorithm2(
     planner: PlannerConfig | None = None,
     collision_blind: bool = False,
     record_paths: bool = True,
-    guide=None,
+    guide: GlobalPath | str | None = None,
     lookahead: float = DEFAULT_LOOKAHEAD,
     search: float = DEFAULT_SEARCH,
 ) -> GridResult:
@@ -326,7 +329,7 @@ def algorithm2_batch(
     planner: PlannerConfig | None = None,
     collision_blind: bool = False,
     record_paths: bool = False,
-    guide=None,
+    guide: GlobalPath | str | None | Sequence[GlobalPath | str | None] = None,
     lookahead: float = DEFAULT_LOOKAHEAD,
     search: float = DEFAULT_SEARCH,
 ) -> GridBatch:
@@ -393,7 +396,7 @@ class SetResult:
 
 def algorithm2_set(
     robot: RobotConfig,
-    scenarios,
+    scenarios: str | Path | Scenario | Iterable[str | Path | Scenario],
     *,
     resolution: float = 0.01,
     field: FieldConfig | None = None,
@@ -401,7 +404,7 @@ def algorithm2_set(
     planner: PlannerConfig | None = None,
     collision_blind: bool = False,
     penalty: float = DEFAULT_FAILURE_PENALTY,
-    guide=None,
+    guide: GlobalPath | str | None | Sequence[GlobalPath | str | None] = None,
     lookahead: float = DEFAULT_LOOKAHEAD,
     search: float = DEFAULT_SEARCH,
 ) -> SetResult:
