@@ -1147,6 +1147,11 @@ def _indexed_kernel(
                 kc, k0, k1, sure[i] = _span_fast(u, g_r[i], g_dist[i], per_rad, half, margin)
                 ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
                 t_bin[i] = int(min(g_rho[i] * w, _BINS))  # (_BINS: beyond the range, never visited)
+            for i in range(n_c):  # the unsure sectors from _span (about one circle in a hundred; in a loop of
+                # their own, which keeps the bins' loop below small)
+                if not sure[i] and t_bin[i] < _BINS:
+                    kc, k0, k1 = _span(-g_ex[i], -g_ey[i], g_r[i], g_dist[i], per_rad, half)
+                    ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
             for t in range(_BINS + 1):
                 bins[t] = -1
             n_e = 0  # the circles on the scan, listed at the start of order
@@ -1170,9 +1175,6 @@ def _indexed_kernel(
                         break
                 i = bins[t]
                 while i >= 0:
-                    if not sure[i]:  # (about one circle in a hundred)
-                        kc, k0, k1 = _span(-g_ex[i], -g_ey[i], g_r[i], g_dist[i], per_rad, half)
-                        ks[0, i], ks[1, i], ks[2, i] = k0, k1, kc
                     rh = g_rho[i]
                     k0 = ks[0, i]
                     k1 = ks[1, i]
