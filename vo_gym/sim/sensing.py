@@ -964,11 +964,16 @@ def _list_once(grp, circ, listed, n):  # pragma: no cover - compiled
 def _circles_of(x, y, packed, items, coff, p0, ge, gi, e0, e1):  # pragma: no cover - compiled
     """Entries ``e0 .. e1 - 1`` of ``ge`` (rows ex, ey, dist, rho, r) and ``gi``: the circles ``p0 ..`` of
     ``packed`` as :func:`_geometry` gives them for the robot at ``(x, y)``, and their indices. (A
-    function of its own: the compiler vectorises its loop, which it does not inside the kernel.)"""
+    function of its own: the compiler vectorises its loop, which it does not inside the kernel; its indices
+    are unsigned, as a signed index that may be negative would wrap at every access and keep the loop from
+    vectorising.)"""
     pk_x, pk_y, pk_r = packed[0], packed[1], packed[2]
     g_ex, g_ey, g_dist, g_rho, g_r = ge[0], ge[1], ge[2], ge[3], ge[4]
-    for e in range(e0, e1):
-        p = p0 + e - e0
+    ue0 = np.uint64(e0)
+    up0 = np.uint64(p0)
+    for t in range(np.uint64(e1 - e0)):
+        e = ue0 + t
+        p = up0 + t
         g_ex[e], g_ey[e], g_dist[e], g_rho[e] = _geometry(x, y, pk_x[p], pk_y[p], pk_r[p])
         g_r[e] = pk_r[p]
         gi[e] = coff + items[p]
