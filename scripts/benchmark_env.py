@@ -22,6 +22,7 @@ particular). Everything runs in one process on one thread (``--pin`` also pins i
     python scripts/benchmark_env.py --rounds 3 --seconds 1 --split
     python scripts/benchmark_env.py --rounds 3 --seconds 1 --split --scenario moving
     python scripts/benchmark_env.py --rounds 3 --seconds 1 --split --scenario barn   # BARN / random
+    python scripts/benchmark_env.py --scenario barn --cpu-time --pin   # the same in CPU time, on one core
     git show 10c884c:vo_gym/sim/sensing.py > /tmp/sensing_before.py   # the lidar before the per-robot kernels
     python scripts/benchmark_env.py --compare-sensing /tmp/sensing_before.py
     git show d146d7c:vo_gym/sim/sensing.py > /tmp/sensing_before.py   # the indexed kernel, before
@@ -557,8 +558,17 @@ def main(argv: list[str] | None = None) -> int:
         "this script in subprocesses of this interpreter and of PYTHON (another tree's venv, e.g. the main "
         "branch's), alternating, --rounds each: the speed of random scenes before and after a change",
     )
+    p.add_argument(
+        "--cpu-time",
+        action="store_true",
+        help="rates in the process's CPU time instead of the wall clock (the time other processes take from "
+        "the cores does not count; on a shared machine the ratios vary less)",
+    )
     p.add_argument("--rates-json", action="store_true", help=argparse.SUPPRESS)  # (one --against round)
     args = p.parse_args(argv)
+    if args.cpu_time:
+        global CLOCK
+        CLOCK = time.process_time
     if args.rates_json:
         return _rates_json(args)
     if args.against:
@@ -646,6 +656,15 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"native vector env, BARN's worlds / random scenes = {native / med[baseline]:.3f} "
             f"(issue 18's target >= 0.5); as before the index {med[NO_INDEX] / med[baseline]:.3f}"
+        )
+        # the ratio within each round (both measured one after the other): a drift of the machine's speed
+        # between rounds, which moves both rates, cancels out of it
+        per_round = [
+            b / r for b, r in zip(rates[f"VirtualObstacle-v0 native vector env ({n})"], rates[baseline])
+        ]
+        print(
+            f"  the same ratio round by round: median {statistics.median(per_round):.3f}, "
+            f"[{min(per_round):.3f} .. {max(per_round):.3f}] over {len(per_round)} rounds"
         )
         for name in (f"VirtualObstacle-v0 native vector env ({n})", baseline):
             total, in_range, seen = what_the_laser_sees(vec[name].unwrapped)
