@@ -464,6 +464,9 @@ def _check_shape(name: str, a: np.ndarray, shape: tuple[int, ...]) -> None:
 # _walls_row, _scan_row); the entry points below only loop over robots and chain them. The ``tab``
 # argument is Lidar._table (rows cos, sin, then the walls' inverse components along +x, -x, +y, -y),
 # ``par`` Lidar._params (max_range, cos(w/2), sin(w/2), n_beams / 2 pi, w/2).
+# Where an index is known to be >= 0 but numba cannot tell (a sector after wrapping, a circle from a
+# list), it is cast to an unsigned integer: a signed index is checked for a negative value (and wrapped) at
+# every access, which costs in the hot loops and keeps a loop from vectorising.
 # ---------------------------------------------------------------------------------------------------
 
 
@@ -570,7 +573,7 @@ def _echo_span(gx, gy, r, rh, kc, k0, k1, scan, cos, sin, par):  # pragma: no co
     n_beams = scan.shape[0]
     cos_half, sin_half = par[1], par[2]
     for k in range(k0, k1 + 1):
-        kk = _wrap(k, n_beams)
+        kk = np.uint64(_wrap(k, n_beams))
         v = _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half)
         if v < scan[kk]:
             scan[kk] = v
@@ -590,8 +593,9 @@ def _seen_by(gx, gy, r, rh, k0, k1, kc, scan, cos, sin, par):  # pragma: no cove
     kb = -1
     for k in range(k0, k1 + 1):
         kk = _wrap(k, n_beams)
-        v = _sector_hit(gx, gy, r, rh, kc, k, kk, cos, sin, cos_half, sin_half)
-        if v <= scan[kk] and v <= best:
+        uk = np.uint64(kk)
+        v = _sector_hit(gx, gy, r, rh, kc, k, uk, cos, sin, cos_half, sin_half)
+        if v <= scan[uk] and v <= best:
             best = v
             kb = kk
     return best, kb
@@ -894,7 +898,7 @@ def _hidden(k0, m, rho_i, scan):  # pragma: no cover - compiled
     for j in range(m + 1):
         kk = k0 + j
         kk = kk - n_beams if kk >= n_beams else kk
-        if not scan[kk] < rho_i:
+        if not scan[np.uint64(kk)] < rho_i:
             return False
     return True
 
@@ -1180,15 +1184,16 @@ def _indexed_kernel(
                         break
                 i = bins[t]
                 while i >= 0:
-                    rh = g_rho[i]
-                    k0 = ks[0, i]
-                    k1 = ks[1, i]
+                    ui = np.uint64(i)
+                    rh = g_rho[ui]
+                    k0 = ks[0, ui]
+                    k1 = ks[1, ui]
                     kw = k0 + n_beams if k0 < 0 else k0
                     if not _hidden(kw + n_beams if kw < 0 else kw, k1 - k0, rh, sc):  # (k0 >= -2 n_beams)
-                        _echo_span(-g_ex[i], -g_ey[i], g_r[i], rh, ks[2, i], k0, k1, sc, cos, sin, par)
+                        _echo_span(-g_ex[ui], -g_ey[ui], g_r[ui], rh, ks[2, ui], k0, k1, sc, cos, sin, par)
                         order[n_e] = i
                         n_e += 1
-                    i = nxt[i]
+                    i = nxt[ui]
         safe[q] = best
         # the laser's readings per obstacle
         ns = 0
