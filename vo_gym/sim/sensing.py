@@ -1208,14 +1208,14 @@ def _indexed_kernel(
                 lbeam[grp] = kb
             else:
                 for o in range(n_e):
-                    i = order[o]
+                    i = np.uint64(order[o])
                     v, kb = _seen_by(
                         -g_ex[i], -g_ey[i], g_r[i], g_rho[i], ks[0, i], ks[1, i], ks[2, i], sc, cos, sin, par
                     )
                     if kb < 0:
                         continue
                     g = gi[i]
-                    grp = gid[g]
+                    grp = np.uint64(gid[np.uint64(g)])
                     ns = _list_once(grp, lcirc, seen, ns)
                     if _before(v, g, lbest[grp], lcirc[grp]):
                         lbest[grp] = v
